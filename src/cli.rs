@@ -1,0 +1,519 @@
+//! The `fcl-gpu` command line: denoise, noise, eval, info.
+
+use crate::filter::{self, BnfParams};
+use crate::io::{self, LoadedMesh};
+use crate::metrics::{self, Scores};
+use crate::noise::{self, NoiseSpec};
+use crate::{gpu, Error, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Mesh denoising with FCL filtering coefficients on the GPU.
+#[derive(Parser, Debug)]
+#[command(name = "fcl-gpu", version, about)]
+pub struct Cli {
+    /// Print nothing but errors.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Denoising method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Bilateral normal filtering (Zheng et al. 2011), the classic baseline.
+    Bnf,
+    /// FCL filtering coefficients (needs a model; arrives with the FCL pipeline).
+    Fcl,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Remove noise from a mesh file.
+    Denoise {
+        /// Input mesh (.glb, .gltf, .obj, .ply, .off, .stl).
+        input: PathBuf,
+        /// Output path [default: <stem>-denoised.<ext> beside the input].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Denoising method.
+        #[arg(long, value_enum, default_value_t = Method::Bnf)]
+        method: Method,
+        /// Overwrite an existing output file.
+        #[arg(long)]
+        force: bool,
+        /// BNF: normal filtering iterations.
+        #[arg(long, default_value_t = 20)]
+        normal_iters: usize,
+        /// Vertex update iterations.
+        #[arg(long, default_value_t = 10)]
+        vertex_iters: usize,
+    },
+    /// Add synthetic noise to a mesh (spec §6).
+    Noise {
+        /// Input mesh.
+        input: PathBuf,
+        /// Output path.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Gaussian σ in units of the mean edge length.
+        #[arg(long, default_value_t = 0.2)]
+        gaussian: f32,
+        /// Fraction of vertices hit by impulsive noise (σ = 0.5 ē).
+        #[arg(long, default_value_t = 0.0)]
+        impulsive: f32,
+        /// Displace along random directions instead of the vertex normals.
+        #[arg(long)]
+        isotropic: bool,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Overwrite an existing output file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Score denoised meshes against clean ones (E_a, E_v, E_s).
+    ///
+    /// Pairs: `--denoised A --clean B` (files, or folders matched by name: X.ext in the clean
+    /// folder pairs with X.* and X-*.* in the denoised one). Synthesis: `--clean DIR --noise
+    /// 0.1,0.2` noises every clean mesh, denoises it with each method and prints a table.
+    Eval {
+        /// Denoised mesh or folder (pairs mode).
+        #[arg(long)]
+        denoised: Option<PathBuf>,
+        /// Clean mesh or folder.
+        #[arg(long)]
+        clean: PathBuf,
+        /// Gaussian noise levels to synthesise (synthesis mode), comma separated.
+        #[arg(long, value_delimiter = ',')]
+        noise: Vec<f32>,
+        /// Also an impulsive-noise level with this fraction of vertices (synthesis mode).
+        #[arg(long)]
+        impulsive: Option<f32>,
+        /// Only these meshes (file stems), comma separated.
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+        /// Seed of the synthetic noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// List the GPU adapters wgpu can reach, with the limits that matter here.
+    Info,
+}
+
+/// Parses the arguments and runs the command.
+pub fn run(cli: Cli) -> Result<()> {
+    let quiet = cli.quiet;
+    match cli.command {
+        Command::Denoise {
+            input,
+            output,
+            method,
+            force,
+            normal_iters,
+            vertex_iters,
+        } => {
+            let out = output.unwrap_or_else(|| default_output(&input, "denoised"));
+            let params = BnfParams {
+                normal_iters,
+                vertex_iters,
+                ..Default::default()
+            };
+            denoise(&input, &out, method, force, &params, quiet)
+        }
+        Command::Noise {
+            input,
+            output,
+            gaussian,
+            impulsive,
+            isotropic,
+            seed,
+            force,
+        } => {
+            let spec = NoiseSpec {
+                gaussian,
+                impulsive,
+                isotropic,
+                seed,
+            };
+            add_noise(&input, &output, &spec, force, quiet)
+        }
+        Command::Eval {
+            denoised: Some(d),
+            clean,
+            ..
+        } => eval_pairs(&d, &clean, quiet),
+        Command::Eval {
+            denoised: None,
+            clean,
+            noise,
+            impulsive,
+            only,
+            seed,
+        } => eval_synth(&clean, &noise, impulsive, &only, seed, quiet),
+        Command::Info => {
+            info();
+            Ok(())
+        }
+    }
+}
+
+/// `<stem>-<tag>.<ext>` beside `input`.
+pub fn default_output(input: &Path, tag: &str) -> PathBuf {
+    let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
+    let ext = input.extension().and_then(|s| s.to_str()).unwrap_or("obj");
+    input.with_file_name(format!("{stem}-{tag}.{ext}"))
+}
+
+fn spinner(quiet: bool, msg: impl Into<String>) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new_spinner();
+    pb.set_style(ProgressStyle::with_template("{spinner} {msg} [{elapsed}]").unwrap());
+    pb.set_message(msg.into());
+    pb.enable_steady_tick(Duration::from_millis(120));
+    pb
+}
+
+fn say(quiet: bool, msg: &str) {
+    if !quiet {
+        eprintln!("{msg}");
+    }
+}
+
+fn load(path: &Path, quiet: bool) -> Result<LoadedMesh> {
+    let pb = spinner(quiet, format!("reading {}", path.display()));
+    let loaded = io::read(path);
+    pb.finish_and_clear();
+    let loaded = loaded?;
+    for w in &loaded.warnings {
+        say(quiet, &format!("warning: {w}"));
+    }
+    Ok(loaded)
+}
+
+fn check_outputs(loaded: &LoadedMesh, input: &Path, out: &Path, force: bool) -> Result<()> {
+    io::Format::from_path(out)?;
+    for p in loaded.outputs_for(out) {
+        if same_file(&p, input) {
+            return Err(Error::Invalid(format!(
+                "{} is the input file: choose another output",
+                p.display()
+            )));
+        }
+        if p.exists() && !force {
+            return Err(Error::Invalid(format!(
+                "{} already exists (use --force to overwrite)",
+                p.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+fn denoise(
+    input: &Path,
+    out: &Path,
+    method: Method,
+    force: bool,
+    params: &BnfParams,
+    quiet: bool,
+) -> Result<()> {
+    if method == Method::Fcl {
+        return Err(Error::Unsupported(
+            "--method fcl needs the FCL pipeline, which this build does not have yet: use --method bnf".into(),
+        ));
+    }
+    // Cheap checks first, so a bad output path fails before any work.
+    io::Format::from_path(out)?;
+    if out.exists() && !force {
+        return Err(Error::Invalid(format!(
+            "{} already exists (use --force to overwrite)",
+            out.display()
+        )));
+    }
+    let loaded = load(input, quiet)?;
+    check_outputs(&loaded, input, out, force)?;
+    let topo = crate::Topology::new(&loaded.mesh);
+    if let Some(w) = topo.warning() {
+        say(quiet, &format!("warning: {w}"));
+    }
+    let t = Instant::now();
+    let pb = spinner(
+        quiet,
+        format!(
+            "bilateral normal filtering, {} faces",
+            loaded.mesh.num_faces()
+        ),
+    );
+    let result = filter::bnf_with(&loaded.mesh, &topo, params);
+    pb.finish_and_clear();
+    let secs = t.elapsed().as_secs_f64();
+    let written = loaded.write(&result.positions, out)?;
+    say(
+        quiet,
+        &format!(
+            "denoised {} faces, {} vertices with BNF in {:.2} s ({:.1} M face·iterations/s) -> {}",
+            loaded.mesh.num_faces(),
+            loaded.mesh.num_vertices(),
+            secs,
+            (loaded.mesh.num_faces() * params.normal_iters) as f64 / secs / 1e6,
+            written
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    );
+    Ok(())
+}
+
+fn add_noise(input: &Path, out: &Path, spec: &NoiseSpec, force: bool, quiet: bool) -> Result<()> {
+    if !(spec.gaussian >= 0.0 && (0.0..=1.0).contains(&spec.impulsive)) {
+        return Err(Error::Invalid(
+            "--gaussian must be ≥ 0 and --impulsive within 0..1".into(),
+        ));
+    }
+    io::Format::from_path(out)?;
+    let loaded = load(input, quiet)?;
+    check_outputs(&loaded, input, out, force)?;
+    let noisy = noise::add_noise(&loaded.mesh, spec);
+    loaded.write(&noisy.positions, out)?;
+    say(quiet, &format!("wrote {} ({:?})", out.display(), spec));
+    Ok(())
+}
+
+fn is_mesh(p: &Path) -> bool {
+    p.is_file() && io::Format::from_path(p).is_ok()
+}
+
+fn list_meshes(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| is_mesh(p))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("")
+        .to_string()
+}
+
+fn eval_pairs(denoised: &Path, clean: &Path, quiet: bool) -> Result<()> {
+    let pairs: Vec<(PathBuf, PathBuf)> = if denoised.is_dir() && clean.is_dir() {
+        let den = list_meshes(denoised)?;
+        let mut pairs = Vec::new();
+        for c in list_meshes(clean)? {
+            let s = stem(&c);
+            for d in den.iter().filter(|d| {
+                let ds = stem(d);
+                ds == s || ds.starts_with(&format!("{s}-"))
+            }) {
+                pairs.push((d.clone(), c.clone()));
+            }
+        }
+        if pairs.is_empty() {
+            return Err(Error::Invalid(format!(
+                "no denoised mesh in {} is named after a clean mesh in {}",
+                denoised.display(),
+                clean.display()
+            )));
+        }
+        pairs
+    } else if denoised.is_dir() || clean.is_dir() {
+        return Err(Error::Invalid(
+            "--denoised and --clean must both be files or both be folders".into(),
+        ));
+    } else {
+        vec![(denoised.to_path_buf(), clean.to_path_buf())]
+    };
+    let pb = bar(quiet, pairs.len());
+    let mut rows = Vec::new();
+    for (d, c) in &pairs {
+        pb.set_message(stem(d));
+        let dm = io::read(d)?.mesh;
+        let cm = io::read(c)?.mesh;
+        let s = metrics::evaluate(&dm, &cm)
+            .map_err(|e| Error::Invalid(format!("{} vs {}: {e}", d.display(), c.display())))?;
+        rows.push((stem(d), stem(c), s));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    println!("| denoised | clean | E_a (°) | E_v (×1e-3) | E_s (×1e-3) | skipped faces |");
+    println!("|---|---|---|---|---|---|");
+    for (d, c, s) in rows {
+        println!(
+            "| {d} | {c} | {:.3} | {:.4} | {:.4} | {} |",
+            s.e_a,
+            s.e_v * 1e3,
+            s.e_s * 1e3,
+            s.skipped_faces
+        );
+    }
+    Ok(())
+}
+
+fn bar(quiet: bool, n: usize) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(n as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed}, eta {eta}]").unwrap(),
+    );
+    pb.enable_steady_tick(Duration::from_millis(200));
+    pb
+}
+
+/// One synthesised noise level of `eval`.
+#[derive(Clone, Debug)]
+struct Level {
+    name: String,
+    spec: NoiseSpec,
+}
+
+fn eval_synth(
+    clean: &Path,
+    gaussian: &[f32],
+    impulsive: Option<f32>,
+    only: &[String],
+    seed: u64,
+    quiet: bool,
+) -> Result<()> {
+    let mut meshes = if clean.is_dir() {
+        list_meshes(clean)?
+    } else {
+        vec![clean.to_path_buf()]
+    };
+    if !only.is_empty() {
+        for o in only {
+            if !meshes.iter().any(|m| &stem(m) == o) {
+                return Err(Error::Invalid(format!(
+                    "no mesh named '{o}' in {}",
+                    clean.display()
+                )));
+            }
+        }
+        meshes.retain(|m| only.contains(&stem(m)));
+    }
+    let mut levels: Vec<Level> = gaussian
+        .iter()
+        .map(|&g| Level {
+            name: format!("gaussian {g}"),
+            spec: NoiseSpec {
+                gaussian: g,
+                impulsive: 0.0,
+                isotropic: false,
+                seed,
+            },
+        })
+        .collect();
+    if let Some(p) = impulsive {
+        levels.push(Level {
+            name: format!("impulsive {p}"),
+            spec: NoiseSpec {
+                gaussian: 0.0,
+                impulsive: p,
+                isotropic: false,
+                seed,
+            },
+        });
+    }
+    if levels.is_empty() {
+        return Err(Error::Invalid("synthesis mode needs --noise LEVELS or --impulsive P (or give --denoised for pairs mode)".into()));
+    }
+    let pb = bar(quiet, meshes.len() * levels.len());
+    // rows: (mesh, level, method, scores)
+    let mut rows: Vec<(String, String, &'static str, Scores)> = Vec::new();
+    for m in &meshes {
+        let clean_mesh = io::read(m)?.mesh;
+        let topo = crate::Topology::new(&clean_mesh);
+        for l in &levels {
+            pb.set_message(format!("{} {}", stem(m), l.name));
+            let noisy = noise::add_noise(&clean_mesh, &l.spec);
+            rows.push((
+                stem(m),
+                l.name.clone(),
+                "noisy",
+                metrics::evaluate(&noisy, &clean_mesh)?,
+            ));
+            let den = filter::bnf_with(&noisy, &topo, &BnfParams::default());
+            rows.push((
+                stem(m),
+                l.name.clone(),
+                "BNF",
+                metrics::evaluate(&den, &clean_mesh)?,
+            ));
+            pb.inc(1);
+        }
+    }
+    pb.finish_and_clear();
+    print_table(&rows);
+    Ok(())
+}
+
+fn print_table(rows: &[(String, String, &'static str, Scores)]) {
+    println!("| mesh | noise | method | E_a (°) | E_v (×1e-3) | E_s (×1e-3) |");
+    println!("|---|---|---|---|---|---|");
+    for (m, l, method, s) in rows {
+        println!(
+            "| {m} | {l} | {method} | {:.2} | {:.4} | {:.4} |",
+            s.e_a,
+            s.e_v * 1e3,
+            s.e_s * 1e3
+        );
+    }
+    // Means per (level, method), in first-seen order.
+    let mut keys: Vec<(String, &'static str)> = Vec::new();
+    for (_, l, method, _) in rows {
+        if !keys.iter().any(|(a, b)| a == l && b == method) {
+            keys.push((l.clone(), method));
+        }
+    }
+    if rows.len() > keys.len() {
+        for (l, method) in keys {
+            let sel: Vec<&Scores> = rows
+                .iter()
+                .filter(|r| r.1 == l && r.2 == method)
+                .map(|r| &r.3)
+                .collect();
+            let mean =
+                |f: fn(&Scores) -> f64| sel.iter().map(|s| f(s)).sum::<f64>() / sel.len() as f64;
+            println!(
+                "| **mean** | {l} | {method} | {:.2} | {:.4} | {:.4} |",
+                mean(|s| s.e_a),
+                mean(|s| s.e_v) * 1e3,
+                mean(|s| s.e_s) * 1e3
+            );
+        }
+    }
+}
+
+fn info() {
+    let adapters = gpu::list_adapters();
+    if adapters.is_empty() {
+        println!(
+            "no GPU adapter found (on Linux without a GPU: apt-get install mesa-vulkan-drivers, then WGPU_BACKEND=vulkan)"
+        );
+    }
+    for a in adapters {
+        println!("{}", a.describe());
+    }
+}

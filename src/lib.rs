@@ -1,0 +1,60 @@
+//! fcl-gpu: triangle-mesh denoising with FCL filtering coefficients.
+//!
+//! The crate is organised by stage: [`mesh`] and [`topology`] hold the mesh and its adjacency,
+//! [`io`] reads and writes mesh files without losing what else the file holds, [`noise`]
+//! synthesises test data, [`metrics`] scores a result, [`filter`] has the classic bilateral
+//! normal filter and the vertex update every method shares, and [`gpu`] finds adapters.
+
+pub mod cli;
+pub mod filter;
+pub mod gpu;
+pub mod io;
+pub mod mesh;
+pub mod metrics;
+pub mod noise;
+pub mod procedural;
+pub mod rng;
+pub mod topology;
+
+pub use mesh::Mesh;
+pub use topology::Topology;
+
+/// Everything that can go wrong, phrased for the person who ran the command.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A file is not a valid mesh of its format.
+    #[error("{0}")]
+    Format(String),
+    /// The data is readable but unusable (bad coordinates, bad indices, no triangles).
+    #[error("{0}")]
+    Invalid(String),
+    /// A valid file using something this crate does not handle.
+    #[error("unsupported: {0}")]
+    Unsupported(String),
+    /// A mesh that would not fit in memory.
+    #[error("too large: {0}")]
+    TooLarge(String),
+    /// The GPU or its driver failed.
+    #[error("GPU: {0}")]
+    Gpu(String),
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
