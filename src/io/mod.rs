@@ -51,11 +51,13 @@ impl Format {
             "ply" => Format::Ply,
             "off" => Format::Off,
             "stl" => Format::Stl,
-            _ => return Err(Error::Unsupported(format!(
+            _ => {
+                return Err(Error::Unsupported(format!(
                 "{}: unknown mesh extension '{}' (expected .glb, .gltf, .obj, .ply, .off or .stl)",
                 path.display(),
                 ext
-            ))),
+            )))
+            }
         })
     }
 }

@@ -1,0 +1,180 @@
+//! The real binary: happy paths, overwrite protection, and every bad input ending in a
+//! one-line error, a non-zero exit and no output file.
+
+mod common;
+
+use fcl_gpu::{io, noise, procedural};
+use std::path::Path;
+
+fn write_sample(dir: &Path, name: &str) -> std::path::PathBuf {
+    let m = noise::add_noise(
+        &procedural::cube(6),
+        &noise::NoiseSpec {
+            gaussian: 0.2,
+            seed: 2,
+            ..Default::default()
+        },
+    );
+    let p = dir.join(name);
+    io::write_mesh(&m, &p).unwrap();
+    p
+}
+
+#[test]
+fn denoise_writes_the_default_output_and_refuses_to_overwrite() {
+    let dir = common::tempdir();
+    let input = write_sample(dir.path(), "box.obj");
+    let out = dir.path().join("box-denoised.obj");
+    let r = common::bin()
+        .args(["denoise", input.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(out.exists());
+    let before = std::fs::read(&out).unwrap();
+    let noisy = io::read(&input).unwrap().mesh;
+    let den = io::read(&out).unwrap().mesh;
+    assert_eq!(den.faces, noisy.faces, "face order kept");
+    assert_ne!(den.positions, noisy.positions);
+
+    // Second run: refuses, leaves the file alone.
+    let r = common::bin()
+        .args(["denoise", input.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--force"));
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+    // With --force it runs.
+    let r = common::bin()
+        .args(["denoise", input.to_str().unwrap(), "--force", "-q"])
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+}
+
+#[test]
+fn noise_then_eval_pairs() {
+    let dir = common::tempdir();
+    let clean_dir = dir.path().join("clean");
+    let den_dir = dir.path().join("den");
+    std::fs::create_dir_all(&clean_dir).unwrap();
+    std::fs::create_dir_all(&den_dir).unwrap();
+    let clean = clean_dir.join("box.ply");
+    io::write_mesh(&procedural::cube(6), &clean).unwrap();
+    let noisy = den_dir.join("box-noisy.ply");
+    let r = common::bin()
+        .args([
+            "noise",
+            clean.to_str().unwrap(),
+            "-o",
+            noisy.to_str().unwrap(),
+            "--gaussian",
+            "0.3",
+            "--seed",
+            "4",
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = common::bin()
+        .args([
+            "eval",
+            "--denoised",
+            den_dir.to_str().unwrap(),
+            "--clean",
+            clean_dir.to_str().unwrap(),
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success());
+    assert!(table.contains("| box-noisy | box |"), "{table}");
+}
+
+#[test]
+fn fcl_method_without_pipeline_is_a_clear_error() {
+    let dir = common::tempdir();
+    let input = write_sample(dir.path(), "box.off");
+    let r = common::bin()
+        .args(["denoise", input.to_str().unwrap(), "--method", "fcl"])
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(!dir.path().join("box-denoised.off").exists());
+}
+
+#[test]
+fn info_runs() {
+    let r = common::bin().arg("info").output().unwrap();
+    assert!(r.status.success());
+    assert!(!r.stdout.is_empty());
+}
+
+/// Each bad input: (file name, contents).
+fn bad_inputs() -> Vec<(&'static str, Vec<u8>)> {
+    let mut huge_stl = vec![0u8; 84];
+    huge_stl[80..84].copy_from_slice(&u32::MAX.to_le_bytes());
+    let mut truncated_stl = io::write_plain(&procedural::cube(2), io::Format::Stl).unwrap();
+    truncated_stl.truncate(truncated_stl.len() - 30);
+    vec![
+        ("empty.obj", vec![]),
+        ("unknown.xyz", b"v 0 0 0\n".to_vec()),
+        ("nan.obj", b"v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n".to_vec()),
+        ("inf.off", b"OFF\n3 1 0\n0 0 0\n1 0 inf\n0 1 0\n3 0 1 2\n".to_vec()),
+        ("range.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n".to_vec()),
+        ("range.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n".to_vec()),
+        ("notris.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n".to_vec()),
+        ("truncated.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n".to_vec()),
+        ("truncated.stl", truncated_stl),
+        ("truncated.glb", b"glTF\x02\x00\x00\x00\x40\x00\x00\x00".to_vec()),
+        ("garbage.ply", b"\x00\x01\x02 not a mesh".to_vec()),
+        ("toolarge.off", b"OFF\n99999999999 1 0\n0 0 0\n".to_vec()),
+        ("toolarge.stl", huge_stl),
+    ]
+}
+
+#[test]
+fn every_bad_input_exits_non_zero_with_one_line_and_no_output() {
+    let dir = common::tempdir();
+    let mut cases: Vec<(String, std::path::PathBuf)> = bad_inputs()
+        .into_iter()
+        .map(|(name, bytes)| {
+            let p = dir.path().join(name);
+            std::fs::write(&p, bytes).unwrap();
+            (name.to_string(), p)
+        })
+        .collect();
+    cases.push(("missing.obj".into(), dir.path().join("missing.obj")));
+    for (name, p) in &cases {
+        for cmd in ["denoise", "noise"] {
+            let out = dir.path().join(format!("out-{cmd}-{name}.obj"));
+            let r = common::bin()
+                .args([cmd, p.to_str().unwrap(), "-o", out.to_str().unwrap()])
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&r.stderr);
+            assert_eq!(r.status.code(), Some(1), "{cmd} {name}: {err}");
+            let lines: Vec<&str> = err.lines().collect();
+            assert_eq!(lines.len(), 1, "{cmd} {name}: one line, got {err}");
+            assert!(lines[0].starts_with("error: "), "{cmd} {name}: {err}");
+            assert!(!err.contains("panicked"), "{cmd} {name}");
+            assert!(!out.exists(), "{cmd} {name}: output left behind");
+        }
+    }
+    // The NaN message names the bad vertex.
+    let r = common::bin()
+        .args(["denoise", dir.path().join("nan.obj").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&r.stderr).contains("vertex 2"));
+    // No stray temporary files either.
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
