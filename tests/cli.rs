@@ -110,7 +110,16 @@ fn fcl_method_without_pipeline_is_a_clear_error() {
 fn info_runs() {
     let r = common::bin().arg("info").output().unwrap();
     assert!(r.status.success());
-    assert!(!r.stdout.is_empty());
+    let out = String::from_utf8_lossy(&r.stdout);
+    if out.contains("no GPU adapter") {
+        assert!(
+            std::env::var("FCL_REQUIRE_GPU").as_deref() != Ok("1"),
+            "FCL_REQUIRE_GPU=1 but wgpu finds no adapter: {out}"
+        );
+        eprintln!("\n*** no GPU adapter: `info` reported none (install mesa-vulkan-drivers) ***\n");
+    } else {
+        assert!(out.contains("backend"), "{out}");
+    }
 }
 
 /// Each bad input: (file name, contents).
