@@ -1,7 +1,7 @@
 //! BNF throughput (face·iterations per second) on a 100k-face training mesh, noised.
 //!
 //! `cargo bench --bench bnf` — needs ../shared (or FCL_SHARED); falls back to a procedural
-//! 98k-face cube, loudly, without it.
+//! 97k-face cube, loudly, without it.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use fcl_gpu::filter::{bilateral_normals, bnf_with, BnfParams};
@@ -17,7 +17,7 @@ fn mesh() -> (String, Mesh) {
         Ok(l) => (String::from("pulley (100k faces)"), l.mesh),
         Err(e) => {
             eprintln!("*** {}: {e}; using a procedural cube instead ***", p.display());
-            (String::from("procedural cube (98k faces)"), procedural::cube(128))
+            (String::from("procedural cube (97k faces)"), procedural::cube(90))
         }
     };
     let noisy = noise::add_noise(&clean.1, &noise::NoiseSpec { gaussian: 0.2, seed: 1, ..Default::default() });

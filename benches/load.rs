@@ -6,7 +6,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use fcl_gpu::{io, procedural};
 
 fn bench(c: &mut Criterion) {
-    let m = procedural::cube(128);
+    let m = procedural::cube(90);
     let dir = tempfile::tempdir().unwrap();
     let mut g = c.benchmark_group(format!("load/{} faces", m.num_faces()));
     g.sample_size(10);

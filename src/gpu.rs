@@ -45,7 +45,7 @@ impl AdapterReport {
             ty = i.device_type,
             driver = i.driver,
             dinfo = i.driver_info,
-            sb = mib(l.max_storage_buffer_binding_size as u64),
+            sb = mib(l.max_storage_buffer_binding_size),
             mb = mib(l.max_buffer_size),
             ws = l.max_compute_workgroup_storage_size / 1024,
             inv = l.max_compute_invocations_per_workgroup,

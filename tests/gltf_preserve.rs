@@ -37,7 +37,7 @@ fn textured_cube_glb() -> Vec<u8> {
     let mut bin = Vec::new();
     let mut views = Vec::new();
     let mut push = |bytes: &[u8], target: Option<u32>, bin: &mut Vec<u8>| {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let mut v = json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() });
@@ -53,7 +53,7 @@ fn textured_cube_glb() -> Vec<u8> {
     let vt = push(bytemuck::cast_slice(&uv), Some(34962), &mut bin);
     let vi = push(bytemuck::cast_slice(&idx), Some(34963), &mut bin);
     let vimg = push(&png, None, &mut bin);
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let doc = json!({
@@ -83,7 +83,7 @@ fn textured_cube_glb() -> Vec<u8> {
         ]
     });
     let mut j = serde_json::to_vec(&doc).unwrap();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut out = b"glTF".to_vec();

@@ -385,12 +385,12 @@ impl GltfSource {
 /// A GLB container around a JSON document and an optional binary chunk.
 fn glb_bytes(json: &Value, bin: Option<&[u8]>) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).expect("JSON values serialize");
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut b = bin.map(<[u8]>::to_vec);
     if let Some(b) = &mut b {
-        while b.len() % 4 != 0 {
+        while !b.len().is_multiple_of(4) {
             b.push(0);
         }
     }
