@@ -10,6 +10,7 @@ pub mod filter;
 pub mod gpu;
 pub mod io;
 pub mod mesh;
+pub mod model;
 pub mod metrics;
 pub mod noise;
 pub mod procedural;
