@@ -6,6 +6,7 @@
 //! normal filter and the vertex update every method shares, and [`gpu`] finds adapters.
 
 pub mod cli;
+pub mod features;
 pub mod filter;
 pub mod gpu;
 pub mod io;
@@ -13,6 +14,7 @@ pub mod mesh;
 pub mod model;
 pub mod metrics;
 pub mod noise;
+pub mod patch;
 pub mod procedural;
 pub mod rng;
 pub mod topology;

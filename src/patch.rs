@@ -1,0 +1,210 @@
+//! Patches (spec §1): r-ring vertex-sharing neighbourhoods in the spec's exact order, capped
+//! at N slots, with in-patch edge adjacency and per-patch normalisation, packed N-strided so
+//! the arrays upload to the GPU unchanged.
+
+use crate::topology::Topology;
+use glam::{DMat3, DVec3, Vec3};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Sentinel for an empty slot (padding, or an unused adjacency entry).
+pub const EMPTY: u32 = u32::MAX;
+/// Adjacency entries per slot: the slot itself plus up to three edge neighbours.
+pub const ADJ: usize = 4;
+/// Features per slot: n^p (3), c^p (3), a^M/π (1).
+pub const FEAT: usize = 7;
+
+/// The face order of one patch: centre first, then each ring by distance and index.
+///
+/// Rings stop growing once N faces are collected (later rings would be cut anyway).
+pub fn patch_faces(topo: &Topology, centroids: &[Vec3], center: u32, rings: usize, cap: usize) -> Vec<u32> {
+    let mut faces = vec![center];
+    let mut member: HashMap<u32, ()> = HashMap::with_capacity(cap.min(1024) * 2);
+    member.insert(center, ());
+    let mut frontier = vec![center];
+    let c0 = centroids[center as usize];
+    for _ in 0..rings {
+        if faces.len() >= cap {
+            break;
+        }
+        let mut ring: Vec<u32> = Vec::new();
+        for &f in &frontier {
+            for &g in topo.face_vertex_neighbors.row(f as usize) {
+                if member.insert(g, ()).is_none() {
+                    ring.push(g);
+                }
+            }
+        }
+        // Distances in f64 so ties are real ties, broken by face index.
+        ring.sort_by(|&a, &b| {
+            let da = centroids[a as usize].as_dvec3().distance_squared(c0.as_dvec3());
+            let db = centroids[b as usize].as_dvec3().distance_squared(c0.as_dvec3());
+            da.total_cmp(&db).then(a.cmp(&b))
+        });
+        faces.extend_from_slice(&ring);
+        frontier = ring;
+    }
+    faces.truncate(cap);
+    faces
+}
+
+/// A batch of patches, N-strided: slot `s` of patch `p` lives at `p * n + s`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PatchBatch {
+    /// Slots per patch (N).
+    pub n: usize,
+    /// Centre face of each patch.
+    pub centers: Vec<u32>,
+    /// Number of valid slots of each patch (valid slots are a prefix).
+    pub valid: Vec<u32>,
+    /// Face in each slot, [`EMPTY`] for padding.
+    pub faces: Vec<u32>,
+    /// In-patch adjacency, [`ADJ`] slot indices per slot, [`EMPTY`]-padded; entry 0 is the slot itself.
+    pub adj: Vec<u32>,
+    /// Normalised features, [`FEAT`] per slot, zero for padding.
+    pub feat: Vec<f32>,
+}
+
+impl PatchBatch {
+    /// Number of patches.
+    pub fn len(&self) -> usize {
+        self.centers.len()
+    }
+
+    /// Whether the batch is empty.
+    pub fn is_empty(&self) -> bool {
+        self.centers.is_empty()
+    }
+
+    /// 1.0 for a valid slot, 0.0 for padding, N-strided.
+    pub fn mask(&self) -> Vec<f32> {
+        let mut m = vec![0.0; self.len() * self.n];
+        for (p, &v) in self.valid.iter().enumerate() {
+            m[p * self.n..p * self.n + v as usize].fill(1.0);
+        }
+        m
+    }
+
+    /// Total number of valid slots.
+    pub fn total_valid(&self) -> usize {
+        self.valid.iter().map(|&v| v as usize).sum()
+    }
+}
+
+/// What patches are cut from: the mesh's current geometry and the a^M feature.
+pub struct PatchSource<'a> {
+    /// Mesh adjacency.
+    pub topo: &'a Topology,
+    /// Vertex positions.
+    pub positions: &'a [Vec3],
+    /// Faces.
+    pub faces: &'a [[u32; 3]],
+    /// Face normals of the (noisy) mesh.
+    pub normals: &'a [Vec3],
+    /// Face centroids.
+    pub centroids: &'a [Vec3],
+    /// Mean filtering angle a^M per face, radians.
+    pub angle: &'a [f32],
+}
+
+/// The rotation of spec §1 step 3: minimal rotation taking unit `m` onto +z.
+pub fn align_to_z(m: DVec3) -> DMat3 {
+    let c = m.z; // m · z
+    if c > 1.0 - 1e-9 {
+        return DMat3::IDENTITY;
+    }
+    if c < -1.0 + 1e-9 {
+        return DMat3::from_rotation_x(std::f64::consts::PI);
+    }
+    // Rodrigues with k = m × z (|k| = sin θ): R = I + [k]× + [k]×² (1 − cos θ) / sin² θ,
+    // the form that stays accurate near θ = π, where 1 / (1 + cos θ) loses its digits.
+    let k = m.cross(DVec3::Z);
+    let kx = DMat3::from_cols(DVec3::new(0.0, k.z, -k.y), DVec3::new(-k.z, 0.0, k.x), DVec3::new(k.y, -k.x, 0.0));
+    DMat3::IDENTITY + kx + kx * kx * ((1.0 - c) / k.length_squared())
+}
+
+/// Builds the patches centred at `centers`, in parallel.
+pub fn build(src: &PatchSource, centers: &[u32], rings: usize, n: usize) -> PatchBatch {
+    let per: Vec<(u32, Vec<u32>, Vec<u32>, Vec<f32>)> = centers
+        .par_iter()
+        .map(|&c| one_patch(src, c, rings, n))
+        .collect();
+    let mut b = PatchBatch {
+        n,
+        centers: centers.to_vec(),
+        valid: Vec::with_capacity(centers.len()),
+        faces: Vec::with_capacity(centers.len() * n),
+        adj: Vec::with_capacity(centers.len() * n * ADJ),
+        feat: Vec::with_capacity(centers.len() * n * FEAT),
+    };
+    for (valid, faces, adj, feat) in per {
+        b.valid.push(valid);
+        b.faces.extend(faces);
+        b.adj.extend(adj);
+        b.feat.extend(feat);
+    }
+    b
+}
+
+fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> (u32, Vec<u32>, Vec<u32>, Vec<f32>) {
+    let list = patch_faces(src.topo, src.centroids, center, rings, n);
+    let valid = list.len();
+    let slot: HashMap<u32, u32> = list.iter().enumerate().map(|(s, &f)| (f, s as u32)).collect();
+    let mut faces = vec![EMPTY; n];
+    faces[..valid].copy_from_slice(&list);
+    let mut adj = vec![EMPTY; n * ADJ];
+    for (s, &f) in list.iter().enumerate() {
+        let mut nb: Vec<u32> = src
+            .topo
+            .face_edge_neighbors
+            .row(f as usize)
+            .iter()
+            .filter_map(|g| slot.get(g).copied())
+            .collect();
+        nb.sort_unstable();
+        nb.truncate(ADJ - 1);
+        adj[s * ADJ] = s as u32;
+        adj[s * ADJ + 1..s * ADJ + 1 + nb.len()].copy_from_slice(&nb);
+    }
+    // Normalisation in f64: translate, scale by the vertex box, rotate the mean normal to +z.
+    let ci = src.centroids[center as usize].as_dvec3();
+    let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
+    let mut m = DVec3::ZERO;
+    for &f in &list {
+        for v in src.faces[f as usize] {
+            let p = src.positions[v as usize].as_dvec3() - ci;
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        m += src.normals[f as usize].as_dvec3();
+    }
+    let side = (hi - lo).max_element();
+    let s = if side > 0.0 { 1.0 / side } else { 1.0 };
+    // A patch whose normals cancel has no mean direction: leave it unrotated.
+    let r = if m.length() > 1e-12 { align_to_z(m.normalize()) } else { DMat3::IDENTITY };
+    let mut feat = vec![0.0f32; n * FEAT];
+    for (k, &f) in list.iter().enumerate() {
+        let np = r * src.normals[f as usize].as_dvec3();
+        let cp = r * ((src.centroids[f as usize].as_dvec3() - ci) * s);
+        let o = k * FEAT;
+        feat[o..o + 3].copy_from_slice(&np.as_vec3().to_array());
+        feat[o + 3..o + 6].copy_from_slice(&cp.as_vec3().to_array());
+        feat[o + 6] = src.angle[f as usize] / std::f32::consts::PI;
+    }
+    (valid as u32, faces, adj, feat)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn align_to_z_cases() {
+        for m in [DVec3::new(1.0, 2.0, 3.0).normalize(), DVec3::X, -DVec3::Z, DVec3::Z, DVec3::new(0.0, 1e-3, -1.0).normalize()] {
+            let r = align_to_z(m);
+            assert!((r * m - DVec3::Z).length() < 1e-9, "{m} -> {}", r * m);
+            assert!((r.determinant() - 1.0).abs() < 1e-9);
+        }
+        assert_eq!(align_to_z(-DVec3::Z), DMat3::from_rotation_x(std::f64::consts::PI));
+    }
+}
