@@ -6,6 +6,7 @@
 //! normal filter and the vertex update every method shares, and [`gpu`] finds adapters.
 
 pub mod cli;
+pub mod cpu;
 pub mod features;
 pub mod filter;
 pub mod gpu;

@@ -161,7 +161,7 @@ impl Config {
     /// Every tensor of the model: (name, shape), in a fixed order.
     pub fn tensor_specs(&self) -> Vec<(String, Vec<usize>)> {
         let mut v = Vec::new();
-        let mut gc = |module: &str, input: usize, widths: &[usize; 3], v: &mut Vec<(String, Vec<usize>)>| {
+        let gc = |module: &str, input: usize, widths: &[usize; 3], v: &mut Vec<(String, Vec<usize>)>| {
             let mut a = input;
             for (i, &b) in widths.iter().enumerate() {
                 v.push((format!("{module}.gc{i}.w_self"), vec![b, a]));
@@ -170,7 +170,7 @@ impl Config {
                 a = b;
             }
         };
-        let mut chain = |module: &str, layer: &str, input: usize, widths: &[usize], last: Option<usize>, v: &mut Vec<(String, Vec<usize>)>| {
+        let chain = |module: &str, layer: &str, input: usize, widths: &[usize], last: Option<usize>, v: &mut Vec<(String, Vec<usize>)>| {
             let mut a = input;
             for (i, &b) in widths.iter().chain(last.iter()).enumerate() {
                 v.push((format!("{module}.{layer}{i}.w"), vec![b, a]));

@@ -1,0 +1,211 @@
+//! The CPU reference of FCL against the spec: patch order, padding, invariance, GraphConv
+//! against EdgeConv, filtering, and the whole pipeline.
+
+mod common;
+
+use fcl_gpu::cpu::{self, DenoiseOptions, PassFeatures};
+use fcl_gpu::model::{Config, Model};
+use fcl_gpu::patch::{self, PatchSource, ADJ, EMPTY, FEAT};
+use fcl_gpu::rng::Rng;
+use fcl_gpu::{noise, procedural, Mesh, Topology};
+use glam::{Mat3, Vec3};
+
+fn batch_for(mesh: &Mesh, cfg: &Config, centers: &[u32]) -> patch::PatchBatch {
+    let topo = Topology::new(mesh);
+    let pf = PassFeatures::new(mesh, &topo, cfg.mean_iters);
+    let src = PatchSource { topo: &topo, positions: &mesh.positions, faces: &mesh.faces, normals: &pf.normals, centroids: &pf.centroids, angle: &pf.angle };
+    patch::build(&src, centers, cfg.r, cfg.n)
+}
+
+#[test]
+fn octahedron_patch_order_by_hand() {
+    // Face 0 = (+x, +y, +z). Edge neighbours 1, 3, 4 have centroids 2/3 away, vertex-only
+    // neighbours 2, 5, 7 are √8/3 away; face 6 (−x, −y, −z side) shares no vertex: ring 2.
+    let m = procedural::octahedron(0, false);
+    let topo = Topology::new(&m);
+    let c = m.face_centroids();
+    assert_eq!(patch::patch_faces(&topo, &c, 0, 3, 128), vec![0, 1, 3, 4, 2, 5, 7, 6]);
+    assert_eq!(patch::patch_faces(&topo, &c, 0, 1, 128), vec![0, 1, 3, 4, 2, 5, 7]);
+    assert_eq!(patch::patch_faces(&topo, &c, 0, 3, 5), vec![0, 1, 3, 4, 2], "cap keeps the first N");
+    let b = batch_for(&m, &Config { n: 10, ..Config::tiny() }, &[0]);
+    assert_eq!(b.valid, vec![8]);
+    assert_eq!(&b.faces[..10], &[0, 1, 3, 4, 2, 5, 7, 6, EMPTY, EMPTY]);
+    // Slot 0 (face 0) touches faces 1, 3, 4 across edges: slots 1, 2, 3.
+    assert_eq!(&b.adj[..ADJ], &[0, 1, 2, 3]);
+    // Slot 7 (face 6 = [4,3,5]) touches faces 2 ([3,4,2]), 5 ([3,1,5]), 7 ([0,4,5]): slots 4, 5, 6.
+    assert_eq!(&b.adj[7 * ADJ..8 * ADJ], &[7, 4, 5, 6]);
+    assert!(b.adj[8 * ADJ..].iter().all(|&x| x == EMPTY));
+}
+
+#[test]
+fn subdivided_octahedron_rings_match_a_brute_force_definition() {
+    let m = procedural::octahedron(2, true);
+    let topo = Topology::new(&m);
+    let c = m.face_centroids();
+    for center in [0u32, 17, 101] {
+        // Brute force straight from spec §1, with no adjacency structure.
+        let share = |a: usize, b: usize| m.faces[a].iter().any(|v| m.faces[b].contains(v));
+        let mut inside = vec![center as usize];
+        let mut order = vec![center];
+        for _ in 0..3 {
+            let mut ring: Vec<usize> = (0..m.num_faces()).filter(|&g| !inside.contains(&g) && inside.iter().any(|&f| share(f, g))).collect();
+            ring.sort_by(|&a, &b| {
+                let d = |g: usize| (c[g].as_dvec3() - c[center as usize].as_dvec3()).length_squared();
+                d(a).total_cmp(&d(b)).then(a.cmp(&b))
+            });
+            inside.extend(&ring);
+            order.extend(ring.iter().map(|&g| g as u32));
+        }
+        order.truncate(128);
+        assert_eq!(patch::patch_faces(&topo, &c, center, 3, 128), order, "centre {center}");
+    }
+}
+
+#[test]
+fn padded_slots_cannot_change_valid_outputs() {
+    // 32 faces and N = 40: every patch is padded.
+    let cfg = Config { n: 40, ..Config::tiny() };
+    let m = procedural::sphere(1);
+    let model = Model::init(cfg.clone(), 1).unwrap();
+    let mut b = batch_for(&m, &cfg, &[0, 5, 9]);
+    let base = cpu::forward(&model, &b);
+    let mut rng = Rng::new(4);
+    for p in 0..b.len() {
+        for s in b.valid[p] as usize..b.n {
+            for k in 0..FEAT {
+                b.feat[(p * b.n + s) * FEAT + k] = rng.normal() as f32 * 100.0;
+            }
+        }
+    }
+    assert!(b.valid.iter().all(|&v| (v as usize) < b.n), "test needs padding");
+    let pert = cpu::forward(&model, &b);
+    for p in 0..b.len() {
+        for s in 0..b.valid[p] as usize {
+            let i = p * b.n + s;
+            assert_eq!(base.wn[i], pert.wn[i]);
+            assert_eq!(base.wg[i], pert.wg[i]);
+            assert_eq!(base.coeff[i], pert.coeff[i]);
+        }
+        for s in b.valid[p] as usize..b.n {
+            assert_eq!(pert.coeff[p * b.n + s], 0.0);
+        }
+    }
+    assert_eq!(base.logits, pert.logits);
+}
+
+#[test]
+fn features_are_invariant_to_translation_and_scale_and_to_rotation_up_to_yaw_and_box() {
+    let cfg = Config::tiny();
+    let clean = procedural::cube(4);
+    let m = noise::add_noise(&clean, &noise::NoiseSpec { gaussian: 0.2, seed: 3, ..Default::default() });
+    let centers: Vec<u32> = vec![0, 7, 40, 77];
+    let base = batch_for(&m, &cfg, &centers);
+    let moved = |f: &dyn Fn(Vec3) -> Vec3| Mesh { positions: m.positions.iter().map(|&p| f(p)).collect(), faces: m.faces.clone() };
+
+    // Translation and uniform scale: the same features.
+    let ts = batch_for(&moved(&|p| p * 3.5 + Vec3::new(10.0, -4.0, 2.0)), &cfg, &centers);
+    assert_eq!(ts.faces, base.faces);
+    for (a, b) in base.feat.iter().zip(&ts.feat) {
+        assert!((a - b).abs() < 2e-4, "{a} vs {b}");
+    }
+
+    // Rotation: the spec's frame fixes the mean normal on +z but leaves the yaw about z free,
+    // and its scale comes from a world-axis box. So n^p agree up to one rotation about z,
+    // c^p up to that rotation and a positive factor, and a^M exactly.
+    let q = Mat3::from_axis_angle(Vec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
+    let rot = batch_for(&moved(&|p| q * p), &cfg, &centers);
+    assert_eq!(rot.faces, base.faces);
+    for p in 0..base.len() {
+        let v = base.valid[p] as usize;
+        let at = |b: &patch::PatchBatch, s: usize, k: usize| Vec3::from_slice(&b.feat[(p * b.n + s) * FEAT + k..(p * b.n + s) * FEAT + k + 3]);
+        // The yaw from the centroid of the slot farthest from the centre.
+        let far = (1..v).max_by(|&a, &b| at(&base, a, 3).length().total_cmp(&at(&base, b, 3).length())).unwrap();
+        let (a, b) = (at(&base, far, 3), at(&rot, far, 3));
+        let yaw = b.y.atan2(b.x) - a.y.atan2(a.x);
+        let scale = b.length() / a.length();
+        let rz = Mat3::from_rotation_z(yaw);
+        for s in 0..v {
+            assert!((rz * at(&base, s, 0) - at(&rot, s, 0)).length() < 1e-3, "normal, patch {p} slot {s}");
+            assert!((rz * at(&base, s, 3) * scale - at(&rot, s, 3)).length() < 1e-3, "centroid, patch {p} slot {s}");
+            let i = (p * base.n + s) * FEAT + 6;
+            assert!((base.feat[i] - rot.feat[i]).abs() < 1e-4, "a^M");
+        }
+    }
+}
+
+/// EdgeConv as the paper writes it: max_k LReLU(Θ₁ (x_k − x_j) + Θ₂ x_j + b).
+#[test]
+fn graph_conv_equals_edge_conv() {
+    let cfg = Config::tiny();
+    let mut model = Model::init(cfg.clone(), 2).unwrap();
+    let (a, o) = (7usize, cfg.mn_gc[0]);
+    let mut rng = Rng::new(5);
+    let theta1: Vec<f32> = (0..o * a).map(|_| rng.normal() as f32).collect();
+    let theta2: Vec<f32> = (0..o * a).map(|_| rng.normal() as f32).collect();
+    let bias: Vec<f32> = (0..o).map(|_| rng.normal() as f32).collect();
+    *model.get_mut("mn.gc0.w_nb") = theta1.clone();
+    *model.get_mut("mn.gc0.w_self") = theta2.iter().zip(&theta1).map(|(t2, t1)| t2 - t1).collect();
+    *model.get_mut("mn.gc0.b") = bias.clone();
+    let rows = 50;
+    let x: Vec<f32> = (0..rows * a).map(|_| rng.normal() as f32).collect();
+    let adj: Vec<u32> = (0..rows)
+        .flat_map(|r| {
+            let k = rng.below(4);
+            let mut v = vec![r as u32];
+            v.extend((0..k).map(|_| rng.below(rows) as u32));
+            v.resize(ADJ, EMPTY);
+            v
+        })
+        .collect();
+    let h = cpu::graph_conv(&model, "mn.gc0", &x, rows, a, &adj, cfg.slope);
+    for r in 0..rows {
+        for oo in 0..o {
+            let mut best = f32::NEG_INFINITY;
+            for &k in adj[r * ADJ..(r + 1) * ADJ].iter().filter(|&&k| k != EMPTY) {
+                let mut v = bias[oo];
+                for i in 0..a {
+                    v += theta1[oo * a + i] * (x[k as usize * a + i] - x[r * a + i]) + theta2[oo * a + i] * x[r * a + i];
+                }
+                best = best.max(if v < 0.0 { cfg.slope * v } else { v });
+            }
+            let got = h[r * o + oo];
+            assert!((got - best).abs() < 1e-4 * (1.0 + best.abs()), "{got} vs {best}");
+        }
+    }
+}
+
+#[test]
+fn unit_coefficients_give_the_patch_mean_normal() {
+    let cfg = Config::tiny();
+    let m = noise::add_noise(&procedural::sphere(2), &noise::NoiseSpec { gaussian: 0.3, seed: 1, ..Default::default() });
+    let b = batch_for(&m, &cfg, &[0, 3, 60]);
+    let normals = m.face_normals();
+    let ones = b.mask();
+    let f = cpu::filter_normals(&b, &ones, &normals);
+    for p in 0..b.len() {
+        let mut s = Vec3::ZERO;
+        for j in 0..b.valid[p] as usize {
+            s += normals[b.faces[p * b.n + j] as usize];
+        }
+        let mean = s / b.valid[p] as f32;
+        assert!((f[p] - mean.normalize()).length() < 1e-5);
+    }
+}
+
+#[test]
+fn chunking_does_not_change_the_result() {
+    let cfg = Config::tiny();
+    let model = Model::init(cfg, 9).unwrap();
+    let m = noise::add_noise(&procedural::cube(4), &noise::NoiseSpec { gaussian: 0.2, seed: 2, ..Default::default() });
+    let topo = Topology::new(&m);
+    let (a, sa) = cpu::denoise(&m, &topo, &model, &DenoiseOptions { chunk: 1000, ..Default::default() }, &|_, _| {});
+    let (b, sb) = cpu::denoise(&m, &topo, &model, &DenoiseOptions { chunk: 7, ..Default::default() }, &|_, _| {});
+    // GEMM blocking depends on the row count, so chunks reorder float sums: equal to rounding.
+    let diag = m.bbox_diagonal();
+    let worst = a.positions.iter().zip(&b.positions).map(|(x, y)| x.distance(*y)).fold(0.0f32, f32::max);
+    assert!(worst < 1e-5 * diag, "chunked vs unchunked differ by {worst}");
+    assert_eq!(sa.patches, m.num_faces());
+    assert_eq!(sa.flops, sb.flops);
+    assert_eq!(a.faces, m.faces);
+    assert_ne!(a.positions, m.positions);
+}
