@@ -16,11 +16,24 @@ fn mesh() -> (String, Mesh) {
     let clean = match io::read(&p) {
         Ok(l) => (String::from("pulley (100k faces)"), l.mesh),
         Err(e) => {
-            eprintln!("*** {}: {e}; using a procedural cube instead ***", p.display());
-            (String::from("procedural cube (97k faces)"), procedural::cube(90))
+            eprintln!(
+                "*** {}: {e}; using a procedural cube instead ***",
+                p.display()
+            );
+            (
+                String::from("procedural cube (97k faces)"),
+                procedural::cube(90),
+            )
         }
     };
-    let noisy = noise::add_noise(&clean.1, &noise::NoiseSpec { gaussian: 0.2, seed: 1, ..Default::default() });
+    let noisy = noise::add_noise(
+        &clean.1,
+        &noise::NoiseSpec {
+            gaussian: 0.2,
+            seed: 1,
+            ..Default::default()
+        },
+    );
     (clean.0, noisy)
 }
 
@@ -31,9 +44,15 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group(format!("bnf/{name}"));
     g.sample_size(10);
     // Throughput unit: one face through one normal iteration.
-    g.throughput(Throughput::Elements((m.num_faces() * params.normal_iters) as u64));
-    g.bench_function("normal filtering (20 iterations)", |b| b.iter(|| bilateral_normals(&m, &topo, &params)));
-    g.bench_function("full BNF (20 normal + 10 vertex iterations)", |b| b.iter(|| bnf_with(&m, &topo, &params)));
+    g.throughput(Throughput::Elements(
+        (m.num_faces() * params.normal_iters) as u64,
+    ));
+    g.bench_function("normal filtering (20 iterations)", |b| {
+        b.iter(|| bilateral_normals(&m, &topo, &params))
+    });
+    g.bench_function("full BNF (20 normal + 10 vertex iterations)", |b| {
+        b.iter(|| bnf_with(&m, &topo, &params))
+    });
     g.finish();
 }
 

@@ -1,8 +1,10 @@
 //! The `fcl-gpu` command line: denoise, noise, eval, info.
 
+use crate::cpu::{self, DenoiseOptions};
 use crate::filter::{self, BnfParams};
 use crate::io::{self, LoadedMesh};
 use crate::metrics::{self, Scores};
+use crate::model::{Config, Model, Precision};
 use crate::noise::{self, NoiseSpec};
 use crate::{gpu, Error, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -30,6 +32,41 @@ pub enum Method {
     Fcl,
 }
 
+/// Where the FCL network runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// The CPU reference (rayon + gemm).
+    Cpu,
+}
+
+/// `fcl-gpu model ...`
+#[derive(Subcommand, Debug)]
+pub enum ModelCommand {
+    /// Write a randomly initialised model (He-scaled truncated normal).
+    Init {
+        /// Preset (paper, small, tiny) or a JSON config file.
+        #[arg(long, default_value = "small")]
+        config: String,
+        /// Output model file (.safetensors).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Store the weights as f16.
+        #[arg(long)]
+        f16: bool,
+        /// Overwrite an existing file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print a model's config, parameter count and FLOPs per patch.
+    Info {
+        /// Model file.
+        file: PathBuf,
+    },
+}
+
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -43,15 +80,24 @@ pub enum Command {
         /// Denoising method.
         #[arg(long, value_enum, default_value_t = Method::Bnf)]
         method: Method,
+        /// Where FCL runs.
+        #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+        backend: Backend,
+        /// FCL model file (.safetensors); required for --method fcl until a trained model ships.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// FCL passes P.
+        #[arg(long, default_value_t = 1)]
+        passes: usize,
         /// Overwrite an existing output file.
         #[arg(long)]
         force: bool,
         /// BNF: normal filtering iterations.
         #[arg(long, default_value_t = 20)]
         normal_iters: usize,
-        /// Vertex update iterations.
-        #[arg(long, default_value_t = 10)]
-        vertex_iters: usize,
+        /// Vertex update iterations [default: 10 for BNF, 20 per FCL pass].
+        #[arg(long)]
+        vertex_iters: Option<usize>,
     },
     /// Add synthetic noise to a mesh (spec §6).
     Noise {
@@ -101,6 +147,9 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Create or inspect FCL model files.
+    #[command(subcommand)]
+    Model(ModelCommand),
     /// List the GPU adapters wgpu can reach, with the limits that matter here.
     Info,
 }
@@ -113,17 +162,40 @@ pub fn run(cli: Cli) -> Result<()> {
             input,
             output,
             method,
+            backend,
+            model,
+            passes,
             force,
             normal_iters,
             vertex_iters,
         } => {
             let out = output.unwrap_or_else(|| default_output(&input, "denoised"));
-            let params = BnfParams {
-                normal_iters,
-                vertex_iters,
-                ..Default::default()
+            let job = match method {
+                Method::Bnf => Job::Bnf(BnfParams {
+                    normal_iters,
+                    vertex_iters: vertex_iters.unwrap_or(10),
+                    ..Default::default()
+                }),
+                Method::Fcl => {
+                    let path = model.ok_or_else(|| {
+                        Error::Invalid("--method fcl needs --model FILE: no trained model is built in yet (make one with `fcl-gpu model init`)".into())
+                    })?;
+                    if passes == 0 {
+                        return Err(Error::Invalid("--passes must be at least 1".into()));
+                    }
+                    let opts = DenoiseOptions {
+                        passes,
+                        vertex_iters: vertex_iters.unwrap_or(20),
+                        ..Default::default()
+                    };
+                    Job::Fcl {
+                        model: Box::new(Model::load(&path)?),
+                        opts,
+                        backend,
+                    }
+                }
             };
-            denoise(&input, &out, method, force, &params, quiet)
+            denoise(&input, &out, job, force, quiet)
         }
         Command::Noise {
             input,
@@ -155,6 +227,58 @@ pub fn run(cli: Cli) -> Result<()> {
             only,
             seed,
         } => eval_synth(&clean, &noise, impulsive, &only, seed, quiet),
+        Command::Model(ModelCommand::Init {
+            config,
+            output,
+            seed,
+            f16,
+            force,
+        }) => {
+            if output.exists() && !force {
+                return Err(Error::Invalid(format!(
+                    "{} already exists (use --force to overwrite)",
+                    output.display()
+                )));
+            }
+            let m = Model::init(Config::from_name_or_file(&config)?, seed)?;
+            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            say(
+                quiet,
+                &format!(
+                    "wrote {} ({} config, {} parameters, seed {seed})",
+                    output.display(),
+                    m.config.name,
+                    m.config.parameter_count()
+                ),
+            );
+            Ok(())
+        }
+        Command::Model(ModelCommand::Info { file }) => {
+            let m = Model::load(&file)?;
+            let c = &m.config;
+            println!(
+                "{}: config '{}' (format version {})",
+                file.display(),
+                c.name,
+                c.version
+            );
+            println!(
+                "  N = {}, r = {}, I = {}, slope = {}",
+                c.n, c.r, c.mean_iters, c.slope
+            );
+            println!("  M_n: GraphConv {:?}, MLP {:?} → 1", c.mn_gc, c.mn_mlp);
+            println!(
+                "  classifier: GraphConv {:?}, FC {:?} → 4",
+                c.cls_gc, c.cls_fc
+            );
+            println!(
+                "  M_g: GraphConv {:?}, MLP {:?}, similarity FC {:?} → N",
+                c.mg_gc, c.mg_mlp, c.sim_fc
+            );
+            println!("  parameters: {}", c.parameter_count());
+            println!("  FLOPs per patch (spec §8, nominal): {:.1} M at 70 valid faces, {:.1} M at N = {}", c.flops_per_patch(70) / 1e6, c.flops_per_patch(c.n) / 1e6, c.n);
+            Ok(())
+        }
         Command::Info => {
             info();
             Ok(())
@@ -223,19 +347,17 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-fn denoise(
-    input: &Path,
-    out: &Path,
-    method: Method,
-    force: bool,
-    params: &BnfParams,
-    quiet: bool,
-) -> Result<()> {
-    if method == Method::Fcl {
-        return Err(Error::Unsupported(
-            "--method fcl needs the FCL pipeline, which this build does not have yet: use --method bnf".into(),
-        ));
-    }
+/// What `denoise` runs.
+enum Job {
+    Bnf(BnfParams),
+    Fcl {
+        model: Box<Model>,
+        opts: DenoiseOptions,
+        backend: Backend,
+    },
+}
+
+fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Result<()> {
     // Cheap checks first, so a bad output path fails before any work.
     io::Format::from_path(out)?;
     if out.exists() && !force {
@@ -251,32 +373,46 @@ fn denoise(
         say(quiet, &format!("warning: {w}"));
     }
     let t = Instant::now();
-    let pb = spinner(
-        quiet,
-        format!(
-            "bilateral normal filtering, {} faces",
-            loaded.mesh.num_faces()
-        ),
-    );
-    let result = filter::bnf_with(&loaded.mesh, &topo, params);
-    pb.finish_and_clear();
-    let secs = t.elapsed().as_secs_f64();
+    let nf = loaded.mesh.num_faces();
+    let (result, summary) = match &job {
+        Job::Bnf(params) => {
+            let pb = spinner(quiet, format!("bilateral normal filtering, {nf} faces"));
+            let r = filter::bnf_with(&loaded.mesh, &topo, params);
+            pb.finish_and_clear();
+            let secs = t.elapsed().as_secs_f64();
+            let s = format!(
+                "BNF: {nf} faces in {secs:.2} s ({:.1} M face·iterations/s)",
+                (nf * params.normal_iters) as f64 / secs / 1e6
+            );
+            (r, s)
+        }
+        Job::Fcl {
+            model,
+            opts,
+            backend: Backend::Cpu,
+        } => {
+            let pb = bar(quiet, nf * opts.passes);
+            pb.set_message("FCL on the CPU");
+            let (r, st) = cpu::denoise(&loaded.mesh, &topo, model, opts, &|done, _| {
+                pb.set_position(done as u64)
+            });
+            pb.finish_and_clear();
+            let s = format!(
+                "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es), {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
+                model.config.name,
+                st.faces,
+                st.patches,
+                opts.passes,
+                st.seconds,
+                st.network_seconds,
+                st.gflops()
+            );
+            (r, s)
+        }
+    };
     let written = loaded.write(&result.positions, out)?;
-    say(
-        quiet,
-        &format!(
-            "denoised {} faces, {} vertices with BNF in {:.2} s ({:.1} M face·iterations/s) -> {}",
-            loaded.mesh.num_faces(),
-            loaded.mesh.num_vertices(),
-            secs,
-            (loaded.mesh.num_faces() * params.normal_iters) as f64 / secs / 1e6,
-            written
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    );
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    say(quiet, &format!("{summary} -> {}", names.join(", ")));
     Ok(())
 }
 

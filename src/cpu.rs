@@ -17,13 +17,30 @@ use rayon::prelude::*;
 /// `y[r·ys + o] (+)= Σ_k x[r·xs + k] · w[o·ws + k]` for `r < rows`, `o < out`, `k < kdim`:
 /// rows of `x` times the transpose of a row-major `[out, ws]` weight block.
 #[allow(clippy::too_many_arguments)]
-pub fn gemm_xwt(y: &mut [f32], ys: usize, x: &[f32], xs: usize, w: &[f32], ws: usize, rows: usize, kdim: usize, out: usize, accumulate: bool) {
+pub fn gemm_xwt(
+    y: &mut [f32],
+    ys: usize,
+    x: &[f32],
+    xs: usize,
+    w: &[f32],
+    ws: usize,
+    rows: usize,
+    kdim: usize,
+    out: usize,
+    accumulate: bool,
+) {
     if rows == 0 || out == 0 {
         return;
     }
     assert!(y.len() >= (rows - 1) * ys + out, "gemm: output too small");
-    assert!(kdim == 0 || x.len() >= (rows - 1) * xs + kdim, "gemm: input too small");
-    assert!(kdim == 0 || w.len() >= (out - 1) * ws + kdim, "gemm: weights too small");
+    assert!(
+        kdim == 0 || x.len() >= (rows - 1) * xs + kdim,
+        "gemm: input too small"
+    );
+    assert!(
+        kdim == 0 || w.len() >= (out - 1) * ws + kdim,
+        "gemm: weights too small"
+    );
     if kdim == 0 {
         if !accumulate {
             for r in 0..rows {
@@ -32,18 +49,29 @@ pub fn gemm_xwt(y: &mut [f32], ys: usize, x: &[f32], xs: usize, w: &[f32], ws: u
         }
         return;
     }
-    let work = rows * kdim * out;
-    let par = if work > 1 << 18 { gemm::Parallelism::Rayon(rayon::current_num_threads()) } else { gemm::Parallelism::None };
+    // Single-threaded: parallelism comes from running sub-batches side by side (see `forward`).
+    let par = gemm::Parallelism::None;
     // SAFETY: the asserts above keep every strided access inside the three slices.
     unsafe {
         gemm::gemm(
-            rows, out, kdim,
-            y.as_mut_ptr(), 1, ys as isize,
+            rows,
+            out,
+            kdim,
+            y.as_mut_ptr(),
+            1,
+            ys as isize,
             accumulate,
-            x.as_ptr(), 1, xs as isize,
-            w.as_ptr(), ws as isize, 1,
-            1.0f32, 1.0f32,
-            false, false, false,
+            x.as_ptr(),
+            1,
+            xs as isize,
+            w.as_ptr(),
+            ws as isize,
+            1,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
             par,
         );
     }
@@ -51,11 +79,11 @@ pub fn gemm_xwt(y: &mut [f32], ys: usize, x: &[f32], xs: usize, w: &[f32], ws: u
 
 /// Leaky ReLU in place.
 pub fn lrelu(x: &mut [f32], slope: f32) {
-    x.par_iter_mut().with_min_len(4096).for_each(|v| {
+    for v in x {
         if *v < 0.0 {
             *v *= slope;
         }
-    });
+    }
 }
 
 /// Logistic sigmoid in place.
@@ -86,7 +114,15 @@ fn broadcast_rows(b: &[f32], rows: usize) -> Vec<f32> {
 
 /// GraphConv (spec §3): `h_j = LReLU(W_self x_j + max_{k ∈ N(j)} W_nb x_k + b)` over stacked
 /// rows; `adj` holds [`ADJ`] row indices per row ([`EMPTY`]-padded, entry 0 = the row itself).
-pub fn graph_conv(model: &Model, name: &str, x: &[f32], rows: usize, input: usize, adj: &[u32], slope: f32) -> Vec<f32> {
+pub fn graph_conv(
+    model: &Model,
+    name: &str,
+    x: &[f32],
+    rows: usize,
+    input: usize,
+    adj: &[u32],
+    slope: f32,
+) -> Vec<f32> {
     let ws = model.get(&format!("{name}.w_self"));
     let wn = model.get(&format!("{name}.w_nb"));
     let b = model.get(&format!("{name}.b"));
@@ -95,7 +131,7 @@ pub fn graph_conv(model: &Model, name: &str, x: &[f32], rows: usize, input: usiz
     gemm_xwt(&mut s, out, x, input, ws, input, rows, input, out, true);
     let mut nb = vec![0.0f32; rows * out];
     gemm_xwt(&mut nb, out, x, input, wn, input, rows, input, out, false);
-    s.par_chunks_mut(out).enumerate().for_each(|(r, h)| {
+    s.chunks_mut(out).enumerate().for_each(|(r, h)| {
         let a = &adj[r * ADJ..r * ADJ + ADJ];
         for (o, hv) in h.iter_mut().enumerate() {
             let mut m = f32::NEG_INFINITY;
@@ -115,7 +151,7 @@ pub fn graph_conv(model: &Model, name: &str, x: &[f32], rows: usize, input: usiz
 pub fn pool(h: &[f32], width: usize, row_off: &[usize]) -> Vec<f32> {
     let patches = row_off.len() - 1;
     let mut g = vec![0.0f32; patches * 2 * width];
-    g.par_chunks_mut(2 * width).enumerate().for_each(|(p, out)| {
+    g.chunks_mut(2 * width).enumerate().for_each(|(p, out)| {
         let (lo, hi) = (row_off[p], row_off[p + 1]);
         let (mx, mean) = out.split_at_mut(width);
         mx.fill(f32::NEG_INFINITY);
@@ -159,7 +195,11 @@ impl Rows {
             for s in 0..v as usize {
                 patch.push(p as u32);
                 for &k in &batch.adj[(p * batch.n + s) * ADJ..(p * batch.n + s + 1) * ADJ] {
-                    adj.push(if k == EMPTY { EMPTY } else { (off[p] + k as usize) as u32 });
+                    adj.push(if k == EMPTY {
+                        EMPTY
+                    } else {
+                        (off[p] + k as usize) as u32
+                    });
                 }
             }
         }
@@ -190,17 +230,49 @@ pub fn gather_features(batch: &PatchBatch, rows: &Rows, width: usize) -> Vec<f32
 }
 
 /// The three GraphConvs of a module and the face-wise concatenation F = [h1, h2, h3].
-fn gc_stack(model: &Model, module: &str, x: &[f32], input: usize, widths: &[usize; 3], rows: &Rows) -> (Vec<f32>, Vec<f32>) {
+fn gc_stack(
+    model: &Model,
+    module: &str,
+    x: &[f32],
+    input: usize,
+    widths: &[usize; 3],
+    rows: &Rows,
+) -> (Vec<f32>, Vec<f32>) {
     let slope = model.config.slope;
     let n = rows.len();
-    let h1 = graph_conv(model, &format!("{module}.gc0"), x, n, input, &rows.adj, slope);
-    let h2 = graph_conv(model, &format!("{module}.gc1"), &h1, n, widths[0], &rows.adj, slope);
-    let h3 = graph_conv(model, &format!("{module}.gc2"), &h2, n, widths[1], &rows.adj, slope);
+    let h1 = graph_conv(
+        model,
+        &format!("{module}.gc0"),
+        x,
+        n,
+        input,
+        &rows.adj,
+        slope,
+    );
+    let h2 = graph_conv(
+        model,
+        &format!("{module}.gc1"),
+        &h1,
+        n,
+        widths[0],
+        &rows.adj,
+        slope,
+    );
+    let h3 = graph_conv(
+        model,
+        &format!("{module}.gc2"),
+        &h2,
+        n,
+        widths[1],
+        &rows.adj,
+        slope,
+    );
     let fw = Config::face_width(widths);
     let mut f = vec![0.0f32; n * fw];
-    f.par_chunks_mut(fw).enumerate().for_each(|(r, out)| {
+    f.chunks_mut(fw).enumerate().for_each(|(r, out)| {
         out[..widths[0]].copy_from_slice(&h1[r * widths[0]..(r + 1) * widths[0]]);
-        out[widths[0]..widths[0] + widths[1]].copy_from_slice(&h2[r * widths[1]..(r + 1) * widths[1]]);
+        out[widths[0]..widths[0] + widths[1]]
+            .copy_from_slice(&h2[r * widths[1]..(r + 1) * widths[1]]);
         out[widths[0] + widths[1]..].copy_from_slice(&h3[r * widths[2]..(r + 1) * widths[2]]);
     });
     (f, h3)
@@ -208,7 +280,15 @@ fn gc_stack(model: &Model, module: &str, x: &[f32], input: usize, widths: &[usiz
 
 /// First layer of a per-row MLP whose input is `[F_j (per row), z (per patch)]`: the `z` half
 /// is multiplied once per patch and broadcast to the patch's rows.
-fn split_linear(model: &Model, name: &str, f: &[f32], fw: usize, z: &[f32], zw: usize, rows: &Rows) -> Vec<f32> {
+fn split_linear(
+    model: &Model,
+    name: &str,
+    f: &[f32],
+    fw: usize,
+    z: &[f32],
+    zw: usize,
+    rows: &Rows,
+) -> Vec<f32> {
     let w = model.get(&format!("{name}.w"));
     let b = model.get(&format!("{name}.b"));
     let out = b.len();
@@ -218,7 +298,7 @@ fn split_linear(model: &Model, name: &str, f: &[f32], fw: usize, z: &[f32], zw: 
     let mut u = broadcast_rows(b, patches);
     gemm_xwt(&mut u, out, z, zw, &w[fw..], ws, patches, zw, out, true);
     let mut y = vec![0.0f32; rows.len() * out];
-    y.par_chunks_mut(out).enumerate().for_each(|(r, row)| {
+    y.chunks_mut(out).enumerate().for_each(|(r, row)| {
         let p = rows.patch[r] as usize;
         row.copy_from_slice(&u[p * out..(p + 1) * out]);
     });
@@ -239,10 +319,46 @@ pub struct Outputs {
     pub logits: Vec<f32>,
 }
 
-/// The forward pass of spec §3 on a batch of patches.
+/// Patches per sub-batch: small enough that a sub-batch's activations stay in cache.
+const SUB_BATCH: usize = 16;
+
+/// The forward pass of spec §3 on a batch of patches, sub-batches in parallel.
 pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
+    if batch.len() <= SUB_BATCH {
+        return forward_serial(model, batch);
+    }
+    let parts: Vec<Outputs> = (0..batch.len().div_ceil(SUB_BATCH))
+        .into_par_iter()
+        .map(|i| {
+            forward_serial(
+                model,
+                &batch.slice(i * SUB_BATCH, ((i + 1) * SUB_BATCH).min(batch.len())),
+            )
+        })
+        .collect();
+    let mut out = Outputs {
+        wn: Vec::new(),
+        wg: Vec::new(),
+        coeff: Vec::new(),
+        logits: Vec::new(),
+    };
+    for p in parts {
+        out.wn.extend(p.wn);
+        out.wg.extend(p.wg);
+        out.coeff.extend(p.coeff);
+        out.logits.extend(p.logits);
+    }
+    out
+}
+
+/// The forward pass on one thread.
+pub fn forward_serial(model: &Model, batch: &PatchBatch) -> Outputs {
     let cfg = &model.config;
-    assert_eq!(batch.n, cfg.n, "patches were cut for N = {}, the model has N = {}", batch.n, cfg.n);
+    assert_eq!(
+        batch.n, cfg.n,
+        "patches were cut for N = {}, the model has N = {}",
+        batch.n, cfg.n
+    );
     let slope = cfg.slope;
     let rows = Rows::new(batch);
     let nrows = rows.len();
@@ -262,7 +378,13 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
         lrelu(&mut h, slope);
         width = o;
     }
-    let mut wn_rows = linear(model, &format!("mn.mlp{}", cfg.mn_mlp.len()), &h, nrows, width);
+    let mut wn_rows = linear(
+        model,
+        &format!("mn.mlp{}", cfg.mn_mlp.len()),
+        &h,
+        nrows,
+        width,
+    );
     sigmoid(&mut wn_rows);
 
     // Classifier: category feature q and logits per patch.
@@ -308,14 +430,19 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
         }
     }
     debug_assert_eq!(logits.len(), b * CATEGORIES);
-    Outputs { wn, wg, coeff, logits }
+    Outputs {
+        wn,
+        wg,
+        coeff,
+        logits,
+    }
 }
 
 /// σ_j = (G_j · G_0) / d_G for valid slots, 0 for padding, `[patches, n]`.
 pub fn similarity(g: &[f32], d_g: usize, rows: &Rows, n: usize) -> Vec<f32> {
     let patches = rows.off.len() - 1;
     let mut s = vec![0.0f32; patches * n];
-    s.par_chunks_mut(n).enumerate().for_each(|(p, out)| {
+    s.chunks_mut(n).enumerate().for_each(|(p, out)| {
         let r0 = rows.off[p];
         let g0 = &g[r0 * d_g..(r0 + 1) * d_g];
         for (j, r) in (rows.off[p]..rows.off[p + 1]).enumerate() {
@@ -359,7 +486,11 @@ pub struct DenoiseOptions {
 
 impl Default for DenoiseOptions {
     fn default() -> Self {
-        Self { passes: 1, vertex_iters: 20, chunk: 4096 }
+        Self {
+            passes: 1,
+            vertex_iters: 20,
+            chunk: 2048,
+        }
     }
 }
 
@@ -381,7 +512,11 @@ pub struct DenoiseStats {
 impl DenoiseStats {
     /// Nominal GFLOP/s of the network part.
     pub fn gflops(&self) -> f64 {
-        if self.network_seconds > 0.0 { self.flops / self.network_seconds / 1e9 } else { 0.0 }
+        if self.network_seconds > 0.0 {
+            self.flops / self.network_seconds / 1e9
+        } else {
+            0.0
+        }
     }
 }
 
@@ -400,22 +535,42 @@ impl PassFeatures {
     pub fn new(mesh: &Mesh, topo: &Topology, mean_iters: usize) -> Self {
         let normals = mesh.face_normals();
         let mean = mean_filter_normals(mesh, topo, mean_iters);
-        Self { angle: mean_filter_angle(&normals, &mean), centroids: mesh.face_centroids(), normals }
+        Self {
+            angle: mean_filter_angle(&normals, &mean),
+            centroids: mesh.face_centroids(),
+            normals,
+        }
     }
 }
 
 /// FCL denoising on the CPU: P passes of features → patches → network → filtered normals →
 /// K vertex iterations. `progress(done, total)` is called after each chunk.
-pub fn denoise(mesh: &Mesh, topo: &Topology, model: &Model, opts: &DenoiseOptions, progress: &dyn Fn(usize, usize)) -> (Mesh, DenoiseStats) {
+pub fn denoise(
+    mesh: &Mesh,
+    topo: &Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    progress: &dyn Fn(usize, usize),
+) -> (Mesh, DenoiseStats) {
     let t0 = std::time::Instant::now();
     let cfg = &model.config;
     let mut cur = mesh.clone();
     let nf = mesh.num_faces();
-    let mut stats = DenoiseStats { faces: nf, ..Default::default() };
+    let mut stats = DenoiseStats {
+        faces: nf,
+        ..Default::default()
+    };
     let total = nf * opts.passes;
     for pass in 0..opts.passes {
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
-        let src = PatchSource { topo, positions: &cur.positions, faces: &cur.faces, normals: &pf.normals, centroids: &pf.centroids, angle: &pf.angle };
+        let src = PatchSource {
+            topo,
+            positions: &cur.positions,
+            faces: &cur.faces,
+            normals: &pf.normals,
+            centroids: &pf.centroids,
+            angle: &pf.angle,
+        };
         let mut filtered = Vec::with_capacity(nf);
         let chunk = opts.chunk.max(1);
         for start in (0..nf).step_by(chunk) {
@@ -424,12 +579,23 @@ pub fn denoise(mesh: &Mesh, topo: &Topology, model: &Model, opts: &DenoiseOption
             let t = std::time::Instant::now();
             let out = forward(model, &batch);
             stats.network_seconds += t.elapsed().as_secs_f64();
-            stats.flops += batch.valid.iter().map(|&v| cfg.flops_per_patch(v as usize)).sum::<f64>();
+            stats.flops += batch
+                .valid
+                .iter()
+                .map(|&v| cfg.flops_per_patch(v as usize))
+                .sum::<f64>();
             filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
             stats.patches += batch.len();
             progress(pass * nf + start + centers.len(), total);
         }
-        update_vertices(&mut cur.positions, &cur.faces, topo, &filtered, opts.vertex_iters, None);
+        update_vertices(
+            &mut cur.positions,
+            &cur.faces,
+            topo,
+            &filtered,
+            opts.vertex_iters,
+            None,
+        );
     }
     stats.seconds = t0.elapsed().as_secs_f64();
     (cur, stats)

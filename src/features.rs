@@ -60,7 +60,11 @@ pub fn category_labels(clean: &Mesh, topo: &Topology) -> Vec<u8> {
         .map(|f| {
             let ring = patch_faces(topo, &c, f, 2, usize::MAX);
             // Largest angle = smallest dot product over all pairs of non-degenerate normals.
-            let ns: Vec<Vec3> = ring.iter().map(|&g| n[g as usize]).filter(|v| *v != Vec3::ZERO).collect();
+            let ns: Vec<Vec3> = ring
+                .iter()
+                .map(|&g| n[g as usize])
+                .filter(|v| *v != Vec3::ZERO)
+                .collect();
             let mut min_dot = 1.0f32;
             for (i, a) in ns.iter().enumerate() {
                 for b in &ns[i + 1..] {
@@ -94,7 +98,11 @@ mod tests {
         let nm = mean_filter_normals(&m, &topo, 20);
         let a = mean_filter_angle(&m.face_normals(), &nm);
         assert!(nm.iter().all(|n| (*n - Vec3::Z).length() < 1e-6));
-        assert!(a.iter().all(|&x| x.abs() < 1e-3), "{:?}", a.iter().cloned().fold(0.0f32, f32::max));
+        assert!(
+            a.iter().all(|&x| x.abs() < 1e-3),
+            "{:?}",
+            a.iter().cloned().fold(0.0f32, f32::max)
+        );
     }
 
     #[test]

@@ -109,7 +109,8 @@ impl Config {
             "small" => Ok(Self::small()),
             "tiny" => Ok(Self::tiny()),
             path => {
-                let text = std::fs::read_to_string(path).map_err(|e| Error::io(Path::new(path), e))?;
+                let text =
+                    std::fs::read_to_string(path).map_err(|e| Error::io(Path::new(path), e))?;
                 let c: Self = serde_json::from_str(&text)
                     .map_err(|e| Error::Format(format!("{path}: bad model config: {e}")))?;
                 c.validate()?;
@@ -130,7 +131,15 @@ impl Config {
         if self.mn_mlp.is_empty() || self.cls_fc.is_empty() || self.mg_mlp.is_empty() {
             return bad("mn_mlp, cls_fc and mg_mlp need at least one width");
         }
-        let all = self.mn_gc.iter().chain(&self.cls_gc).chain(&self.mg_gc).chain(&self.mn_mlp).chain(&self.cls_fc).chain(&self.mg_mlp).chain(&self.sim_fc);
+        let all = self
+            .mn_gc
+            .iter()
+            .chain(&self.cls_gc)
+            .chain(&self.mg_gc)
+            .chain(&self.mn_mlp)
+            .chain(&self.cls_fc)
+            .chain(&self.mg_mlp)
+            .chain(&self.sim_fc);
         if all.clone().any(|&w| w == 0) {
             return bad("every width must be positive");
         }
@@ -138,7 +147,10 @@ impl Config {
             return bad("slope must be within [0, 1)");
         }
         if self.version > FORMAT_VERSION {
-            return bad(&format!("format version {} is newer than this build ({FORMAT_VERSION})", self.version));
+            return bad(&format!(
+                "format version {} is newer than this build ({FORMAT_VERSION})",
+                self.version
+            ));
         }
         Ok(())
     }
@@ -161,16 +173,22 @@ impl Config {
     /// Every tensor of the model: (name, shape), in a fixed order.
     pub fn tensor_specs(&self) -> Vec<(String, Vec<usize>)> {
         let mut v = Vec::new();
-        let gc = |module: &str, input: usize, widths: &[usize; 3], v: &mut Vec<(String, Vec<usize>)>| {
-            let mut a = input;
-            for (i, &b) in widths.iter().enumerate() {
-                v.push((format!("{module}.gc{i}.w_self"), vec![b, a]));
-                v.push((format!("{module}.gc{i}.w_nb"), vec![b, a]));
-                v.push((format!("{module}.gc{i}.b"), vec![b]));
-                a = b;
-            }
-        };
-        let chain = |module: &str, layer: &str, input: usize, widths: &[usize], last: Option<usize>, v: &mut Vec<(String, Vec<usize>)>| {
+        let gc =
+            |module: &str, input: usize, widths: &[usize; 3], v: &mut Vec<(String, Vec<usize>)>| {
+                let mut a = input;
+                for (i, &b) in widths.iter().enumerate() {
+                    v.push((format!("{module}.gc{i}.w_self"), vec![b, a]));
+                    v.push((format!("{module}.gc{i}.w_nb"), vec![b, a]));
+                    v.push((format!("{module}.gc{i}.b"), vec![b]));
+                    a = b;
+                }
+            };
+        let chain = |module: &str,
+                     layer: &str,
+                     input: usize,
+                     widths: &[usize],
+                     last: Option<usize>,
+                     v: &mut Vec<(String, Vec<usize>)>| {
             let mut a = input;
             for (i, &b) in widths.iter().chain(last.iter()).enumerate() {
                 v.push((format!("{module}.{layer}{i}.w"), vec![b, a]));
@@ -180,12 +198,33 @@ impl Config {
         };
         gc("mn", MN_IN, &self.mn_gc, &mut v);
         let mn_f = Self::face_width(&self.mn_gc);
-        chain("mn", "mlp", mn_f + 2 * self.mn_gc[2], &self.mn_mlp, Some(1), &mut v);
+        chain(
+            "mn",
+            "mlp",
+            mn_f + 2 * self.mn_gc[2],
+            &self.mn_mlp,
+            Some(1),
+            &mut v,
+        );
         gc("cls", GEO_IN, &self.cls_gc, &mut v);
-        chain("cls", "fc", 2 * self.cls_gc[2], &self.cls_fc, Some(CATEGORIES), &mut v);
+        chain(
+            "cls",
+            "fc",
+            2 * self.cls_gc[2],
+            &self.cls_fc,
+            Some(CATEGORIES),
+            &mut v,
+        );
         gc("mg", GEO_IN, &self.mg_gc, &mut v);
         let mg_f = Self::face_width(&self.mg_gc);
-        chain("mg", "mlp", mg_f + self.q_width(), &self.mg_mlp, None, &mut v);
+        chain(
+            "mg",
+            "mlp",
+            mg_f + self.q_width(),
+            &self.mg_mlp,
+            None,
+            &mut v,
+        );
         chain("mg", "fc", self.n, &self.sim_fc, Some(self.n), &mut v);
         v
     }
@@ -207,7 +246,10 @@ impl Config {
 
     /// Number of parameters.
     pub fn parameter_count(&self) -> usize {
-        self.tensor_specs().iter().map(|(_, s)| s.iter().product::<usize>()).sum()
+        self.tensor_specs()
+            .iter()
+            .map(|(_, s)| s.iter().product::<usize>())
+            .sum()
     }
 }
 
@@ -256,25 +298,34 @@ impl Model {
     }
 
     /// Builds a model from named tensors, checking every name and shape against the config.
-    pub fn from_tensors(config: Config, mut given: BTreeMap<String, (Vec<usize>, Vec<f32>)>) -> Result<Self> {
+    pub fn from_tensors(
+        config: Config,
+        mut given: BTreeMap<String, (Vec<usize>, Vec<f32>)>,
+    ) -> Result<Self> {
         config.validate()?;
         let mut tensors = BTreeMap::new();
         for (name, shape) in config.tensor_specs() {
-            let (s, data) = given
-                .remove(&name)
-                .ok_or_else(|| Error::Invalid(format!("model file lacks tensor '{name}' (shape {shape:?})")))?;
+            let (s, data) = given.remove(&name).ok_or_else(|| {
+                Error::Invalid(format!(
+                    "model file lacks tensor '{name}' (shape {shape:?})"
+                ))
+            })?;
             if s != shape {
                 return Err(Error::Invalid(format!(
                     "tensor '{name}' has shape {s:?}, the config needs {shape:?}"
                 )));
             }
             if let Some(i) = data.iter().position(|x| !x.is_finite()) {
-                return Err(Error::Invalid(format!("tensor '{name}' holds a non-finite value at {i}")));
+                return Err(Error::Invalid(format!(
+                    "tensor '{name}' holds a non-finite value at {i}"
+                )));
             }
             tensors.insert(name, data);
         }
         if let Some(extra) = given.keys().next() {
-            return Err(Error::Invalid(format!("model file has unexpected tensor '{extra}'")));
+            return Err(Error::Invalid(format!(
+                "model file has unexpected tensor '{extra}'"
+            )));
         }
         Ok(Self { config, tensors })
     }
@@ -333,7 +384,8 @@ impl Model {
             "fcl_config".to_string(),
             serde_json::to_string(&self.config).expect("config serialises"),
         );
-        safetensors::serialize(views, Some(meta)).map_err(|e| Error::Invalid(format!("safetensors: {e}")))
+        safetensors::serialize(views, Some(meta))
+            .map_err(|e| Error::Invalid(format!("safetensors: {e}")))
     }
 
     /// Parses safetensors bytes (f32 or f16 tensors) with `fcl_config` metadata.
@@ -352,15 +404,25 @@ impl Model {
             .map_err(|e| Error::Format(format!("not a safetensors model file: {e}")))?;
         let mut given = BTreeMap::new();
         for name in st.names() {
-            let t = st.tensor(name).map_err(|e| Error::Format(format!("tensor {name}: {e}")))?;
+            let t = st
+                .tensor(name)
+                .map_err(|e| Error::Format(format!("tensor {name}: {e}")))?;
             let data: Vec<f32> = match t.dtype() {
-                Dtype::F32 => t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect(),
+                Dtype::F32 => t
+                    .data()
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                    .collect(),
                 Dtype::F16 => t
                     .data()
                     .chunks_exact(2)
                     .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
                     .collect(),
-                d => return Err(Error::Unsupported(format!("tensor '{name}' has dtype {d:?} (F32 or F16 are)"))),
+                d => {
+                    return Err(Error::Unsupported(format!(
+                        "tensor '{name}' has dtype {d:?} (F32 or F16 are)"
+                    )))
+                }
             };
             given.insert(name.to_string(), (t.shape().to_vec(), data));
         }
@@ -405,7 +467,10 @@ mod tests {
         for (name, a) in m.tensors() {
             for (x, y) in a.iter().zip(h.get(name)) {
                 // Half precision: 11 significant bits → relative error ≤ 2^-11 (normal range).
-                assert!((x - y).abs() <= x.abs() * 4.9e-4 + 6.0e-8, "{name}: {x} vs {y}");
+                assert!(
+                    (x - y).abs() <= x.abs() * 4.9e-4 + 6.0e-8,
+                    "{name}: {x} vs {y}"
+                );
             }
         }
     }
@@ -416,14 +481,31 @@ mod tests {
         let mut t: BTreeMap<String, (Vec<usize>, Vec<f32>)> = m
             .tensors()
             .iter()
-            .map(|(n, d)| (n.clone(), (m.config.tensor_specs().into_iter().find(|s| &s.0 == n).unwrap().1, d.clone())))
+            .map(|(n, d)| {
+                (
+                    n.clone(),
+                    (
+                        m.config
+                            .tensor_specs()
+                            .into_iter()
+                            .find(|s| &s.0 == n)
+                            .unwrap()
+                            .1,
+                        d.clone(),
+                    ),
+                )
+            })
             .collect();
         let mut missing = t.clone();
         missing.remove("mg.fc1.w");
-        let e = Model::from_tensors(m.config.clone(), missing).unwrap_err().to_string();
+        let e = Model::from_tensors(m.config.clone(), missing)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("mg.fc1.w"), "{e}");
         t.get_mut("mn.gc0.w_nb").unwrap().0 = vec![3, 3];
-        let e = Model::from_tensors(m.config.clone(), t).unwrap_err().to_string();
+        let e = Model::from_tensors(m.config.clone(), t)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("mn.gc0.w_nb"), "{e}");
     }
 
@@ -433,7 +515,12 @@ mod tests {
         assert_eq!(a, Model::init(Config::small(), 7).unwrap());
         assert_ne!(a, Model::init(Config::small(), 8).unwrap());
         let w = a.get("mn.mlp0.w");
-        let fan_in = Config::small().tensor_specs().into_iter().find(|s| s.0 == "mn.mlp0.w").unwrap().1[1];
+        let fan_in = Config::small()
+            .tensor_specs()
+            .into_iter()
+            .find(|s| s.0 == "mn.mlp0.w")
+            .unwrap()
+            .1[1];
         let std = (w.iter().map(|x| x * x).sum::<f32>() / w.len() as f32).sqrt();
         // A normal truncated at ±2σ has std ≈ 0.88σ.
         let sigma = (2.0 / fan_in as f32).sqrt();

@@ -17,7 +17,13 @@ pub const FEAT: usize = 7;
 /// The face order of one patch: centre first, then each ring by distance and index.
 ///
 /// Rings stop growing once N faces are collected (later rings would be cut anyway).
-pub fn patch_faces(topo: &Topology, centroids: &[Vec3], center: u32, rings: usize, cap: usize) -> Vec<u32> {
+pub fn patch_faces(
+    topo: &Topology,
+    centroids: &[Vec3],
+    center: u32,
+    rings: usize,
+    cap: usize,
+) -> Vec<u32> {
     let mut faces = vec![center];
     let mut member: HashMap<u32, ()> = HashMap::with_capacity(cap.min(1024) * 2);
     member.insert(center, ());
@@ -37,8 +43,12 @@ pub fn patch_faces(topo: &Topology, centroids: &[Vec3], center: u32, rings: usiz
         }
         // Distances in f64 so ties are real ties, broken by face index.
         ring.sort_by(|&a, &b| {
-            let da = centroids[a as usize].as_dvec3().distance_squared(c0.as_dvec3());
-            let db = centroids[b as usize].as_dvec3().distance_squared(c0.as_dvec3());
+            let da = centroids[a as usize]
+                .as_dvec3()
+                .distance_squared(c0.as_dvec3());
+            let db = centroids[b as usize]
+                .as_dvec3()
+                .distance_squared(c0.as_dvec3());
             da.total_cmp(&db).then(a.cmp(&b))
         });
         faces.extend_from_slice(&ring);
@@ -85,6 +95,19 @@ impl PatchBatch {
         m
     }
 
+    /// Patches `lo..hi` as a batch of their own.
+    pub fn slice(&self, lo: usize, hi: usize) -> PatchBatch {
+        let n = self.n;
+        PatchBatch {
+            n,
+            centers: self.centers[lo..hi].to_vec(),
+            valid: self.valid[lo..hi].to_vec(),
+            faces: self.faces[lo * n..hi * n].to_vec(),
+            adj: self.adj[lo * n * ADJ..hi * n * ADJ].to_vec(),
+            feat: self.feat[lo * n * FEAT..hi * n * FEAT].to_vec(),
+        }
+    }
+
     /// Total number of valid slots.
     pub fn total_valid(&self) -> usize {
         self.valid.iter().map(|&v| v as usize).sum()
@@ -119,13 +142,17 @@ pub fn align_to_z(m: DVec3) -> DMat3 {
     // Rodrigues with k = m × z (|k| = sin θ): R = I + [k]× + [k]×² (1 − cos θ) / sin² θ,
     // the form that stays accurate near θ = π, where 1 / (1 + cos θ) loses its digits.
     let k = m.cross(DVec3::Z);
-    let kx = DMat3::from_cols(DVec3::new(0.0, k.z, -k.y), DVec3::new(-k.z, 0.0, k.x), DVec3::new(k.y, -k.x, 0.0));
+    let kx = DMat3::from_cols(
+        DVec3::new(0.0, k.z, -k.y),
+        DVec3::new(-k.z, 0.0, k.x),
+        DVec3::new(k.y, -k.x, 0.0),
+    );
     DMat3::IDENTITY + kx + kx * kx * ((1.0 - c) / k.length_squared())
 }
 
 /// Builds the patches centred at `centers`, in parallel.
 pub fn build(src: &PatchSource, centers: &[u32], rings: usize, n: usize) -> PatchBatch {
-    let per: Vec<(u32, Vec<u32>, Vec<u32>, Vec<f32>)> = centers
+    let per: Vec<OnePatch> = centers
         .par_iter()
         .map(|&c| one_patch(src, c, rings, n))
         .collect();
@@ -146,10 +173,17 @@ pub fn build(src: &PatchSource, centers: &[u32], rings: usize, n: usize) -> Patc
     b
 }
 
-fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> (u32, Vec<u32>, Vec<u32>, Vec<f32>) {
+/// One patch before packing: valid count, faces, adjacency, features.
+type OnePatch = (u32, Vec<u32>, Vec<u32>, Vec<f32>);
+
+fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> OnePatch {
     let list = patch_faces(src.topo, src.centroids, center, rings, n);
     let valid = list.len();
-    let slot: HashMap<u32, u32> = list.iter().enumerate().map(|(s, &f)| (f, s as u32)).collect();
+    let slot: HashMap<u32, u32> = list
+        .iter()
+        .enumerate()
+        .map(|(s, &f)| (f, s as u32))
+        .collect();
     let mut faces = vec![EMPTY; n];
     faces[..valid].copy_from_slice(&list);
     let mut adj = vec![EMPTY; n * ADJ];
@@ -181,7 +215,11 @@ fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> (u32, Ve
     let side = (hi - lo).max_element();
     let s = if side > 0.0 { 1.0 / side } else { 1.0 };
     // A patch whose normals cancel has no mean direction: leave it unrotated.
-    let r = if m.length() > 1e-12 { align_to_z(m.normalize()) } else { DMat3::IDENTITY };
+    let r = if m.length() > 1e-12 {
+        align_to_z(m.normalize())
+    } else {
+        DMat3::IDENTITY
+    };
     let mut feat = vec![0.0f32; n * FEAT];
     for (k, &f) in list.iter().enumerate() {
         let np = r * src.normals[f as usize].as_dvec3();
@@ -200,11 +238,20 @@ mod tests {
 
     #[test]
     fn align_to_z_cases() {
-        for m in [DVec3::new(1.0, 2.0, 3.0).normalize(), DVec3::X, -DVec3::Z, DVec3::Z, DVec3::new(0.0, 1e-3, -1.0).normalize()] {
+        for m in [
+            DVec3::new(1.0, 2.0, 3.0).normalize(),
+            DVec3::X,
+            -DVec3::Z,
+            DVec3::Z,
+            DVec3::new(0.0, 1e-3, -1.0).normalize(),
+        ] {
             let r = align_to_z(m);
             assert!((r * m - DVec3::Z).length() < 1e-9, "{m} -> {}", r * m);
             assert!((r.determinant() - 1.0).abs() < 1e-9);
         }
-        assert_eq!(align_to_z(-DVec3::Z), DMat3::from_rotation_x(std::f64::consts::PI));
+        assert_eq!(
+            align_to_z(-DVec3::Z),
+            DMat3::from_rotation_x(std::f64::consts::PI)
+        );
     }
 }

@@ -8,7 +8,11 @@ use std::path::PathBuf;
 fn sample() -> Mesh {
     noise::add_noise(
         &procedural::cube(20),
-        &noise::NoiseSpec { gaussian: 0.3, seed: 2024, ..Default::default() },
+        &noise::NoiseSpec {
+            gaussian: 0.3,
+            seed: 2024,
+            ..Default::default()
+        },
     )
 }
 
@@ -18,6 +22,7 @@ fn bundled_sample_matches_its_generator() {
     if std::env::var("FCL_REGEN_ASSETS").as_deref() == Ok("1") {
         io::write_mesh(&sample(), &path).unwrap();
     }
-    let stored = io::read(&path).expect("assets/cube-noisy.obj is missing: run with FCL_REGEN_ASSETS=1");
+    let stored =
+        io::read(&path).expect("assets/cube-noisy.obj is missing: run with FCL_REGEN_ASSETS=1");
     assert_eq!(stored.mesh, sample());
 }

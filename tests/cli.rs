@@ -95,15 +95,102 @@ fn noise_then_eval_pairs() {
 }
 
 #[test]
-fn fcl_method_without_pipeline_is_a_clear_error() {
+fn fcl_without_a_model_says_so() {
     let dir = common::tempdir();
     let input = write_sample(dir.path(), "box.off");
     let r = common::bin()
         .args(["denoise", input.to_str().unwrap(), "--method", "fcl"])
         .output()
         .unwrap();
-    assert!(!r.status.success());
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--model"));
     assert!(!dir.path().join("box-denoised.off").exists());
+}
+
+/// `model init`, `model info`, then `denoise --method fcl --backend cpu` end to end.
+fn fcl_end_to_end(input: &Path, dir: &Path, config: &str) {
+    let model = dir.join(format!("{config}.safetensors"));
+    let r = common::bin()
+        .args([
+            "model",
+            "init",
+            "--config",
+            config,
+            "-o",
+            model.to_str().unwrap(),
+            "--seed",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = common::bin()
+        .args(["model", "info", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&r.stdout).contains("parameters"));
+    let out = dir.join("fcl-out.obj");
+    let r = common::bin()
+        .args([
+            "denoise",
+            input.to_str().unwrap(),
+            "--method",
+            "fcl",
+            "--backend",
+            "cpu",
+            "--model",
+            model.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    for word in ["faces", "patches", " s ", "GFLOP/s"] {
+        assert!(err.contains(word), "summary lacks '{word}': {err}");
+    }
+    let a = io::read(input).unwrap();
+    let b = io::read(&out).unwrap();
+    assert_eq!(a.mesh.faces, b.mesh.faces, "face order kept");
+    assert_eq!(
+        a.mesh.num_vertices(),
+        b.mesh.num_vertices(),
+        "vertex count kept"
+    );
+    assert_ne!(a.mesh.positions, b.mesh.positions);
+    assert!(b.mesh.positions.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn fcl_cpu_end_to_end_on_a_procedural_mesh() {
+    let dir = common::tempdir();
+    let input = write_sample(dir.path(), "box.obj");
+    fcl_end_to_end(&input, dir.path(), "tiny");
+}
+
+#[test]
+fn fcl_cpu_end_to_end_on_a_training_mesh() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let dir = common::tempdir();
+    let clean = shared.join("data/train/cow.obj");
+    let noisy = dir.path().join("cow-noisy.obj");
+    let r = common::bin()
+        .args([
+            "noise",
+            clean.to_str().unwrap(),
+            "-o",
+            noisy.to_str().unwrap(),
+            "--gaussian",
+            "0.2",
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    fcl_end_to_end(&noisy, dir.path(), "small");
 }
 
 #[test]

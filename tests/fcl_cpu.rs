@@ -13,7 +13,14 @@ use glam::{Mat3, Vec3};
 fn batch_for(mesh: &Mesh, cfg: &Config, centers: &[u32]) -> patch::PatchBatch {
     let topo = Topology::new(mesh);
     let pf = PassFeatures::new(mesh, &topo, cfg.mean_iters);
-    let src = PatchSource { topo: &topo, positions: &mesh.positions, faces: &mesh.faces, normals: &pf.normals, centroids: &pf.centroids, angle: &pf.angle };
+    let src = PatchSource {
+        topo: &topo,
+        positions: &mesh.positions,
+        faces: &mesh.faces,
+        normals: &pf.normals,
+        centroids: &pf.centroids,
+        angle: &pf.angle,
+    };
     patch::build(&src, centers, cfg.r, cfg.n)
 }
 
@@ -24,10 +31,27 @@ fn octahedron_patch_order_by_hand() {
     let m = procedural::octahedron(0, false);
     let topo = Topology::new(&m);
     let c = m.face_centroids();
-    assert_eq!(patch::patch_faces(&topo, &c, 0, 3, 128), vec![0, 1, 3, 4, 2, 5, 7, 6]);
-    assert_eq!(patch::patch_faces(&topo, &c, 0, 1, 128), vec![0, 1, 3, 4, 2, 5, 7]);
-    assert_eq!(patch::patch_faces(&topo, &c, 0, 3, 5), vec![0, 1, 3, 4, 2], "cap keeps the first N");
-    let b = batch_for(&m, &Config { n: 10, ..Config::tiny() }, &[0]);
+    assert_eq!(
+        patch::patch_faces(&topo, &c, 0, 3, 128),
+        vec![0, 1, 3, 4, 2, 5, 7, 6]
+    );
+    assert_eq!(
+        patch::patch_faces(&topo, &c, 0, 1, 128),
+        vec![0, 1, 3, 4, 2, 5, 7]
+    );
+    assert_eq!(
+        patch::patch_faces(&topo, &c, 0, 3, 5),
+        vec![0, 1, 3, 4, 2],
+        "cap keeps the first N"
+    );
+    let b = batch_for(
+        &m,
+        &Config {
+            n: 10,
+            ..Config::tiny()
+        },
+        &[0],
+    );
     assert_eq!(b.valid, vec![8]);
     assert_eq!(&b.faces[..10], &[0, 1, 3, 4, 2, 5, 7, 6, EMPTY, EMPTY]);
     // Slot 0 (face 0) touches faces 1, 3, 4 across edges: slots 1, 2, 3.
@@ -48,23 +72,33 @@ fn subdivided_octahedron_rings_match_a_brute_force_definition() {
         let mut inside = vec![center as usize];
         let mut order = vec![center];
         for _ in 0..3 {
-            let mut ring: Vec<usize> = (0..m.num_faces()).filter(|&g| !inside.contains(&g) && inside.iter().any(|&f| share(f, g))).collect();
+            let mut ring: Vec<usize> = (0..m.num_faces())
+                .filter(|&g| !inside.contains(&g) && inside.iter().any(|&f| share(f, g)))
+                .collect();
             ring.sort_by(|&a, &b| {
-                let d = |g: usize| (c[g].as_dvec3() - c[center as usize].as_dvec3()).length_squared();
+                let d =
+                    |g: usize| (c[g].as_dvec3() - c[center as usize].as_dvec3()).length_squared();
                 d(a).total_cmp(&d(b)).then(a.cmp(&b))
             });
             inside.extend(&ring);
             order.extend(ring.iter().map(|&g| g as u32));
         }
         order.truncate(128);
-        assert_eq!(patch::patch_faces(&topo, &c, center, 3, 128), order, "centre {center}");
+        assert_eq!(
+            patch::patch_faces(&topo, &c, center, 3, 128),
+            order,
+            "centre {center}"
+        );
     }
 }
 
 #[test]
 fn padded_slots_cannot_change_valid_outputs() {
     // 32 faces and N = 40: every patch is padded.
-    let cfg = Config { n: 40, ..Config::tiny() };
+    let cfg = Config {
+        n: 40,
+        ..Config::tiny()
+    };
     let m = procedural::sphere(1);
     let model = Model::init(cfg.clone(), 1).unwrap();
     let mut b = batch_for(&m, &cfg, &[0, 5, 9]);
@@ -77,7 +111,10 @@ fn padded_slots_cannot_change_valid_outputs() {
             }
         }
     }
-    assert!(b.valid.iter().all(|&v| (v as usize) < b.n), "test needs padding");
+    assert!(
+        b.valid.iter().all(|&v| (v as usize) < b.n),
+        "test needs padding"
+    );
     let pert = cpu::forward(&model, &b);
     for p in 0..b.len() {
         for s in 0..b.valid[p] as usize {
@@ -97,13 +134,27 @@ fn padded_slots_cannot_change_valid_outputs() {
 fn features_are_invariant_to_translation_and_scale_and_to_rotation_up_to_yaw_and_box() {
     let cfg = Config::tiny();
     let clean = procedural::cube(4);
-    let m = noise::add_noise(&clean, &noise::NoiseSpec { gaussian: 0.2, seed: 3, ..Default::default() });
+    let m = noise::add_noise(
+        &clean,
+        &noise::NoiseSpec {
+            gaussian: 0.2,
+            seed: 3,
+            ..Default::default()
+        },
+    );
     let centers: Vec<u32> = vec![0, 7, 40, 77];
     let base = batch_for(&m, &cfg, &centers);
-    let moved = |f: &dyn Fn(Vec3) -> Vec3| Mesh { positions: m.positions.iter().map(|&p| f(p)).collect(), faces: m.faces.clone() };
+    let moved = |f: &dyn Fn(Vec3) -> Vec3| Mesh {
+        positions: m.positions.iter().map(|&p| f(p)).collect(),
+        faces: m.faces.clone(),
+    };
 
     // Translation and uniform scale: the same features.
-    let ts = batch_for(&moved(&|p| p * 3.5 + Vec3::new(10.0, -4.0, 2.0)), &cfg, &centers);
+    let ts = batch_for(
+        &moved(&|p| p * 3.5 + Vec3::new(10.0, -4.0, 2.0)),
+        &cfg,
+        &centers,
+    );
     assert_eq!(ts.faces, base.faces);
     for (a, b) in base.feat.iter().zip(&ts.feat) {
         assert!((a - b).abs() < 2e-4, "{a} vs {b}");
@@ -117,16 +168,30 @@ fn features_are_invariant_to_translation_and_scale_and_to_rotation_up_to_yaw_and
     assert_eq!(rot.faces, base.faces);
     for p in 0..base.len() {
         let v = base.valid[p] as usize;
-        let at = |b: &patch::PatchBatch, s: usize, k: usize| Vec3::from_slice(&b.feat[(p * b.n + s) * FEAT + k..(p * b.n + s) * FEAT + k + 3]);
+        let at = |b: &patch::PatchBatch, s: usize, k: usize| {
+            Vec3::from_slice(&b.feat[(p * b.n + s) * FEAT + k..(p * b.n + s) * FEAT + k + 3])
+        };
         // The yaw from the centroid of the slot farthest from the centre.
-        let far = (1..v).max_by(|&a, &b| at(&base, a, 3).length().total_cmp(&at(&base, b, 3).length())).unwrap();
+        let far = (1..v)
+            .max_by(|&a, &b| {
+                at(&base, a, 3)
+                    .length()
+                    .total_cmp(&at(&base, b, 3).length())
+            })
+            .unwrap();
         let (a, b) = (at(&base, far, 3), at(&rot, far, 3));
         let yaw = b.y.atan2(b.x) - a.y.atan2(a.x);
         let scale = b.length() / a.length();
         let rz = Mat3::from_rotation_z(yaw);
         for s in 0..v {
-            assert!((rz * at(&base, s, 0) - at(&rot, s, 0)).length() < 1e-3, "normal, patch {p} slot {s}");
-            assert!((rz * at(&base, s, 3) * scale - at(&rot, s, 3)).length() < 1e-3, "centroid, patch {p} slot {s}");
+            assert!(
+                (rz * at(&base, s, 0) - at(&rot, s, 0)).length() < 1e-3,
+                "normal, patch {p} slot {s}"
+            );
+            assert!(
+                (rz * at(&base, s, 3) * scale - at(&rot, s, 3)).length() < 1e-3,
+                "centroid, patch {p} slot {s}"
+            );
             let i = (p * base.n + s) * FEAT + 6;
             assert!((base.feat[i] - rot.feat[i]).abs() < 1e-4, "a^M");
         }
@@ -164,12 +229,16 @@ fn graph_conv_equals_edge_conv() {
             for &k in adj[r * ADJ..(r + 1) * ADJ].iter().filter(|&&k| k != EMPTY) {
                 let mut v = bias[oo];
                 for i in 0..a {
-                    v += theta1[oo * a + i] * (x[k as usize * a + i] - x[r * a + i]) + theta2[oo * a + i] * x[r * a + i];
+                    v += theta1[oo * a + i] * (x[k as usize * a + i] - x[r * a + i])
+                        + theta2[oo * a + i] * x[r * a + i];
                 }
                 best = best.max(if v < 0.0 { cfg.slope * v } else { v });
             }
             let got = h[r * o + oo];
-            assert!((got - best).abs() < 1e-4 * (1.0 + best.abs()), "{got} vs {best}");
+            assert!(
+                (got - best).abs() < 1e-4 * (1.0 + best.abs()),
+                "{got} vs {best}"
+            );
         }
     }
 }
@@ -177,7 +246,14 @@ fn graph_conv_equals_edge_conv() {
 #[test]
 fn unit_coefficients_give_the_patch_mean_normal() {
     let cfg = Config::tiny();
-    let m = noise::add_noise(&procedural::sphere(2), &noise::NoiseSpec { gaussian: 0.3, seed: 1, ..Default::default() });
+    let m = noise::add_noise(
+        &procedural::sphere(2),
+        &noise::NoiseSpec {
+            gaussian: 0.3,
+            seed: 1,
+            ..Default::default()
+        },
+    );
     let b = batch_for(&m, &cfg, &[0, 3, 60]);
     let normals = m.face_normals();
     let ones = b.mask();
@@ -196,14 +272,47 @@ fn unit_coefficients_give_the_patch_mean_normal() {
 fn chunking_does_not_change_the_result() {
     let cfg = Config::tiny();
     let model = Model::init(cfg, 9).unwrap();
-    let m = noise::add_noise(&procedural::cube(4), &noise::NoiseSpec { gaussian: 0.2, seed: 2, ..Default::default() });
+    let m = noise::add_noise(
+        &procedural::cube(4),
+        &noise::NoiseSpec {
+            gaussian: 0.2,
+            seed: 2,
+            ..Default::default()
+        },
+    );
     let topo = Topology::new(&m);
-    let (a, sa) = cpu::denoise(&m, &topo, &model, &DenoiseOptions { chunk: 1000, ..Default::default() }, &|_, _| {});
-    let (b, sb) = cpu::denoise(&m, &topo, &model, &DenoiseOptions { chunk: 7, ..Default::default() }, &|_, _| {});
+    let (a, sa) = cpu::denoise(
+        &m,
+        &topo,
+        &model,
+        &DenoiseOptions {
+            chunk: 1000,
+            ..Default::default()
+        },
+        &|_, _| {},
+    );
+    let (b, sb) = cpu::denoise(
+        &m,
+        &topo,
+        &model,
+        &DenoiseOptions {
+            chunk: 7,
+            ..Default::default()
+        },
+        &|_, _| {},
+    );
     // GEMM blocking depends on the row count, so chunks reorder float sums: equal to rounding.
     let diag = m.bbox_diagonal();
-    let worst = a.positions.iter().zip(&b.positions).map(|(x, y)| x.distance(*y)).fold(0.0f32, f32::max);
-    assert!(worst < 1e-5 * diag, "chunked vs unchunked differ by {worst}");
+    let worst = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst < 1e-5 * diag,
+        "chunked vs unchunked differ by {worst}"
+    );
     assert_eq!(sa.patches, m.num_faces());
     assert_eq!(sa.flops, sb.flops);
     assert_eq!(a.faces, m.faces);
