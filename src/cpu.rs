@@ -561,6 +561,11 @@ pub fn denoise(
         ..Default::default()
     };
     let total = nf * opts.passes;
+    // Patch membership and order come from the input mesh and stay fixed over the passes (the
+    // GPU uploads them once); each chunk's layout is rebuilt from these centroids, so memory
+    // stays bounded by the chunk size.
+    let layout_centroids = mesh.face_centroids();
+    let chunk = opts.chunk.max(1);
     for pass in 0..opts.passes {
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
         let src = PatchSource {
@@ -572,10 +577,10 @@ pub fn denoise(
             angle: &pf.angle,
         };
         let mut filtered = Vec::with_capacity(nf);
-        let chunk = opts.chunk.max(1);
         for start in (0..nf).step_by(chunk) {
             let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
-            let batch = patch::build(&src, &centers, cfg.r, cfg.n);
+            let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
+            patch::fill_features(&mut batch, &src);
             let t = std::time::Instant::now();
             let out = forward(model, &batch);
             stats.network_seconds += t.elapsed().as_secs_f64();

@@ -104,7 +104,11 @@ impl PatchBatch {
             valid: self.valid[lo..hi].to_vec(),
             faces: self.faces[lo * n..hi * n].to_vec(),
             adj: self.adj[lo * n * ADJ..hi * n * ADJ].to_vec(),
-            feat: self.feat[lo * n * FEAT..hi * n * FEAT].to_vec(),
+            feat: if self.feat.is_empty() {
+                Vec::new()
+            } else {
+                self.feat[lo * n * FEAT..hi * n * FEAT].to_vec()
+            },
         }
     }
 
@@ -150,11 +154,25 @@ pub fn align_to_z(m: DVec3) -> DMat3 {
     DMat3::IDENTITY + kx + kx * kx * ((1.0 - c) / k.length_squared())
 }
 
-/// Builds the patches centred at `centers`, in parallel.
+/// Builds the patches centred at `centers`, in parallel: layout and features.
 pub fn build(src: &PatchSource, centers: &[u32], rings: usize, n: usize) -> PatchBatch {
-    let per: Vec<OnePatch> = centers
+    let mut b = layout(src.topo, src.centroids, centers, rings, n);
+    fill_features(&mut b, src);
+    b
+}
+
+/// The membership, order and adjacency of the patches centred at `centers` (no features):
+/// what the pipeline fixes once per mesh, from the input geometry.
+pub fn layout(
+    topo: &Topology,
+    centroids: &[Vec3],
+    centers: &[u32],
+    rings: usize,
+    n: usize,
+) -> PatchBatch {
+    let per: Vec<(u32, Vec<u32>, Vec<u32>)> = centers
         .par_iter()
-        .map(|&c| one_patch(src, c, rings, n))
+        .map(|&c| one_layout(topo, centroids, c, rings, n))
         .collect();
     let mut b = PatchBatch {
         n,
@@ -162,22 +180,37 @@ pub fn build(src: &PatchSource, centers: &[u32], rings: usize, n: usize) -> Patc
         valid: Vec::with_capacity(centers.len()),
         faces: Vec::with_capacity(centers.len() * n),
         adj: Vec::with_capacity(centers.len() * n * ADJ),
-        feat: Vec::with_capacity(centers.len() * n * FEAT),
+        feat: Vec::new(),
     };
-    for (valid, faces, adj, feat) in per {
+    for (valid, faces, adj) in per {
         b.valid.push(valid);
         b.faces.extend(faces);
         b.adj.extend(adj);
-        b.feat.extend(feat);
     }
     b
 }
 
-/// One patch before packing: valid count, faces, adjacency, features.
-type OnePatch = (u32, Vec<u32>, Vec<u32>, Vec<f32>);
+/// Computes the normalised features of every patch of `batch` from `src` (spec §1).
+pub fn fill_features(batch: &mut PatchBatch, src: &PatchSource) {
+    let n = batch.n;
+    let mut feat = vec![0.0f32; batch.len() * n * FEAT];
+    feat.par_chunks_mut(n * FEAT)
+        .enumerate()
+        .for_each(|(p, out)| {
+            let v = batch.valid[p] as usize;
+            patch_features(src, batch.centers[p], &batch.faces[p * n..p * n + v], out);
+        });
+    batch.feat = feat;
+}
 
-fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> OnePatch {
-    let list = patch_faces(src.topo, src.centroids, center, rings, n);
+fn one_layout(
+    topo: &Topology,
+    centroids: &[Vec3],
+    center: u32,
+    rings: usize,
+    n: usize,
+) -> (u32, Vec<u32>, Vec<u32>) {
+    let list = patch_faces(topo, centroids, center, rings, n);
     let valid = list.len();
     let slot: HashMap<u32, u32> = list
         .iter()
@@ -188,8 +221,7 @@ fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> OnePatch
     faces[..valid].copy_from_slice(&list);
     let mut adj = vec![EMPTY; n * ADJ];
     for (s, &f) in list.iter().enumerate() {
-        let mut nb: Vec<u32> = src
-            .topo
+        let mut nb: Vec<u32> = topo
             .face_edge_neighbors
             .row(f as usize)
             .iter()
@@ -200,11 +232,16 @@ fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> OnePatch
         adj[s * ADJ] = s as u32;
         adj[s * ADJ + 1..s * ADJ + 1 + nb.len()].copy_from_slice(&nb);
     }
+    (valid as u32, faces, adj)
+}
+
+/// Features of one patch (`list` = its valid faces, centre first) into `feat` (N·FEAT floats).
+fn patch_features(src: &PatchSource, center: u32, list: &[u32], feat: &mut [f32]) {
     // Normalisation in f64: translate, scale by the vertex box, rotate the mean normal to +z.
     let ci = src.centroids[center as usize].as_dvec3();
     let (mut lo, mut hi) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
     let mut m = DVec3::ZERO;
-    for &f in &list {
+    for &f in list {
         for v in src.faces[f as usize] {
             let p = src.positions[v as usize].as_dvec3() - ci;
             lo = lo.min(p);
@@ -220,7 +257,6 @@ fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> OnePatch
     } else {
         DMat3::IDENTITY
     };
-    let mut feat = vec![0.0f32; n * FEAT];
     for (k, &f) in list.iter().enumerate() {
         let np = r * src.normals[f as usize].as_dvec3();
         let cp = r * ((src.centroids[f as usize].as_dvec3() - ci) * s);
@@ -229,7 +265,6 @@ fn one_patch(src: &PatchSource, center: u32, rings: usize, n: usize) -> OnePatch
         feat[o + 3..o + 6].copy_from_slice(&cp.as_vec3().to_array());
         feat[o + 6] = src.angle[f as usize] / std::f32::consts::PI;
     }
-    (valid as u32, faces, adj, feat)
 }
 
 #[cfg(test)]

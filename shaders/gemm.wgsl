@@ -1,0 +1,74 @@
+// y = act(x · Wᵀ + bias + u[patch(row)]): the dense product of every Linear and GraphConv.
+// x is [rows, k] at x_stride/x_off, W is [out, k] at w_stride/w_off (row-major, as stored),
+// all in floats and multiples of 4, so both are read as vec4. Each thread owns a 4 × 4 block
+// of outputs in registers (vec4 register blocking, no workgroup memory: on CPU drivers such as
+// lavapipe that is several times faster than shared-memory tiling).
+
+struct Params {
+    rows: u32, k: u32, out: u32, act: u32,
+    x_stride: u32, x_off: u32, w_stride: u32, w_off: u32,
+    y_stride: u32, y_off: u32, use_u: u32, u_stride: u32,
+    slope: f32, has_bias: u32, p0: u32, p1: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> x: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> w: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> bias: array<f32>;
+@group(0) @binding(4) var<storage, read> u: array<f32>;
+@group(0) @binding(5) var<storage, read> row_patch: array<u32>;
+@group(0) @binding(6) var<storage, read_write> y: array<f32>;
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: vec3<u32>) {
+    let o0 = (wg.x * 8u + l.x) * 4u;
+    let r0 = (wg.y * 8u + l.y) * 4u;
+    if o0 >= p.out || r0 >= p.rows {
+        return;
+    }
+    let kv = p.k / 4u;
+    // Clamped row/column indices: out-of-range lanes compute garbage that is never stored.
+    var xb: array<u32, 4>;
+    var wb: array<u32, 4>;
+    for (var i = 0u; i < 4u; i++) {
+        xb[i] = (min(r0 + i, p.rows - 1u) * p.x_stride + p.x_off) / 4u;
+        wb[i] = (min(o0 + i, p.out - 1u) * p.w_stride + p.w_off) / 4u;
+    }
+    var acc0 = vec4<f32>(0.0);
+    var acc1 = vec4<f32>(0.0);
+    var acc2 = vec4<f32>(0.0);
+    var acc3 = vec4<f32>(0.0);
+    for (var t = 0u; t < kv; t++) {
+        let wm = mat4x4<f32>(w[wb[0] + t], w[wb[1] + t], w[wb[2] + t], w[wb[3] + t]);
+        acc0 += x[xb[0] + t] * wm;
+        acc1 += x[xb[1] + t] * wm;
+        acc2 += x[xb[2] + t] * wm;
+        acc3 += x[xb[3] + t] * wm;
+    }
+    var acc = array<vec4<f32>, 4>(acc0, acc1, acc2, acc3);
+    for (var i = 0u; i < 4u; i++) {
+        let r = r0 + i;
+        if r >= p.rows {
+            break;
+        }
+        for (var j = 0u; j < 4u; j++) {
+            let o = o0 + j;
+            if o >= p.out {
+                break;
+            }
+            var v = acc[i][j];
+            if p.has_bias != 0u {
+                v += bias[o];
+            }
+            if p.use_u != 0u {
+                v += u[row_patch[r] * p.u_stride + o];
+            }
+            if p.act == 1u {
+                v = lrelu(v, p.slope);
+            } else if p.act == 2u {
+                v = sigmoid(v);
+            }
+            y[r * p.y_stride + p.y_off + o] = v;
+        }
+    }
+}

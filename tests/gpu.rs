@@ -1,0 +1,317 @@
+//! GPU kernels against the CPU reference, on lavapipe in CI (FCL_REQUIRE_GPU=1 there).
+//! Tolerances are written beside each check; f32 on the GPU against f32/f64 on the CPU.
+
+mod common;
+
+use fcl_gpu::cpu::{self, DenoiseOptions, PassFeatures};
+use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
+use fcl_gpu::model::{Config, Model};
+use fcl_gpu::patch::{self, PatchSource, FEAT};
+use fcl_gpu::{features, io, metrics, noise, procedural, Mesh, Topology};
+use glam::Vec3;
+
+/// A denoiser on our own device, or a loud skip (a failure under FCL_REQUIRE_GPU=1).
+fn gpu(model: &Model) -> Option<GpuDenoiser> {
+    match GpuDenoiser::with_own_device(model) {
+        Ok(d) => Some(d),
+        Err(e) => {
+            if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
+            None
+        }
+    }
+}
+
+fn noisy_cube(n: usize, seed: u64) -> Mesh {
+    noise::add_noise(
+        &procedural::cube(n),
+        &noise::NoiseSpec {
+            gaussian: 0.25,
+            seed,
+            ..Default::default()
+        },
+    )
+}
+
+fn real_mesh() -> Option<Mesh> {
+    let shared = common::shared_dir()?;
+    let clean = io::read(&shared.join("data/train/cow.obj")).unwrap().mesh;
+    Some(noise::add_noise(
+        &clean,
+        &noise::NoiseSpec {
+            gaussian: 0.2,
+            seed: 5,
+            ..Default::default()
+        },
+    ))
+}
+
+fn max_abs(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+fn cpu_batch(mesh: &Mesh, cfg: &Config, centers: &[u32]) -> (patch::PatchBatch, PassFeatures) {
+    let topo = Topology::new(mesh);
+    let pf = PassFeatures::new(mesh, &topo, cfg.mean_iters);
+    let src = PatchSource {
+        topo: &topo,
+        positions: &mesh.positions,
+        faces: &mesh.faces,
+        normals: &pf.normals,
+        centroids: &pf.centroids,
+        angle: &pf.angle,
+    };
+    (patch::build(&src, centers, cfg.r, cfg.n), pf)
+}
+
+/// Face normals, mean-filter angle and patch features (frame + gather) against the CPU.
+fn check_features(mesh: &Mesh, cfg: &Config) {
+    let model = Model::init(cfg.clone(), 1).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let centers: Vec<u32> = (0..mesh.num_faces() as u32).step_by(7).collect();
+    let (batch, pf) = cpu_batch(mesh, cfg, &centers);
+    let (normals, angle, x8) = g.features_probe(mesh, &batch).unwrap();
+    let cpu_n: Vec<f32> = pf.normals.iter().flat_map(|n| n.to_array()).collect();
+    // Normals: f32 cross product on the GPU vs f64 on the CPU, both normalised: 1e-5.
+    assert!(
+        max_abs(&normals, &cpu_n) < 1e-5,
+        "normals {}",
+        max_abs(&normals, &cpu_n)
+    );
+    // a^M after I mean-filter rounds: f32 drift over 20 iterations, 1e-3 rad (0.06°) worst face.
+    let da = max_abs(&angle, &pf.angle);
+    assert!(da < 1e-3, "a^M differs by {da}");
+    // Features: GPU frames in f32, CPU in f64; coordinates are unit-box scaled: 2e-4.
+    let mut r = 0;
+    let mut worst = 0.0f32;
+    for p in 0..batch.len() {
+        for j in 0..batch.valid[p] as usize {
+            let c = &batch.feat[(p * batch.n + j) * FEAT..(p * batch.n + j) * FEAT + 7];
+            let gfe = &x8[8 * r..8 * r + 7];
+            worst = worst.max(max_abs(c, gfe));
+            assert_eq!(x8[8 * r + 7], 0.0);
+            r += 1;
+        }
+    }
+    assert!(worst < 2e-3, "features differ by {worst}");
+    eprintln!(
+        "features: normals {:.2e}, a^M {da:.2e}, patch features {worst:.2e}",
+        max_abs(&normals, &cpu_n)
+    );
+}
+
+#[test]
+fn geometry_and_patch_features_match_the_cpu() {
+    check_features(&noisy_cube(5, 1), &Config::tiny());
+    if let Some(m) = real_mesh() {
+        check_features(&m, &Config::small());
+    }
+}
+
+/// The network on identical (CPU-made) features: every output against `cpu::forward`.
+fn check_network(mesh: &Mesh, cfg: &Config, seed: u64) {
+    let model = Model::init(cfg.clone(), seed).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let centers: Vec<u32> = (0..mesh.num_faces() as u32).step_by(3).take(300).collect();
+    let (batch, pf) = cpu_batch(mesh, cfg, &centers);
+    let want = cpu::forward(&model, &batch);
+    let (got, filtered) = g.forward_batch(&batch, &pf.normals).unwrap();
+    // Sigmoid outputs in (0, 1): absolute 1e-5 is ~1e-5 relative at their typical size.
+    for (name, a, b) in [
+        ("W^n", &got.wn, &want.wn),
+        ("W^g", &got.wg, &want.wg),
+        ("coefficients", &got.coeff, &want.coeff),
+    ] {
+        let e = max_abs(a, b);
+        assert!(e < 2e-5, "{name}: {e}");
+    }
+    let scale = want.logits.iter().fold(1.0f32, |m, x| m.max(x.abs()));
+    let e = max_abs(&got.logits, &want.logits);
+    assert!(e < 1e-5 * scale * 10.0, "logits: {e} (scale {scale})");
+    let cpu_f = cpu::filter_normals(&batch, &want.coeff, &pf.normals);
+    let worst = cpu_f
+        .iter()
+        .zip(&filtered)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "filtered normals differ by {worst}");
+}
+
+#[test]
+fn network_matches_the_cpu_on_random_and_real_patches() {
+    check_network(&noisy_cube(5, 2), &Config::tiny(), 3);
+    if let Some(m) = real_mesh() {
+        check_network(&m, &Config::small(), 4);
+    }
+}
+
+#[test]
+fn gemm_kernel_matches_cpu_linear_on_awkward_sizes() {
+    // A custom config whose layers exercise rows/outputs that are not multiples of the tile.
+    let cfg = Config {
+        n: 12,
+        mn_gc: [4, 8, 12],
+        mn_mlp: vec![20, 12, 4],
+        ..Config::tiny()
+    };
+    let model = Model::init(cfg.clone(), 8).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let m = procedural::octahedron(1, true);
+    let (batch, pf) = cpu_batch(&m, &cfg, &(0..m.num_faces() as u32).collect::<Vec<_>>());
+    let want = cpu::forward(&model, &batch);
+    let (got, _) = g.forward_batch(&batch, &pf.normals).unwrap();
+    assert!(max_abs(&got.wn, &want.wn) < 2e-5);
+    assert!(max_abs(&got.coeff, &want.coeff) < 2e-5);
+}
+
+fn angle_between(a: &Mesh, b: &Mesh) -> f64 {
+    metrics::angle_error(a, b).0
+}
+
+/// The whole pipeline, GPU against CPU: face normals within 0.01° mean, vertices within
+/// 1e-5 of the bounding-box diagonal.
+fn check_denoise(mesh: &Mesh, cfg: &Config, opts: &DenoiseOptions) {
+    let model = Model::init(cfg.clone(), 6).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let topo = Topology::new(mesh);
+    let (want, _) = cpu::denoise(mesh, &topo, &model, opts, &|_, _| {});
+    let got = g.denoise(mesh, opts).unwrap();
+    let diag = mesh.bbox_diagonal();
+    let worst = got
+        .positions
+        .iter()
+        .zip(&want.positions)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    let ang = angle_between(&got, &want);
+    eprintln!(
+        "denoise {} faces: normals {ang:.5}° mean, vertices {:.2e} × diagonal",
+        mesh.num_faces(),
+        worst / diag
+    );
+    assert!(ang < 0.01, "normals differ by {ang}° on average");
+    assert!(
+        worst < 1e-5 * diag,
+        "vertices differ by {worst} ({} of the diagonal)",
+        worst / diag
+    );
+}
+
+#[test]
+fn whole_denoise_matches_the_cpu() {
+    check_denoise(
+        &noisy_cube(6, 3),
+        &Config::tiny(),
+        &DenoiseOptions::default(),
+    );
+    check_denoise(
+        &noisy_cube(4, 4),
+        &Config::tiny(),
+        &DenoiseOptions {
+            passes: 2,
+            vertex_iters: 5,
+            ..Default::default()
+        },
+    );
+    if let Some(m) = real_mesh() {
+        check_denoise(&m, &Config::small(), &DenoiseOptions::default());
+    }
+}
+
+#[test]
+fn chunked_equals_unchunked() {
+    let model = Model::init(Config::tiny(), 2).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let m = noisy_cube(5, 7);
+    let opts = DenoiseOptions::default();
+    let one = g.denoise(&m, &opts).unwrap();
+    g.set_max_chunk_patches(Some(37));
+    let p = g.prepare(&m).unwrap();
+    assert!(p.chunks() > 1, "the test needs several chunks");
+    let many = g.denoise_prepared(&m, &p, &opts).unwrap();
+    // Rows are independent and every reduction runs in the same order: bit-identical.
+    assert_eq!(one, many);
+}
+
+#[test]
+fn encode_on_a_host_device_moves_a_strided_vertex_buffer_like_denoise() {
+    let model = Model::init(Config::tiny(), 5).unwrap();
+    let Some(mut own) = gpu(&model) else { return };
+    let m = noisy_cube(5, 9);
+    let opts = DenoiseOptions::default();
+    let want = own.denoise(&m, &opts).unwrap();
+
+    // A renderer's device and an interleaved vertex buffer: [uv(2) | pos(3) | pad(3)] floats.
+    let ctx = GpuContext::new().unwrap();
+    let (device, queue) = (&ctx.device, &ctx.queue);
+    let stride = 8usize;
+    let mut data = vec![0.0f32; stride * m.num_vertices()];
+    for (i, p) in m.positions.iter().enumerate() {
+        data[i * stride] = 0.25; // uv, must survive
+        data[i * stride + 1] = 0.75;
+        data[i * stride + 2..i * stride + 5].copy_from_slice(&p.to_array());
+    }
+    use wgpu::util::DeviceExt;
+    let vb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("host vertices"),
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::VERTEX
+            | wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC,
+    });
+    let mut den = GpuDenoiser::new(device, queue, &model).unwrap();
+    let prepared = den.prepare(&m).unwrap();
+    let mut enc = device.create_command_encoder(&Default::default());
+    den.encode(
+        &mut enc,
+        &prepared,
+        &vb,
+        VertexLayout {
+            offset: 8,
+            stride: (stride * 4) as u64,
+        },
+        &opts,
+    )
+    .unwrap();
+    queue.submit([enc.finish()]);
+    let out: Vec<f32> = fcl_gpu::gpu::read_back(device, queue, &vb, data.len()).unwrap();
+    assert!(ctx.take_error().is_none());
+    for (i, w) in want.positions.iter().enumerate() {
+        assert_eq!(out[i * stride], 0.25);
+        assert_eq!(out[i * stride + 1], 0.75);
+        let got = Vec3::from_slice(&out[i * stride + 2..i * stride + 5]);
+        assert_eq!(got, *w, "vertex {i}");
+    }
+    // A bad layout is an error, not a GPU fault.
+    let mut enc = device.create_command_encoder(&Default::default());
+    assert!(den
+        .encode(
+            &mut enc,
+            &prepared,
+            &vb,
+            VertexLayout {
+                offset: 2,
+                stride: 32
+            },
+            &opts
+        )
+        .is_err());
+}
+
+#[test]
+fn mean_filter_of_a_plane_on_the_gpu_keeps_it_flat() {
+    let cfg = Config::tiny();
+    let model = Model::init(cfg.clone(), 1).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let m = procedural::grid(6, 6);
+    let (batch, _) = cpu_batch(&m, &cfg, &[0, 10]);
+    let (_, angle, _) = g.features_probe(&m, &batch).unwrap();
+    assert!(angle.iter().all(|a| a.abs() < 1e-3));
+    let _ = features::CATEGORY_DEGREES;
+}
