@@ -2,6 +2,7 @@
 
 use crate::cpu::{self, DenoiseOptions};
 use crate::filter::{self, BnfParams};
+use crate::gpu::GpuDenoiser;
 use crate::io::{self, LoadedMesh};
 use crate::metrics::{self, Scores};
 use crate::model::{Config, Model, Precision};
@@ -35,6 +36,10 @@ pub enum Method {
 /// Where the FCL network runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
+    /// The GPU when one is usable, else the CPU with a one-line warning.
+    Auto,
+    /// The GPU (WGSL kernels through wgpu); an error when none is usable.
+    Gpu,
     /// The CPU reference (rayon + gemm).
     Cpu,
 }
@@ -81,7 +86,7 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = Method::Bnf)]
         method: Method,
         /// Where FCL runs.
-        #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+        #[arg(long, value_enum, default_value_t = Backend::Auto)]
         backend: Backend,
         /// FCL model file (.safetensors); required for --method fcl until a trained model ships.
         #[arg(long)]
@@ -389,25 +394,71 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
         Job::Fcl {
             model,
             opts,
-            backend: Backend::Cpu,
+            backend,
         } => {
-            let pb = bar(quiet, nf * opts.passes);
-            pb.set_message("FCL on the CPU");
-            let (r, st) = cpu::denoise(&loaded.mesh, &topo, model, opts, &|done, _| {
-                pb.set_position(done as u64)
-            });
-            pb.finish_and_clear();
-            let s = format!(
-                "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es), {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
-                model.config.name,
-                st.faces,
-                st.patches,
-                opts.passes,
-                st.seconds,
-                st.network_seconds,
-                st.gflops()
-            );
-            (r, s)
+            let gpu = match backend {
+                Backend::Cpu => None,
+                Backend::Gpu => Some(GpuDenoiser::with_own_device(model)?),
+                Backend::Auto => match GpuDenoiser::with_own_device(model) {
+                    // A software rasteriser (lavapipe, llvmpipe, WARP) is several times slower
+                    // than the CPU reference: auto only takes real GPUs.
+                    Ok(g) if g.is_software() => {
+                        say(quiet, &format!("note: only a software GPU ({}) is available; the CPU reference is faster (force it with --backend gpu)", g.adapter().unwrap_or_default()));
+                        None
+                    }
+                    Ok(g) => Some(g),
+                    Err(e) => {
+                        say(
+                            quiet,
+                            &format!("warning: {e}; falling back to the CPU reference"),
+                        );
+                        None
+                    }
+                },
+            };
+            match gpu {
+                Some(mut g) => {
+                    say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
+                    let pb = spinner(quiet, format!("FCL on the GPU, {nf} faces"));
+                    let prepared = g.prepare(&loaded.mesh)?;
+                    let t1 = Instant::now();
+                    let r = g.denoise_prepared(&loaded.mesh, &prepared, opts);
+                    pb.finish_and_clear();
+                    let r = r?;
+                    let gpu_s = t1.elapsed().as_secs_f64();
+                    let flops = prepared.flops_per_pass * opts.passes as f64;
+                    let s = format!(
+                        "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es), {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
+                        model.config.name,
+                        prepared.patches * opts.passes,
+                        opts.passes,
+                        prepared.chunks(),
+                        t.elapsed().as_secs_f64(),
+                        gpu_s,
+                        flops / gpu_s / 1e9
+                    );
+                    (r, s)
+                }
+                None => {
+                    let pb = bar(quiet, nf * opts.passes);
+                    pb.set_message("FCL on the CPU");
+                    let (r, st) = cpu::denoise(&loaded.mesh, &topo, model, opts, &|done, _| {
+                        pb.set_position(done as u64)
+                    });
+                    pb.finish_and_clear();
+                    let s = format!(
+                        "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es), {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
+                        model.config.name,
+                        st.faces,
+                        st.patches,
+                        opts.passes,
+                        st.seconds,
+                        st.network_seconds,
+                        st.gflops()
+                    );
+                    (r, s)
+                }
+            }
         }
     };
     let written = loaded.write(&result.positions, out)?;

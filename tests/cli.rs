@@ -193,6 +193,58 @@ fn fcl_cpu_end_to_end_on_a_training_mesh() {
     fcl_end_to_end(&noisy, dir.path(), "small");
 }
 
+/// Environment under which the Vulkan loader finds no driver at all.
+fn no_gpu(cmd: &mut std::process::Command) -> &mut std::process::Command {
+    cmd.env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .env("WGPU_BACKEND", "vulkan")
+}
+
+#[test]
+fn backends_without_an_adapter() {
+    let dir = common::tempdir();
+    let input = write_sample(dir.path(), "box.obj");
+    let model = dir.path().join("tiny.safetensors");
+    fcl_gpu::model::Model::init(fcl_gpu::model::Config::tiny(), 1)
+        .unwrap()
+        .save(&model, fcl_gpu::model::Precision::F32)
+        .unwrap();
+    let run = |backend: &str, out: &str| {
+        no_gpu(&mut common::bin())
+            .args([
+                "denoise",
+                input.to_str().unwrap(),
+                "--method",
+                "fcl",
+                "--model",
+                model.to_str().unwrap(),
+                "--backend",
+                backend,
+                "-o",
+                dir.path().join(out).to_str().unwrap(),
+            ])
+            .output()
+            .unwrap()
+    };
+    // gpu: a clear one-line error, no output.
+    let r = run("gpu", "g.obj");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("no GPU adapter"), "{err}");
+    assert!(!dir.path().join("g.obj").exists());
+    // auto: falls back to the CPU with a one-line warning and gives the CPU's result.
+    let r = run("auto", "a.obj");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("falling back to the CPU"), "{err}");
+    let r = run("cpu", "c.obj");
+    assert!(r.status.success());
+    assert_eq!(
+        io::read(&dir.path().join("a.obj")).unwrap().mesh,
+        io::read(&dir.path().join("c.obj")).unwrap().mesh
+    );
+}
+
 #[test]
 fn info_runs() {
     let r = common::bin().arg("info").output().unwrap();

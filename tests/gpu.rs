@@ -87,7 +87,8 @@ fn check_features(mesh: &Mesh, cfg: &Config) {
     // a^M after I mean-filter rounds: f32 drift over 20 iterations, 1e-3 rad (0.06°) worst face.
     let da = max_abs(&angle, &pf.angle);
     assert!(da < 1e-3, "a^M differs by {da}");
-    // Features: GPU frames in f32, CPU in f64; coordinates are unit-box scaled: 2e-4.
+    // Features: GPU frames in f32, CPU in f64; coordinates are unit-box scaled: 5e-4
+    // (measured 1.2e-4 on cow).
     let mut r = 0;
     let mut worst = 0.0f32;
     for p in 0..batch.len() {
@@ -99,7 +100,7 @@ fn check_features(mesh: &Mesh, cfg: &Config) {
             r += 1;
         }
     }
-    assert!(worst < 2e-3, "features differ by {worst}");
+    assert!(worst < 5e-4, "features differ by {worst}");
     eprintln!(
         "features: normals {:.2e}, a^M {da:.2e}, patch features {worst:.2e}",
         max_abs(&normals, &cpu_n)
@@ -314,4 +315,50 @@ fn mean_filter_of_a_plane_on_the_gpu_keeps_it_flat() {
     let (_, angle, _) = g.features_probe(&m, &batch).unwrap();
     assert!(angle.iter().all(|a| a.abs() < 1e-3));
     let _ = features::CATEGORY_DEGREES;
+}
+
+#[test]
+fn cli_backend_gpu_matches_backend_cpu() {
+    let model = Model::init(Config::tiny(), 1).unwrap();
+    if gpu(&model).is_none() {
+        return;
+    }
+    let dir = common::tempdir();
+    let input = dir.path().join("box.obj");
+    io::write_mesh(&noisy_cube(5, 11), &input).unwrap();
+    let mpath = dir.path().join("tiny.safetensors");
+    model.save(&mpath, fcl_gpu::model::Precision::F32).unwrap();
+    let run = |backend: &str| {
+        let out = dir.path().join(format!("{backend}.obj"));
+        let r = common::bin()
+            .args([
+                "denoise",
+                input.to_str().unwrap(),
+                "--method",
+                "fcl",
+                "--model",
+                mpath.to_str().unwrap(),
+                "--backend",
+                backend,
+                "-o",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr).to_string();
+        assert!(r.status.success(), "{err}");
+        (io::read(&out).unwrap().mesh, err)
+    };
+    let (g, gerr) = run("gpu");
+    let (c, _) = run("cpu");
+    assert!(gerr.contains("GPU:"), "prints the adapter: {gerr}");
+    assert_eq!(g.faces, c.faces);
+    let diag = c.bbox_diagonal();
+    let worst = g
+        .positions
+        .iter()
+        .zip(&c.positions)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5 * diag, "{worst}");
 }

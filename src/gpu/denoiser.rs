@@ -84,6 +84,14 @@ pub struct GpuDenoiser {
     config: Config,
     own: Option<GpuContext>,
     max_chunk_patches: Option<usize>,
+    timer: Option<Timer>,
+    last_gpu_seconds: Option<f64>,
+}
+
+/// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
+struct Timer {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
 }
 
 impl GpuDenoiser {
@@ -98,6 +106,8 @@ impl GpuDenoiser {
             config: model.config.clone(),
             own: None,
             max_chunk_patches: None,
+            timer: None,
+            last_gpu_seconds: None,
         })
     }
 
@@ -122,6 +132,47 @@ impl GpuDenoiser {
     /// The adapter, when the denoiser owns its device.
     pub fn adapter(&self) -> Option<String> {
         self.own.as_ref().map(|c| c.describe())
+    }
+
+    /// Whether the denoiser's own device is a CPU (software) adapter such as lavapipe.
+    pub fn is_software(&self) -> bool {
+        self.own
+            .as_ref()
+            .is_some_and(|c| c.info.device_type == wgpu::DeviceType::Cpu)
+    }
+
+    /// Turns GPU timing of [`Self::denoise_prepared`] on or off; returns whether the device
+    /// supports it (TIMESTAMP_QUERY).
+    pub fn set_profiling(&mut self, on: bool) -> bool {
+        if !on
+            || !self
+                .device
+                .features()
+                .contains(wgpu::Features::TIMESTAMP_QUERY)
+        {
+            self.timer = None;
+            return false;
+        }
+        let set = self.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("fcl timer"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2,
+        });
+        let resolve = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("fcl timer"),
+            size: 16,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        self.timer = Some(Timer { set, resolve });
+        true
+    }
+
+    /// GPU seconds of the last profiled [`Self::denoise_prepared`] (pass begin to end).
+    pub fn last_gpu_seconds(&self) -> Option<f64> {
+        self.last_gpu_seconds
     }
 
     /// Caps the patches per network chunk (the default follows the device's buffer limits).
@@ -245,9 +296,17 @@ impl GpuDenoiser {
             (layout.stride / 4) as u32,
             0,
         );
+        let timestamp_writes = self
+            .timer
+            .as_ref()
+            .map(|t| wgpu::ComputePassTimestampWrites {
+                query_set: &t.set,
+                beginning_of_pass_write_index: Some(0),
+                end_of_pass_write_index: Some(1),
+            });
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("fcl denoise"),
-            timestamp_writes: None,
+            timestamp_writes,
         });
         k.dispatch_1d(
             d,
@@ -305,6 +364,10 @@ impl GpuDenoiser {
             &[positions, bufs[0]],
             v,
         );
+        drop(pass);
+        if let Some(t) = &self.timer {
+            encoder.resolve_query_set(&t.set, 0..2, &t.resolve, 0);
+        }
         Ok(())
     }
 
@@ -327,6 +390,14 @@ impl GpuDenoiser {
         self.queue.submit([enc.finish()]);
         let flat: Vec<f32> = read_back(&self.device, &self.queue, &host, 3 * mesh.num_vertices())?;
         self.check_errors()?;
+        if let Some(t) = &self.timer {
+            let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
+                .chunks_exact(2)
+                .map(|c| c[0] as u64 | ((c[1] as u64) << 32))
+                .collect();
+            let period = self.queue.get_timestamp_period() as f64;
+            self.last_gpu_seconds = Some(ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9);
+        }
         let positions = flat
             .chunks_exact(3)
             .map(|c| Vec3::new(c[0], c[1], c[2]))

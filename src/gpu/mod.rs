@@ -39,9 +39,11 @@ impl GpuContext {
         }
         let adapter = choose(adapters)?;
         let info = adapter.get_info();
+        // Timestamps, where offered, let benchmarks time the GPU work itself.
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
         let desc = wgpu::DeviceDescriptor {
             label: Some("fcl-gpu"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             required_limits: adapter.limits(),
             ..Default::default()
         };

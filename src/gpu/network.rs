@@ -129,7 +129,8 @@ pub fn gemm(
         p1: 0,
     };
     let (u, rp) = g.u.map_or((dummy, dummy), |u| (u.0, u.2));
-    let groups = ((g.out as u32).div_ceil(32), (g.rows as u32).div_ceil(32), 1);
+    // gemm.wgsl: 8 × 8 threads, each 8 rows × 4 outputs.
+    let groups = ((g.out as u32).div_ceil(32), (g.rows as u32).div_ceil(64), 1);
     k.dispatch(
         d,
         pass,

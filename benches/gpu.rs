@@ -1,0 +1,194 @@
+//! GPU benchmarks, printed beside the CPU reference's figures from the same run:
+//! the GEMM kernel's GFLOP/s, and whole-denoise throughput (faces/s) with GPU time against
+//! wall time (idle gaps and transfers show up as the difference).
+//!
+//! `cargo bench --bench gpu`. On a software adapter (lavapipe) the default sizes are reduced
+//! (`small` on a ~6k-face mesh); `FCL_BENCH_FULL=1` runs `small` and `paper` on ~25k- and
+//! ~100k-face meshes (training meshes from ../shared when present), which is what a real GPU gets.
+
+use fcl_gpu::cpu::{self, DenoiseOptions};
+use fcl_gpu::gpu::kernels::Kernels;
+use fcl_gpu::gpu::network::{gemm, gemm_flops, Act, Gemm};
+use fcl_gpu::gpu::{read_back, GpuContext, GpuDenoiser};
+use fcl_gpu::model::{Config, Model};
+use fcl_gpu::{io, noise, procedural, Mesh, Topology};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+fn buffer(d: &wgpu::Device, data: &[f32]) -> wgpu::Buffer {
+    d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: None,
+        contents: bytemuck::cast_slice(data),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+    })
+}
+
+fn bench_gemm(ctx: &GpuContext, rows: usize, k: usize, out: usize) {
+    let d = &ctx.device;
+    let kernels = Kernels::new(d);
+    let x: Vec<f32> = (0..rows * k)
+        .map(|i| ((i * 7919) % 97) as f32 * 0.01 - 0.5)
+        .collect();
+    let w: Vec<f32> = (0..out * k)
+        .map(|i| ((i * 104729) % 89) as f32 * 0.01 - 0.4)
+        .collect();
+    let (xb, wb, yb, dummy) = (
+        buffer(d, &x),
+        buffer(d, &w),
+        buffer(d, &vec![0.0; rows * out]),
+        buffer(d, &[0.0; 4]),
+    );
+    let run = |reps: usize| {
+        let mut enc = d.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            for _ in 0..reps {
+                gemm(
+                    &kernels,
+                    d,
+                    &mut pass,
+                    &Gemm {
+                        x: &xb,
+                        x_stride: k,
+                        x_off: 0,
+                        k,
+                        w: &wb,
+                        w_stride: k,
+                        w_off: 0,
+                        bias: None,
+                        u: None,
+                        y: &yb,
+                        y_stride: out,
+                        y_off: 0,
+                        out,
+                        rows,
+                        act: Act::Linear,
+                        slope: 0.2,
+                    },
+                    &dummy,
+                );
+            }
+        }
+        ctx.queue.submit([enc.finish()]);
+        d.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    };
+    run(1);
+    let reps = 3;
+    let t = Instant::now();
+    run(reps);
+    let gpu_s = t.elapsed().as_secs_f64() / reps as f64;
+    // Check one output against the CPU so the figure is of a correct kernel.
+    let y: Vec<f32> = read_back(d, &ctx.queue, &yb, rows * out).unwrap();
+    let want: f32 = (0..k).map(|i| x[i] * w[i]).sum();
+    assert!(
+        (y[0] - want).abs() < 1e-3 * want.abs().max(1.0),
+        "{} vs {want}",
+        y[0]
+    );
+    // CPU: the same product with the gemm crate, rows split over the cores.
+    let mut yc = vec![0.0f32; rows * out];
+    let t = Instant::now();
+    let per = rows.div_ceil(rayon::current_num_threads() * 4);
+    yc.par_chunks_mut(per * out)
+        .enumerate()
+        .for_each(|(i, ych)| {
+            let r = ych.len() / out;
+            cpu::gemm_xwt(ych, out, &x[i * per * k..], k, &w, k, r, k, out, false);
+        });
+    let cpu_s = t.elapsed().as_secs_f64();
+    let f = gemm_flops(rows, k, out);
+    println!(
+        "| GEMM {rows}×{k}×{out} | {:.1} GFLOP/s ({:.0} ms) | {:.1} GFLOP/s ({:.0} ms) |",
+        f / gpu_s / 1e9,
+        gpu_s * 1e3,
+        f / cpu_s / 1e9,
+        cpu_s * 1e3
+    );
+}
+
+fn mesh(name: &str, fallback: usize) -> (String, Mesh) {
+    let shared = std::env::var_os("FCL_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let clean = match io::read(&shared.join(format!("data/train/{name}.obj"))) {
+        Ok(l) => (name.to_string(), l.mesh),
+        Err(_) => (
+            format!("procedural cube({fallback})"),
+            procedural::cube(fallback),
+        ),
+    };
+    let noisy = noise::add_noise(
+        &clean.1,
+        &noise::NoiseSpec {
+            gaussian: 0.2,
+            seed: 1,
+            ..Default::default()
+        },
+    );
+    (clean.0, noisy)
+}
+
+fn bench_denoise(cfg: Config, name: &str, m: &Mesh) {
+    let model = Model::init(cfg.clone(), 1).unwrap();
+    let opts = DenoiseOptions::default();
+    let mut g = GpuDenoiser::with_own_device(&model).unwrap();
+    let timed = g.set_profiling(true);
+    let prepared = g.prepare(m).unwrap();
+    let t = Instant::now();
+    g.denoise_prepared(m, &prepared, &opts).unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    let gpu_s = g.last_gpu_seconds().filter(|_| timed);
+    let topo = Topology::new(m);
+    let t = Instant::now();
+    let (_, st) = cpu::denoise(m, &topo, &model, &opts, &|_, _| {});
+    let cpu_s = t.elapsed().as_secs_f64();
+    let nf = m.num_faces() as f64;
+    println!(
+        "| denoise {} on {name} ({} faces, {} chunks) | {:.0} faces/s, {:.1} GFLOP/s; GPU time {} | {:.0} faces/s, {:.1} GFLOP/s network |",
+        cfg.name,
+        m.num_faces(),
+        prepared.chunks(),
+        nf / wall,
+        prepared.flops_per_pass / wall / 1e9,
+        gpu_s.map_or("n/a".into(), |s| format!("{:.2} s of {:.2} s wall ({:.2}×)", s, wall, wall / s)),
+        nf / cpu_s,
+        st.gflops()
+    );
+}
+
+fn main() {
+    let ctx = match GpuContext::new() {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("*** SKIPPED: {e} ***");
+            return;
+        }
+    };
+    let software = ctx.info.device_type == wgpu::DeviceType::Cpu;
+    let full = std::env::var("FCL_BENCH_FULL").as_deref() == Ok("1") || !software;
+    println!("GPU: {}", ctx.describe());
+    println!("| what | GPU | CPU reference (2 cores) |");
+    println!("|---|---|---|");
+    bench_gemm(&ctx, 8192, 512, 1024);
+    bench_gemm(&ctx, 16384, 128, 128);
+    if full {
+        let (n25, m25) = mesh("pyramid", 46);
+        let (n100, m100) = mesh("pulley", 91);
+        for cfg in [Config::small(), Config::paper()] {
+            bench_denoise(cfg.clone(), &n25, &m25);
+            bench_denoise(cfg, &n100, &m100);
+        }
+    } else {
+        let m = noise::add_noise(
+            &procedural::cube(22),
+            &noise::NoiseSpec {
+                gaussian: 0.2,
+                seed: 1,
+                ..Default::default()
+            },
+        );
+        bench_denoise(Config::small(), "procedural cube(22)", &m);
+    }
+}
