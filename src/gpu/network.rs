@@ -104,11 +104,11 @@ pub fn gemm(
         return;
     }
     debug_assert!(
-        g.k % 4 == 0
-            && g.x_stride % 4 == 0
-            && g.x_off % 4 == 0
-            && g.w_stride % 4 == 0
-            && g.w_off % 4 == 0
+        g.k.is_multiple_of(4)
+            && g.x_stride.is_multiple_of(4)
+            && g.x_off.is_multiple_of(4)
+            && g.w_stride.is_multiple_of(4)
+            && g.w_off.is_multiple_of(4)
     );
     let p = GemmParams {
         rows: g.rows as u32,
@@ -170,7 +170,7 @@ impl GpuWeights {
             .chain(&config.cls_fc)
             .chain(&config.mg_mlp)
             .chain(&config.sim_fc);
-        if widths.clone().any(|w| w % 4 != 0) || config.n % 4 != 0 {
+        if widths.clone().any(|w| !w.is_multiple_of(4)) || !config.n.is_multiple_of(4) {
             return Err(Error::Unsupported(
                 "the GPU backend needs every width and N to be multiples of 4 (use --backend cpu)"
                     .into(),
