@@ -270,7 +270,10 @@ impl GpuDenoiser {
         layout: VertexLayout,
         opts: &DenoiseOptions,
     ) -> Result<()> {
-        if !layout.offset.is_multiple_of(4) || !layout.stride.is_multiple_of(4) || layout.stride < 12 {
+        if !layout.offset.is_multiple_of(4)
+            || !layout.stride.is_multiple_of(4)
+            || layout.stride < 12
+        {
             return Err(Error::Invalid(format!(
                 "vertex layout {layout:?}: offset and stride must be multiples of 4, stride ≥ 12"
             )));
