@@ -48,6 +48,16 @@ impl Prepared {
         self.chunks.len()
     }
 
+    /// Rows of the largest chunk (the pooled buffers' row capacity).
+    pub fn max_rows(&self) -> usize {
+        self.net.max_rows
+    }
+
+    /// Patches of the largest chunk.
+    pub fn max_patches(&self) -> usize {
+        self.net.max_patches
+    }
+
     /// Number of vertices the host buffer must hold.
     pub fn vertices(&self) -> usize {
         self.mesh.vertices
