@@ -2,7 +2,7 @@
 //! (spec §5) and bilateral normal filtering (Zheng et al. 2011, local scheme), the classic
 //! baseline FCL is measured against.
 
-use crate::mesh::{face_centroids, face_normals, Mesh};
+use crate::mesh::{face_centroids, Mesh};
 use crate::topology::Topology;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -150,11 +150,6 @@ pub fn bnf_with(mesh: &Mesh, topo: &Topology, params: &BnfParams) -> Mesh {
         Some(&topo.boundary_vertex),
     );
     out
-}
-
-/// Face normals of `positions` over `faces` (re-exported for callers of the filters).
-pub fn normals_of(positions: &[Vec3], faces: &[[u32; 3]]) -> Vec<Vec3> {
-    face_normals(positions, faces)
 }
 
 #[cfg(test)]

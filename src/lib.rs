@@ -3,7 +3,10 @@
 //! The crate is organised by stage: [`mesh`] and [`topology`] hold the mesh and its adjacency,
 //! [`io`] reads and writes mesh files without losing what else the file holds, [`noise`]
 //! synthesises test data, [`metrics`] scores a result, [`filter`] has the classic bilateral
-//! normal filter and the vertex update every method shares, and [`gpu`] finds adapters.
+//! normal filter and the vertex update every method shares. The FCL method: [`features`]
+//! (mean filter, a^M, labels, targets), [`patch`] (spec §1 patches), [`model`] (configs and
+//! weights), [`cpu`] (the reference network and pipeline) and [`gpu`] (the same pipeline as
+//! WGSL kernels, with [`gpu::GpuDenoiser`] for embedding in a renderer).
 
 pub mod cli;
 pub mod cpu;
