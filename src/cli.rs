@@ -79,7 +79,7 @@ pub enum Command {
     Denoise {
         /// Input mesh (.glb, .gltf, .obj, .ply, .off, .stl).
         input: PathBuf,
-        /// Output path [default: `<stem>-denoised.<ext>` beside the input].
+        /// Output path (default: `<stem>-denoised.<ext>` beside the input).
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Denoising method.
