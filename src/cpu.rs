@@ -77,6 +77,76 @@ pub fn gemm_xwt(
     }
 }
 
+/// `dst[i, j] (+)= Σ_l lhs[i, l] · rhs[l, j]` with arbitrary row/column strides (in floats),
+/// single-threaded; the backward passes use it for the transposed products.
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_strided(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    dst_cs: usize,
+    lhs: &[f32],
+    lhs_rs: usize,
+    lhs_cs: usize,
+    rhs: &[f32],
+    rhs_rs: usize,
+    rhs_cs: usize,
+    accumulate: bool,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    let last = |rs: usize, cs: usize, r: usize, c: usize| (r - 1) * rs + (c - 1) * cs;
+    assert!(
+        dst.len() > last(dst_rs, dst_cs, m, n),
+        "gemm: output too small"
+    );
+    if k == 0 {
+        if !accumulate {
+            for i in 0..m {
+                for j in 0..n {
+                    dst[i * dst_rs + j * dst_cs] = 0.0;
+                }
+            }
+        }
+        return;
+    }
+    assert!(
+        lhs.len() > last(lhs_rs, lhs_cs, m, k),
+        "gemm: lhs too small"
+    );
+    assert!(
+        rhs.len() > last(rhs_rs, rhs_cs, k, n),
+        "gemm: rhs too small"
+    );
+    // SAFETY: the asserts keep every strided access inside the slices.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            dst_cs as isize,
+            dst_rs as isize,
+            accumulate,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
 /// Leaky ReLU in place.
 pub fn lrelu(x: &mut [f32], slope: f32) {
     for v in x {

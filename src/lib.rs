@@ -22,6 +22,7 @@ pub mod patch;
 pub mod procedural;
 pub mod rng;
 pub mod topology;
+pub mod train;
 
 pub use mesh::Mesh;
 pub use topology::Topology;
