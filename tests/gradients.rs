@@ -248,8 +248,8 @@ fn per_op_gradients_match_finite_differences() {
     check_input("graph conv", &x, &c, &dx, |x| {
         gc_fwd(&model, "mn.gc0", x, nr, 7, &rows.adj).0
     });
-    for i in 0..g["mn.gc0.w_nb"].len() {
-        let (ok, num) = fd_ok(g["mn.gc0.w_nb"][i], |d| {
+    for (i, &gi) in g["mn.gc0.w_nb"].iter().enumerate() {
+        let (ok, num) = fd_ok(gi, |d| {
             let mut m = model.clone();
             m.get_mut("mn.gc0.w_nb")[i] += d;
             dot(&gc_fwd(&m, "mn.gc0", &x, nr, 7, &rows.adj).0, &c)
