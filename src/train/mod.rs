@@ -3,3 +3,5 @@
 
 pub mod adam;
 pub mod backward;
+pub mod data;
+pub mod trainer;

@@ -1,0 +1,203 @@
+//! Training data (spec §6): clean meshes, noisy versions synthesised from recorded seeds,
+//! category labels, coefficient targets, and category-balanced sampling into patch batches.
+//! Everything is a pure function of the seed, the stage and the epoch, so runs (and resumed
+//! runs) are reproducible.
+
+use super::backward::Targets;
+use crate::cpu::PassFeatures;
+use crate::features::{category_labels, coefficient_targets};
+use crate::model::{Config, CATEGORIES};
+use crate::noise::{add_noise, NoiseSpec};
+use crate::patch::{self, PatchBatch, PatchSource};
+use crate::rng::Rng;
+use crate::{Mesh, Topology};
+use glam::Vec3;
+
+/// One noisy training instance of a clean mesh.
+pub struct Instance {
+    /// Mesh name and noise, for logs.
+    pub name: String,
+    /// The noise it was made with (seed included).
+    pub spec: NoiseSpec,
+    noisy: Mesh,
+    topo: Topology,
+    pf: PassFeatures,
+    layout_centroids: Vec<Vec3>,
+    targets: Vec<f32>,
+    labels: Vec<u8>,
+    clean_normals: Vec<Vec3>,
+    /// Faces of each category.
+    by_category: [Vec<u32>; CATEGORIES],
+}
+
+impl Instance {
+    /// Synthesises `spec` noise on `clean` and precomputes everything a batch needs.
+    pub fn new(
+        name: &str,
+        clean: &Mesh,
+        clean_topo: &Topology,
+        labels: &[u8],
+        spec: NoiseSpec,
+        cfg: &Config,
+    ) -> Self {
+        let noisy = add_noise(clean, &spec);
+        let topo = clean_topo.clone();
+        let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
+        let clean_normals = clean.face_normals();
+        let targets = coefficient_targets(&pf.normals, &clean_normals);
+        let mut by_category: [Vec<u32>; CATEGORIES] = Default::default();
+        for (f, &l) in labels.iter().enumerate() {
+            by_category[l as usize].push(f as u32);
+        }
+        Self {
+            name: format!(
+                "{name} (gaussian {}, impulsive {}, seed {})",
+                spec.gaussian, spec.impulsive, spec.seed
+            ),
+            spec,
+            layout_centroids: noisy.face_centroids(),
+            noisy,
+            topo,
+            pf,
+            targets,
+            labels: labels.to_vec(),
+            clean_normals,
+            by_category,
+        }
+    }
+
+    /// `count` centre faces balanced over the categories present (sampling with replacement
+    /// where a category has too few).
+    pub fn sample(&self, count: usize, rng: &mut Rng) -> Vec<u32> {
+        let present: Vec<&Vec<u32>> = self.by_category.iter().filter(|c| !c.is_empty()).collect();
+        let mut out = Vec::with_capacity(count);
+        for i in 0..count {
+            let cat = present[i % present.len()];
+            out.push(cat[rng.below(cat.len())]);
+        }
+        out
+    }
+
+    /// Patches and targets centred at `centers`.
+    pub fn batch(&self, centers: &[u32], cfg: &Config) -> (PatchBatch, Targets) {
+        let src = PatchSource {
+            topo: &self.topo,
+            positions: &self.noisy.positions,
+            faces: &self.noisy.faces,
+            normals: &self.pf.normals,
+            centroids: &self.pf.centroids,
+            angle: &self.pf.angle,
+        };
+        let mut b = patch::layout(&self.topo, &self.layout_centroids, centers, cfg.r, cfg.n);
+        patch::fill_features(&mut b, &src);
+        let n = cfg.n;
+        let mut t = Targets {
+            wn: vec![0.0; b.len() * n],
+            labels: Vec::with_capacity(b.len()),
+            clean: Vec::with_capacity(b.len()),
+            normals: vec![Vec3::ZERO; b.len() * n],
+        };
+        for p in 0..b.len() {
+            for j in 0..b.valid[p] as usize {
+                let f = b.faces[p * n + j] as usize;
+                t.wn[p * n + j] = self.targets[f];
+                t.normals[p * n + j] = self.pf.normals[f];
+            }
+            let c = b.centers[p] as usize;
+            t.labels.push(self.labels[c]);
+            t.clean.push(self.clean_normals[c]);
+        }
+        (b, t)
+    }
+
+    /// The noisy mesh.
+    pub fn noisy(&self) -> &Mesh {
+        &self.noisy
+    }
+}
+
+/// Builds the noisy instances of one clean mesh: one per noise level, seeds derived from
+/// `seed`, the mesh's index and the level's index.
+pub fn instances(
+    name: &str,
+    index: usize,
+    clean: &Mesh,
+    levels: &[NoiseSpec],
+    seed: u64,
+    cfg: &Config,
+) -> Vec<Instance> {
+    let topo = Topology::new(clean);
+    let labels = category_labels(clean, &topo);
+    levels
+        .iter()
+        .enumerate()
+        .map(|(li, l)| {
+            let spec = NoiseSpec {
+                seed: seed ^ ((index as u64) << 32) ^ (li as u64 * 0x9E37_79B9),
+                ..l.clone()
+            };
+            Instance::new(name, clean, &topo, &labels, spec, cfg)
+        })
+        .collect()
+}
+
+/// The epoch's samples: (instance, centre face), `per_mesh` from each instance, shuffled.
+pub fn epoch_samples(
+    data: &[Instance],
+    per_mesh: usize,
+    seed: u64,
+    stage: usize,
+    epoch: usize,
+) -> Vec<(u32, u32)> {
+    let mut rng = Rng::new(seed ^ 0xA5A5_0000_0000 ^ ((stage as u64) << 40) ^ (epoch as u64));
+    let mut all: Vec<(u32, u32)> = Vec::new();
+    for (i, inst) in data.iter().enumerate() {
+        all.extend(
+            inst.sample(per_mesh, &mut rng)
+                .into_iter()
+                .map(|f| (i as u32, f)),
+        );
+    }
+    for i in (1..all.len()).rev() {
+        let j = rng.below(i + 1);
+        all.swap(i, j);
+    }
+    all
+}
+
+/// One batch from `samples` (any mix of instances), in sample order.
+pub fn make_batch(
+    data: &[Instance],
+    samples: &[(u32, u32)],
+    cfg: &Config,
+) -> (PatchBatch, Targets) {
+    let mut out: Option<(PatchBatch, Targets)> = None;
+    // Consecutive runs of one instance become one patch build; order is kept.
+    let mut i = 0;
+    while i < samples.len() {
+        let inst = samples[i].0;
+        let mut j = i;
+        while j < samples.len() && samples[j].0 == inst {
+            j += 1;
+        }
+        let centers: Vec<u32> = samples[i..j].iter().map(|s| s.1).collect();
+        let (b, t) = data[inst as usize].batch(&centers, cfg);
+        out = Some(match out {
+            None => (b, t),
+            Some((mut ob, mut ot)) => {
+                ob.centers.extend(b.centers);
+                ob.valid.extend(b.valid);
+                ob.faces.extend(b.faces);
+                ob.adj.extend(b.adj);
+                ob.feat.extend(b.feat);
+                ot.wn.extend(t.wn);
+                ot.labels.extend(t.labels);
+                ot.clean.extend(t.clean);
+                ot.normals.extend(t.normals);
+                (ob, ot)
+            }
+        });
+        i = j;
+    }
+    out.unwrap_or_default()
+}

@@ -1,0 +1,368 @@
+//! The three-stage trainer (spec §6) on the CPU: epochs of category-balanced batches, Adam
+//! with step decay, a checkpoint after every epoch (written atomically), validation E_a on
+//! held-out meshes, one CSV row per epoch, and exact resumption.
+
+use super::adam::{step_decay, AdamConfig, AdamState};
+use super::backward::{losses_and_grads, zero_grads, Grads, Losses, Stage, Targets};
+use super::data::{epoch_samples, make_batch, Instance};
+use crate::cpu::{self, DenoiseOptions};
+use crate::metrics;
+use crate::model::{Config, Model};
+use crate::patch::PatchBatch;
+use crate::{Error, Mesh, Result, Topology};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// How to train.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Epochs of stage 1 (M_n), 2 (classifier), 3 (joint).
+    pub epochs: [usize; 3],
+    /// Patches per batch.
+    pub batch: usize,
+    /// Base learning rate.
+    pub lr: f32,
+    /// Epochs (counted within each stage) at which the rate halves.
+    pub halve_at: Vec<usize>,
+    /// Centre faces sampled per noisy mesh per epoch (S).
+    pub samples_per_mesh: usize,
+    /// Seed of everything random (noise, sampling, initialisation).
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            epochs: [4, 4, 8],
+            batch: 64,
+            lr: 0.01,
+            halve_at: vec![3, 6],
+            samples_per_mesh: 256,
+            seed: 0,
+        }
+    }
+}
+
+/// Where training stands: what a checkpoint holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainState {
+    /// The model.
+    pub model: Model,
+    /// Adam's moments for the current stage.
+    pub adam: AdamState,
+    /// Stage index 0..3 of the next epoch.
+    pub stage: usize,
+    /// Epoch within that stage of the next epoch.
+    pub epoch: usize,
+    /// The run's settings.
+    pub train: TrainConfig,
+}
+
+/// One epoch's record (a CSV row).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpochLog {
+    /// Stage 1..=3.
+    pub stage: usize,
+    /// Epoch within the stage, from 1.
+    pub epoch: usize,
+    /// Learning rate used.
+    pub lr: f32,
+    /// Mean losses over the epoch's batches.
+    pub losses: Losses,
+    /// Validation E_a in degrees (NaN without validation meshes).
+    pub val_e_a: f64,
+    /// Samples per second.
+    pub samples_per_s: f64,
+}
+
+const STAGES: [Stage; 3] = [Stage::Mn, Stage::Cls, Stage::Joint];
+
+/// Patches per parallel sub-batch of a gradient computation.
+const SUB: usize = 16;
+
+/// Batch-mean losses and gradients, sub-batches in parallel, reduced in a fixed order.
+pub fn batch_grads(
+    model: &Model,
+    batch: &PatchBatch,
+    t: &Targets,
+    stage: Stage,
+) -> (Losses, Grads) {
+    let b = batch.len();
+    let parts: Vec<(usize, Losses, Grads)> = (0..b.div_ceil(SUB))
+        .into_par_iter()
+        .map(|i| {
+            let (lo, hi) = (i * SUB, ((i + 1) * SUB).min(b));
+            let sb = batch.slice(lo, hi);
+            let n = batch.n;
+            let st = Targets {
+                wn: t.wn[lo * n..hi * n].to_vec(),
+                labels: t.labels[lo..hi].to_vec(),
+                clean: t.clean[lo..hi].to_vec(),
+                normals: t.normals[lo * n..hi * n].to_vec(),
+            };
+            let (l, g) = losses_and_grads(model, &sb, &st, stage, true);
+            (hi - lo, l, g.unwrap())
+        })
+        .collect();
+    let mut total = Losses::default();
+    let mut grads = zero_grads(model);
+    for (count, l, g) in parts {
+        let w = count as f64 / b as f64;
+        total.mn += l.mn * w;
+        total.cls += l.cls * w;
+        total.normal += l.normal * w;
+        total.total += l.total * w;
+        for (k, v) in g {
+            let acc = grads.get_mut(&k).unwrap();
+            for (a, x) in acc.iter_mut().zip(v) {
+                *a += x * w as f32;
+            }
+        }
+    }
+    (total, grads)
+}
+
+/// Keeps only the gradients stage `s` trains (stages 1 and 2 train their own module).
+fn stage_grads(mut g: Grads, stage: Stage) -> Grads {
+    let keep = |k: &str| match stage {
+        Stage::Mn => k.starts_with("mn."),
+        Stage::Cls => k.starts_with("cls."),
+        Stage::Joint => true,
+    };
+    g.retain(|k, _| keep(k));
+    g
+}
+
+/// Mean E_a (degrees) of FCL-denoised noisy validation meshes against their clean versions.
+pub fn validate(model: &Model, val: &[(Mesh, Mesh)]) -> f64 {
+    if val.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = 0.0;
+    for (clean, noisy) in val {
+        let topo = Topology::new(noisy);
+        let (out, _) = cpu::denoise(noisy, &topo, model, &DenoiseOptions::default(), &|_, _| {});
+        s += metrics::angle_error(&out, clean).0;
+    }
+    s / val.len() as f64
+}
+
+/// Runs (or continues) training from `state` until every stage is done. After each epoch it
+/// calls `on_epoch` (logging), writes `checkpoint` atomically, and stops early if
+/// `stop_after` epochs have run in this call (for tests of resumption).
+pub fn train(
+    mut state: TrainState,
+    data: &[Instance],
+    val: &[(Mesh, Mesh)],
+    checkpoint: Option<&Path>,
+    stop_after: Option<usize>,
+    on_batch: &dyn Fn(usize, usize, usize, &Losses),
+    on_epoch: &mut dyn FnMut(&EpochLog),
+) -> Result<TrainState> {
+    let cfg: Config = state.model.config.clone();
+    let adam_cfg = AdamConfig {
+        lr: state.train.lr,
+        ..Default::default()
+    };
+    let mut ran = 0;
+    while state.stage < 3 {
+        let s = state.stage;
+        if state.epoch >= state.train.epochs[s] {
+            state.stage += 1;
+            state.epoch = 0;
+            state.adam = AdamState::new(&state.model); // a fresh optimiser per stage
+            continue;
+        }
+        if stop_after.is_some_and(|k| ran >= k) {
+            break;
+        }
+        let stage = STAGES[s];
+        let lr = step_decay(state.train.lr, state.epoch, &state.train.halve_at);
+        let samples = epoch_samples(
+            data,
+            state.train.samples_per_mesh,
+            state.train.seed,
+            s,
+            state.epoch,
+        );
+        let t0 = std::time::Instant::now();
+        let mut sum = Losses::default();
+        let nb = samples.len().div_ceil(state.train.batch.max(1));
+        // Batches are built on a second thread while this one trains (prefetch).
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(PatchBatch, Targets)>(2);
+        std::thread::scope(|scope| {
+            let samples = &samples;
+            let cfg = &cfg;
+            let bsz = state.train.batch.max(1);
+            scope.spawn(move || {
+                for chunk in samples.chunks(bsz) {
+                    if tx.send(make_batch(data, chunk, cfg)).is_err() {
+                        break;
+                    }
+                }
+            });
+            for (i, (batch, t)) in rx.iter().enumerate() {
+                let (l, g) = batch_grads(&state.model, &batch, &t, stage);
+                state
+                    .adam
+                    .update(&mut state.model, &stage_grads(g, stage), &adam_cfg, lr);
+                sum.mn += l.mn / nb as f64;
+                sum.cls += l.cls / nb as f64;
+                sum.normal += l.normal / nb as f64;
+                sum.total += l.total / nb as f64;
+                on_batch(s, i + 1, nb, &l);
+            }
+        });
+        let secs = t0.elapsed().as_secs_f64();
+        state.epoch += 1;
+        ran += 1;
+        let log = EpochLog {
+            stage: s + 1,
+            epoch: state.epoch,
+            lr,
+            losses: sum,
+            val_e_a: validate(&state.model, val),
+            samples_per_s: samples.len() as f64 / secs,
+        };
+        if let Some(p) = checkpoint {
+            save_checkpoint(&state, p)?;
+        }
+        on_epoch(&log);
+    }
+    Ok(state)
+}
+
+/// Writes model, Adam moments and progress into one safetensors file, atomically.
+pub fn save_checkpoint(state: &TrainState, path: &Path) -> Result<()> {
+    use safetensors::{tensor::TensorView, Dtype};
+    let mut named: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let shapes: BTreeMap<String, Vec<usize>> =
+        state.model.config.tensor_specs().into_iter().collect();
+    for (prefix, map) in [
+        ("", state.model.tensors()),
+        ("adam.m.", &state.adam.m),
+        ("adam.v.", &state.adam.v),
+    ] {
+        for (k, v) in map {
+            named.push((
+                format!("{prefix}{k}"),
+                shapes[k].clone(),
+                bytemuck::cast_slice(v).to_vec(),
+            ));
+        }
+    }
+    let views: Vec<(String, TensorView)> = named
+        .iter()
+        .map(|(n, s, b)| {
+            (
+                n.clone(),
+                TensorView::new(Dtype::F32, s.clone(), b).expect("shapes match"),
+            )
+        })
+        .collect();
+    let mut meta = std::collections::HashMap::new();
+    meta.insert(
+        "fcl_config".into(),
+        serde_json::to_string(&state.model.config).unwrap(),
+    );
+    meta.insert(
+        "fcl_train".into(),
+        serde_json::to_string(&state.train).unwrap(),
+    );
+    meta.insert("fcl_progress".into(), serde_json::json!({ "stage": state.stage, "epoch": state.epoch, "adam_step": state.adam.step }).to_string());
+    let bytes = safetensors::serialize(views, Some(meta))
+        .map_err(|e| Error::Invalid(format!("checkpoint: {e}")))?;
+    crate::io::write_atomic(path, &bytes)
+}
+
+/// Reads a checkpoint written by [`save_checkpoint`].
+pub fn load_checkpoint(path: &Path) -> Result<TrainState> {
+    use safetensors::SafeTensors;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bad = |m: String| {
+        Error::Format(format!(
+            "{}: not a training checkpoint: {m}",
+            path.display()
+        ))
+    };
+    let (_, meta) = SafeTensors::read_metadata(&bytes).map_err(|e| bad(e.to_string()))?;
+    let meta = meta
+        .metadata()
+        .clone()
+        .ok_or_else(|| bad("no metadata".into()))?;
+    let get = |k: &str| meta.get(k).cloned().ok_or_else(|| bad(format!("no '{k}'")));
+    let config: Config =
+        serde_json::from_str(&get("fcl_config")?).map_err(|e| bad(e.to_string()))?;
+    let train: TrainConfig =
+        serde_json::from_str(&get("fcl_train")?).map_err(|e| bad(e.to_string()))?;
+    let progress: serde_json::Value =
+        serde_json::from_str(&get("fcl_progress")?).map_err(|e| bad(e.to_string()))?;
+    let st = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
+    let read = |name: &str| -> Result<Vec<f32>> {
+        let t = st.tensor(name).map_err(|e| bad(format!("{name}: {e}")))?;
+        Ok(t.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
+    };
+    let mut given = BTreeMap::new();
+    let mut adam = AdamState::default();
+    for (name, shape) in config.tensor_specs() {
+        given.insert(name.clone(), (shape, read(&name)?));
+        adam.m
+            .insert(name.clone(), read(&format!("adam.m.{name}"))?);
+        adam.v
+            .insert(name.clone(), read(&format!("adam.v.{name}"))?);
+    }
+    adam.step = progress["adam_step"].as_u64().unwrap_or(0);
+    Ok(TrainState {
+        model: Model::from_tensors(config, given)?,
+        adam,
+        stage: progress["stage"].as_u64().unwrap_or(0) as usize,
+        epoch: progress["epoch"].as_u64().unwrap_or(0) as usize,
+        train,
+    })
+}
+
+/// A fresh run.
+pub fn start(config: Config, train: TrainConfig) -> Result<TrainState> {
+    let model = Model::init(config, train.seed)?;
+    Ok(TrainState {
+        adam: AdamState::new(&model),
+        model,
+        stage: 0,
+        epoch: 0,
+        train,
+    })
+}
+
+/// A CSV header and row writer for [`EpochLog`]s.
+pub fn csv_row(l: &EpochLog) -> String {
+    format!(
+        "{},{},{},{:.6},{:.6},{:.6},{:.6},{:.4},{:.1}",
+        l.stage,
+        l.epoch,
+        l.lr,
+        l.losses.mn,
+        l.losses.cls,
+        l.losses.normal,
+        l.losses.total,
+        l.val_e_a,
+        l.samples_per_s
+    )
+}
+
+/// The CSV header matching [`csv_row`].
+pub const CSV_HEADER: &str =
+    "stage,epoch,lr,loss_mn,loss_cls,loss_normal,loss_total,val_e_a_deg,samples_per_s";
+
+/// Paths beside a model output: `<stem>.ckpt.safetensors` and `<stem>.csv`.
+pub fn side_paths(out: &Path) -> (PathBuf, PathBuf) {
+    let stem = out.file_stem().and_then(|s| s.to_str()).unwrap_or("model");
+    (
+        out.with_file_name(format!("{stem}.ckpt.safetensors")),
+        out.with_file_name(format!("{stem}.csv")),
+    )
+}
