@@ -72,6 +72,74 @@ pub enum ModelCommand {
     },
 }
 
+/// `fcl-gpu train` options.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// Folder of clean meshes.
+    #[arg(long, default_value = "../shared/data/train")]
+    pub data: PathBuf,
+    /// Preset (paper, small, tiny) or a JSON config file.
+    #[arg(long, default_value = "small")]
+    pub config: String,
+    /// Where the trained model goes; the checkpoint and CSV go beside it.
+    #[arg(long, default_value = "model.safetensors")]
+    pub out: PathBuf,
+    /// Epochs of the three stages (M_n, classifier, joint).
+    #[arg(long, value_delimiter = ',', default_values_t = [4usize, 4, 8])]
+    pub epochs: Vec<usize>,
+    /// Patches per batch.
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+    /// Base learning rate (halved at --halve-at epochs of each stage).
+    #[arg(long, default_value_t = 0.01)]
+    pub lr: f32,
+    /// Epochs within a stage at which the learning rate halves.
+    #[arg(long, value_delimiter = ',', default_values_t = [3usize, 6])]
+    pub halve_at: Vec<usize>,
+    /// Centre faces sampled per noisy mesh per epoch (category-balanced).
+    #[arg(long, default_value_t = 256)]
+    pub samples: usize,
+    /// Gaussian noise levels (× mean edge length), one noisy copy of each mesh per level.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.1f32, 0.2, 0.3])]
+    pub levels: Vec<f32>,
+    /// Impulsive noise fractions, one more noisy copy per value.
+    #[arg(long, value_delimiter = ',')]
+    pub impulsive: Vec<f32>,
+    /// Meshes held out for validation (never trained on).
+    #[arg(long, value_delimiter = ',', default_values_t = ["cow".to_string(), "joint".to_string(), "star".to_string(), "lucy".to_string()])]
+    pub holdout: Vec<String>,
+    /// Train only on these meshes (stems).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Validate on held-out meshes up to this many faces (larger ones are skipped, loudly).
+    #[arg(long, default_value_t = 50_000)]
+    pub val_max_faces: usize,
+    /// Skip validation.
+    #[arg(long)]
+    pub no_val: bool,
+    /// Where training runs (the GPU backward kernels are not built yet).
+    #[arg(long, value_enum, default_value_t = TrainBackend::Cpu)]
+    pub backend: TrainBackend,
+    /// Continue from a checkpoint (its settings win over the flags above).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// Seed of noise, sampling and initialisation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Where training runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TrainBackend {
+    /// The CPU reference.
+    Cpu,
+    /// The GPU (not available yet).
+    Gpu,
+}
+
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -152,6 +220,8 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Train an FCL model on clean meshes (spec §6's three stages).
+    Train(TrainArgs),
     /// Create or inspect FCL model files.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -232,6 +302,7 @@ pub fn run(cli: Cli) -> Result<()> {
             only,
             seed,
         } => eval_synth(&clean, &noise, impulsive, &only, seed, quiet),
+        Command::Train(args) => train(args, quiet),
         Command::Model(ModelCommand::Init {
             config,
             output,
@@ -703,4 +774,175 @@ fn info() {
     for a in adapters {
         println!("{}", a.describe());
     }
+}
+
+fn train(a: TrainArgs, quiet: bool) -> Result<()> {
+    use crate::train::{data, trainer};
+    if a.backend == TrainBackend::Gpu {
+        return Err(Error::Unsupported(
+            "training on the GPU is not built yet: use --backend cpu".into(),
+        ));
+    }
+    let (ckpt, csv) = trainer::side_paths(&a.out);
+    let mut state = match &a.resume {
+        Some(p) => {
+            let s = trainer::load_checkpoint(p)?;
+            say(
+                quiet,
+                &format!(
+                    "resuming {} at stage {}, epoch {} (its settings: {:?})",
+                    p.display(),
+                    s.stage + 1,
+                    s.epoch,
+                    s.train
+                ),
+            );
+            s
+        }
+        None => {
+            for p in [&a.out, &ckpt, &csv] {
+                if p.exists() && !a.force {
+                    return Err(Error::Invalid(format!(
+                        "{} already exists (use --force, or --resume {})",
+                        p.display(),
+                        ckpt.display()
+                    )));
+                }
+            }
+            if a.epochs.len() != 3 {
+                return Err(Error::Invalid(
+                    "--epochs takes three numbers: stage 1, 2, 3".into(),
+                ));
+            }
+            let tc = trainer::TrainConfig {
+                epochs: [a.epochs[0], a.epochs[1], a.epochs[2]],
+                batch: a.batch.max(1),
+                lr: a.lr,
+                halve_at: a.halve_at.clone(),
+                samples_per_mesh: a.samples.max(1),
+                seed: a.seed,
+            };
+            trainer::start(Config::from_name_or_file(&a.config)?, tc)?
+        }
+    };
+    let cfg = state.model.config.clone();
+    let mut files = list_meshes(&a.data)?;
+    if files.is_empty() {
+        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
+    }
+    files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
+    let mut levels: Vec<NoiseSpec> = a
+        .levels
+        .iter()
+        .map(|&g| NoiseSpec {
+            gaussian: g,
+            ..Default::default()
+        })
+        .collect();
+    levels.extend(a.impulsive.iter().map(|&p| NoiseSpec {
+        gaussian: 0.0,
+        impulsive: p,
+        ..Default::default()
+    }));
+    if levels.is_empty() {
+        return Err(Error::Invalid(
+            "no noise levels (--levels / --impulsive)".into(),
+        ));
+    }
+    let seed = state.train.seed;
+    let pb = bar(quiet, files.len());
+    let mut inst = Vec::new();
+    let mut val = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let name = stem(f);
+        pb.set_message(format!("preparing {name}"));
+        let clean = io::read(f)?.mesh;
+        if a.holdout.contains(&name) {
+            if a.no_val {
+            } else if clean.num_faces() > a.val_max_faces {
+                say(
+                    quiet,
+                    &format!(
+                        "note: validation skips {name} ({} faces > --val-max-faces {})",
+                        clean.num_faces(),
+                        a.val_max_faces
+                    ),
+                );
+            } else {
+                let noisy = noise::add_noise(
+                    &clean,
+                    &NoiseSpec {
+                        gaussian: 0.2,
+                        seed: seed ^ 0x5EED,
+                        ..Default::default()
+                    },
+                );
+                val.push((clean, noisy));
+            }
+        } else {
+            inst.extend(data::instances(&name, i, &clean, &levels, seed, &cfg));
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    if inst.is_empty() {
+        return Err(Error::Invalid(
+            "no training meshes left after --holdout/--only".into(),
+        ));
+    }
+    say(quiet, &format!("training '{}' on {} noisy meshes ({} levels), validating on {} meshes; checkpoint {}, log {}", cfg.name, inst.len(), levels.len(), val.len(), ckpt.display(), csv.display()));
+    if a.resume.is_none() || !csv.exists() {
+        io::write_atomic(&csv, format!("{}\n", trainer::CSV_HEADER).as_bytes())?;
+    }
+    let t0 = Instant::now();
+    let pb = std::cell::RefCell::new(ProgressBar::hidden());
+    let mut rows = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+    let on_batch = |stage: usize, i: usize, n: usize, l: &crate::train::backward::Losses| {
+        let p = pb.borrow();
+        if i == 1 {
+            drop(p);
+            let nb = bar(quiet, n);
+            nb.set_prefix(format!("stage {}", stage + 1));
+            *pb.borrow_mut() = nb;
+            return;
+        }
+        p.set_position(i as u64);
+        p.set_message(format!("stage {} loss {:.5}", stage + 1, l.total));
+    };
+    let mut last = None;
+    let mut on_epoch = |l: &trainer::EpochLog| {
+        pb.borrow().finish_and_clear();
+        say(quiet, &format!("stage {} epoch {}: loss {:.5} (mn {:.5}, cls {:.5}, normal {:.5}), val E_a {:.3}°, {:.0} samples/s", l.stage, l.epoch, l.losses.total, l.losses.mn, l.losses.cls, l.losses.normal, l.val_e_a, l.samples_per_s));
+        rows.push_str(&trainer::csv_row(l));
+        rows.push('\n');
+        let _ = io::write_atomic(&csv, rows.as_bytes());
+        last = Some(l.clone());
+    };
+    state = trainer::train(
+        state,
+        &inst,
+        &val,
+        Some(&ckpt),
+        None,
+        &on_batch,
+        &mut on_epoch,
+    )?;
+    state.model.save(&a.out, Precision::F32)?;
+    let secs = t0.elapsed().as_secs_f64();
+    match last {
+        Some(l) => say(
+            quiet,
+            &format!(
+                "done in {secs:.0} s: final loss {:.5}, validation E_a {:.3}° -> {}",
+                l.losses.total,
+                l.val_e_a,
+                a.out.display()
+            ),
+        ),
+        None => say(
+            quiet,
+            &format!("nothing left to train -> {}", a.out.display()),
+        ),
+    }
+    Ok(())
 }
