@@ -90,8 +90,8 @@ pub struct TrainArgs {
     /// Patches per batch.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
-    /// Base learning rate (halved at --halve-at epochs of each stage).
-    #[arg(long, default_value_t = 0.01)]
+    /// Base learning rate (halved at --halve-at epochs of each stage); 0.01 stalls small batches.
+    #[arg(long, default_value_t = 0.001)]
     pub lr: f32,
     /// Epochs within a stage at which the learning rate halves.
     #[arg(long, value_delimiter = ',', default_values_t = [3usize, 6])]
@@ -219,6 +219,15 @@ pub enum Command {
         /// Seed of the synthetic noise.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Also denoise with FCL using this model (synthesis mode; CPU reference).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// FCL passes (with --model).
+        #[arg(long, default_value_t = 1)]
+        passes: usize,
+        /// FCL vertex iterations per pass (with --model).
+        #[arg(long, default_value_t = 20)]
+        vertex_iters: usize,
     },
     /// Train an FCL model on clean meshes (spec §6's three stages).
     Train(TrainArgs),
@@ -301,7 +310,23 @@ pub fn run(cli: Cli) -> Result<()> {
             impulsive,
             only,
             seed,
-        } => eval_synth(&clean, &noise, impulsive, &only, seed, quiet),
+            model,
+            passes,
+            vertex_iters,
+        } => {
+            let fcl = match model {
+                Some(p) => Some((
+                    Model::load(&p)?,
+                    DenoiseOptions {
+                        passes: passes.max(1),
+                        vertex_iters,
+                        ..Default::default()
+                    },
+                )),
+                None => None,
+            };
+            eval_synth(&clean, &noise, impulsive, &only, seed, fcl.as_ref(), quiet)
+        }
         Command::Train(args) => train(args, quiet),
         Command::Model(ModelCommand::Init {
             config,
@@ -647,12 +672,14 @@ struct Level {
     spec: NoiseSpec,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn eval_synth(
     clean: &Path,
     gaussian: &[f32],
     impulsive: Option<f32>,
     only: &[String],
     seed: u64,
+    fcl: Option<&(Model, DenoiseOptions)>,
     quiet: bool,
 ) -> Result<()> {
     let mut meshes = if clean.is_dir() {
@@ -719,6 +746,15 @@ fn eval_synth(
                 "BNF",
                 metrics::evaluate(&den, &clean_mesh)?,
             ));
+            if let Some((model, opts)) = fcl {
+                let (den, _) = cpu::denoise(&noisy, &topo, model, opts, &|_, _| {});
+                rows.push((
+                    stem(m),
+                    l.name.clone(),
+                    "FCL",
+                    metrics::evaluate(&den, &clean_mesh)?,
+                ));
+            }
             pb.inc(1);
         }
     }

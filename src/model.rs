@@ -404,6 +404,10 @@ impl Model {
             .map_err(|e| Error::Format(format!("not a safetensors model file: {e}")))?;
         let mut given = BTreeMap::new();
         for name in st.names() {
+            // A training checkpoint is a model file plus Adam's moments: those are skipped here.
+            if name.starts_with("adam.") {
+                continue;
+            }
             let t = st
                 .tensor(name)
                 .map_err(|e| Error::Format(format!("tensor {name}: {e}")))?;

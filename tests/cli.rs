@@ -326,3 +326,62 @@ fn every_bad_input_exits_non_zero_with_one_line_and_no_output() {
         .collect();
     assert!(leftovers.is_empty());
 }
+
+#[test]
+fn train_writes_model_checkpoint_and_csv_and_resumes() {
+    let dir = common::tempdir();
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    io::write_mesh(&procedural::cube(4), &data.join("box.obj")).unwrap();
+    io::write_mesh(&procedural::sphere(2), &data.join("ball.obj")).unwrap();
+    io::write_mesh(&procedural::octahedron(2, true), &data.join("held.obj")).unwrap();
+    let out = dir.path().join("m.safetensors");
+    let args = |extra: &[&str]| {
+        let mut v: Vec<String> = [
+            "train",
+            "--data",
+            data.to_str().unwrap(),
+            "--config",
+            "tiny",
+            "--epochs",
+            "1,1,1",
+            "--samples",
+            "16",
+            "--batch",
+            "8",
+            "--holdout",
+            "held",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let r = common::bin().args(args(&[])).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("validating on 1 meshes"), "{err}");
+    let csv = std::fs::read_to_string(dir.path().join("m.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "header + one row per epoch: {csv}");
+    assert!(fcl_gpu::model::Model::load(&out).is_ok());
+    let ckpt = dir.path().join("m.ckpt.safetensors");
+    assert!(ckpt.exists());
+    // Refuses to overwrite; resuming a finished run has nothing left to do.
+    let r = common::bin().args(args(&[])).output().unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    let r = common::bin()
+        .args(args(&["--resume", ckpt.to_str().unwrap()]))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("nothing left to train"));
+    let r = common::bin()
+        .args(args(&["--backend", "gpu", "--force"]))
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("not built yet"));
+}
