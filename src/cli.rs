@@ -759,11 +759,65 @@ fn eval_synth(
         }
     }
     pb.finish_and_clear();
-    print_table(&rows);
+    let kinds = if clean.is_dir() {
+        mesh_kinds(clean)
+    } else {
+        Default::default()
+    };
+    print_table(&rows, &kinds);
     Ok(())
 }
 
-fn print_table(rows: &[(String, String, &'static str, Scores)]) {
+/// Mesh kinds ("CAD", "organic", ...) from a markdown table with `file` and `kind` columns in
+/// `<dir>/README.md` (the layout of ../shared/data/README.md); empty when there is none.
+fn mesh_kinds(dir: &Path) -> std::collections::HashMap<String, String> {
+    let mut out = std::collections::HashMap::new();
+    let Ok(text) = std::fs::read_to_string(dir.join("README.md"))
+        .or_else(|_| std::fs::read_to_string(dir.join("../README.md")))
+    else {
+        return out;
+    };
+    let mut cols: Option<(usize, usize)> = None;
+    for line in text.lines() {
+        let cells: Vec<&str> = line
+            .trim()
+            .trim_matches('|')
+            .split('|')
+            .map(str::trim)
+            .collect();
+        match cols {
+            None => {
+                if let (Some(f), Some(k)) = (
+                    cells.iter().position(|c| *c == "file"),
+                    cells.iter().position(|c| *c == "kind"),
+                ) {
+                    cols = Some((f, k));
+                }
+            }
+            Some((f, k)) => {
+                if !line.trim_start().starts_with('|') {
+                    cols = None;
+                    continue;
+                }
+                if let (Some(file), Some(kind)) = (cells.get(f), cells.get(k)) {
+                    if !file.starts_with('-') {
+                        let stem = Path::new(file)
+                            .file_stem()
+                            .and_then(|s| s.to_str())
+                            .unwrap_or(file);
+                        out.insert(stem.to_string(), kind.to_string());
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+fn print_table(
+    rows: &[(String, String, &'static str, Scores)],
+    kinds: &std::collections::HashMap<String, String>,
+) {
     println!("| mesh | noise | method | E_a (°) | E_v (×1e-3) | E_s (×1e-3) |");
     println!("|---|---|---|---|---|---|");
     for (m, l, method, s) in rows {
@@ -774,24 +828,45 @@ fn print_table(rows: &[(String, String, &'static str, Scores)]) {
             s.e_s * 1e3
         );
     }
-    // Means per (level, method), in first-seen order.
+    // Means per (group, level, method), in first-seen order: all meshes, then each kind.
+    let mut groups: Vec<String> = vec!["all".into()];
+    for (m, ..) in rows {
+        if let Some(k) = kinds.get(m) {
+            if !groups.contains(k) {
+                groups.push(k.clone());
+            }
+        }
+    }
     let mut keys: Vec<(String, &'static str)> = Vec::new();
     for (_, l, method, _) in rows {
         if !keys.iter().any(|(a, b)| a == l && b == method) {
             keys.push((l.clone(), method));
         }
     }
-    if rows.len() > keys.len() {
-        for (l, method) in keys {
+    if rows.len() <= keys.len() {
+        return;
+    }
+    for g in &groups {
+        for (l, method) in &keys {
             let sel: Vec<&Scores> = rows
                 .iter()
-                .filter(|r| r.1 == l && r.2 == method)
+                .filter(|r| {
+                    &r.1 == l && r.2 == *method && (g == "all" || kinds.get(&r.0) == Some(g))
+                })
                 .map(|r| &r.3)
                 .collect();
+            if sel.is_empty() {
+                continue;
+            }
             let mean =
                 |f: fn(&Scores) -> f64| sel.iter().map(|s| f(s)).sum::<f64>() / sel.len() as f64;
+            let label = if g == "all" {
+                "**mean**".to_string()
+            } else {
+                format!("**mean {g}** ({})", sel.len())
+            };
             println!(
-                "| **mean** | {l} | {method} | {:.2} | {:.4} | {:.4} |",
+                "| {label} | {l} | {method} | {:.2} | {:.4} | {:.4} |",
                 mean(|s| s.e_a),
                 mean(|s| s.e_v) * 1e3,
                 mean(|s| s.e_s) * 1e3
