@@ -65,6 +65,20 @@ pub enum ModelCommand {
         #[arg(long)]
         force: bool,
     },
+    /// Rewrite a model (or the model inside a training checkpoint) as f32 or f16.
+    Convert {
+        /// Model or checkpoint file.
+        input: PathBuf,
+        /// Output model file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Store the weights as f16.
+        #[arg(long)]
+        f16: bool,
+        /// Overwrite an existing file.
+        #[arg(long)]
+        force: bool,
+    },
     /// Print a model's config, parameter count and FLOPs per patch.
     Info {
         /// Model file.
@@ -151,12 +165,12 @@ pub enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Denoising method.
-        #[arg(long, value_enum, default_value_t = Method::Bnf)]
+        #[arg(long, value_enum, default_value_t = Method::Fcl)]
         method: Method,
         /// Where FCL runs.
         #[arg(long, value_enum, default_value_t = Backend::Auto)]
         backend: Backend,
-        /// FCL model file (.safetensors); required for --method fcl until a trained model ships.
+        /// FCL model file (.safetensors) [default: the built-in model].
         #[arg(long)]
         model: Option<PathBuf>,
         /// FCL passes P.
@@ -168,7 +182,7 @@ pub enum Command {
         /// BNF: normal filtering iterations.
         #[arg(long, default_value_t = 20)]
         normal_iters: usize,
-        /// Vertex update iterations [default: 10 for BNF, 20 per FCL pass].
+        /// Vertex update iterations [default: 10 for BNF, 10 per FCL pass].
         #[arg(long)]
         vertex_iters: Option<usize>,
     },
@@ -226,11 +240,19 @@ pub enum Command {
         #[arg(long, default_value_t = 1)]
         passes: usize,
         /// FCL vertex iterations per pass (with --model).
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = cpu::DEFAULT_VERTEX_ITERS)]
         vertex_iters: usize,
     },
     /// Train an FCL model on clean meshes (spec §6's three stages).
     Train(TrainArgs),
+    /// Draw the loss curves of a training CSV as a PNG.
+    Plot {
+        /// CSV written by `fcl-gpu train`.
+        csv: PathBuf,
+        /// Output PNG.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Create or inspect FCL model files.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -261,19 +283,19 @@ pub fn run(cli: Cli) -> Result<()> {
                     ..Default::default()
                 }),
                 Method::Fcl => {
-                    let path = model.ok_or_else(|| {
-                        Error::Invalid("--method fcl needs --model FILE: no trained model is built in yet (make one with `fcl-gpu model init`)".into())
-                    })?;
                     if passes == 0 {
                         return Err(Error::Invalid("--passes must be at least 1".into()));
                     }
                     let opts = DenoiseOptions {
                         passes,
-                        vertex_iters: vertex_iters.unwrap_or(20),
+                        vertex_iters: vertex_iters.unwrap_or(cpu::DEFAULT_VERTEX_ITERS),
                         ..Default::default()
                     };
                     Job::Fcl {
-                        model: Box::new(Model::load(&path)?),
+                        model: Box::new(match &model {
+                            Some(p) => Model::load(p)?,
+                            None => Model::builtin(),
+                        }),
                         opts,
                         backend,
                     }
@@ -328,6 +350,12 @@ pub fn run(cli: Cli) -> Result<()> {
             eval_synth(&clean, &noise, impulsive, &only, seed, fcl.as_ref(), quiet)
         }
         Command::Train(args) => train(args, quiet),
+        Command::Plot { csv, output } => {
+            let text = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+            io::write_atomic(&output, &crate::train::plot::loss_png(&text)?)?;
+            say(quiet, &format!("wrote {}", output.display()));
+            Ok(())
+        }
         Command::Model(ModelCommand::Init {
             config,
             output,
@@ -350,6 +378,30 @@ pub fn run(cli: Cli) -> Result<()> {
                     output.display(),
                     m.config.name,
                     m.config.parameter_count()
+                ),
+            );
+            Ok(())
+        }
+        Command::Model(ModelCommand::Convert {
+            input,
+            output,
+            f16,
+            force,
+        }) => {
+            if output.exists() && !force {
+                return Err(Error::Invalid(format!(
+                    "{} already exists (use --force to overwrite)",
+                    output.display()
+                )));
+            }
+            let m = Model::load(&input)?;
+            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            say(
+                quiet,
+                &format!(
+                    "wrote {} ({})",
+                    output.display(),
+                    if f16 { "f16" } else { "f32" }
                 ),
             );
             Ok(())

@@ -548,17 +548,21 @@ pub fn filter_normals(batch: &PatchBatch, coeff: &[f32], normals: &[Vec3]) -> Ve
 pub struct DenoiseOptions {
     /// FCL passes P (each: features, network, filtering, vertex update).
     pub passes: usize,
-    /// Vertex update iterations K after each pass.
+    /// Vertex update iterations K after each pass (default 10: chosen on the validation
+    /// split, see docs/training.md; the spec's default is 20).
     pub vertex_iters: usize,
     /// Patches per network chunk (bounds memory on any mesh size).
     pub chunk: usize,
 }
 
+/// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
+pub const DEFAULT_VERTEX_ITERS: usize = 10;
+
 impl Default for DenoiseOptions {
     fn default() -> Self {
         Self {
             passes: 1,
-            vertex_iters: 20,
+            vertex_iters: DEFAULT_VERTEX_ITERS,
             chunk: 2048,
         }
     }

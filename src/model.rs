@@ -449,9 +449,27 @@ impl Model {
     }
 }
 
+/// The default model shipped in the binary (`assets/models/fcl-small.safetensors`, f16; how it
+/// was trained is in docs/training.md).
+pub const BUILTIN: &[u8] = include_bytes!("../assets/models/fcl-small.safetensors");
+
+impl Model {
+    /// The built-in default model.
+    pub fn builtin() -> Self {
+        Self::from_safetensors(BUILTIN).expect("the built-in model is valid (tested)")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn builtin_model_loads() {
+        let m = Model::builtin();
+        assert_eq!(m.config.name, "small");
+        assert!(BUILTIN.len() < 5 << 20, "shipped model under 5 MB");
+    }
 
     #[test]
     fn spec_flop_counts() {

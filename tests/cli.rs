@@ -95,16 +95,47 @@ fn noise_then_eval_pairs() {
 }
 
 #[test]
-fn fcl_without_a_model_says_so() {
+fn fcl_without_a_model_uses_the_built_in_one() {
     let dir = common::tempdir();
     let input = write_sample(dir.path(), "box.off");
     let r = common::bin()
-        .args(["denoise", input.to_str().unwrap(), "--method", "fcl"])
+        .args(["denoise", input.to_str().unwrap(), "--backend", "cpu"])
         .output()
         .unwrap();
-    assert_eq!(r.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("--model"));
-    assert!(!dir.path().join("box-denoised.off").exists());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("FCL (CPU, 'small' model)"), "{err}");
+    assert!(dir.path().join("box-denoised.off").exists());
+}
+
+#[test]
+fn a_real_scan_denoises_with_the_built_in_model() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let dir = common::tempdir();
+    let scan = shared.join("data/scans/angel.obj");
+    let out = dir.path().join("angel-denoised.obj");
+    let r = common::bin()
+        .args([
+            "denoise",
+            scan.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let a = io::read(&scan).unwrap();
+    let b = io::read(&out).unwrap();
+    assert_eq!(
+        a.file_to_mesh.len(),
+        b.file_to_mesh.len(),
+        "vertex count kept"
+    );
+    assert_eq!(a.mesh.faces, b.mesh.faces, "face order kept");
+    assert_ne!(a.mesh.positions, b.mesh.positions);
 }
 
 /// `model init`, `model info`, then `denoise --method fcl --backend cpu` end to end.

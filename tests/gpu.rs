@@ -362,3 +362,24 @@ fn cli_backend_gpu_matches_backend_cpu() {
         .fold(0.0f32, f32::max);
     assert!(worst < 1e-5 * diag, "{worst}");
 }
+
+#[test]
+fn shipped_model_gives_the_same_result_on_gpu_and_cpu() {
+    let model = Model::builtin();
+    let Some(mut g) = gpu(&model) else { return };
+    let m = noisy_cube(6, 21);
+    let opts = DenoiseOptions::default();
+    let topo = Topology::new(&m);
+    let (want, _) = cpu::denoise(&m, &topo, &model, &opts, &|_, _| {});
+    let got = g.denoise(&m, &opts).unwrap();
+    let diag = m.bbox_diagonal();
+    let worst = got
+        .positions
+        .iter()
+        .zip(&want.positions)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    let ang = angle_between(&got, &want);
+    assert!(ang < 0.01, "normals differ by {ang}° on average");
+    assert!(worst < 1e-5 * diag, "vertices differ by {}", worst / diag);
+}

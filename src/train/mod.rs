@@ -4,4 +4,5 @@
 pub mod adam;
 pub mod backward;
 pub mod data;
+pub mod plot;
 pub mod trainer;
