@@ -233,9 +233,12 @@ pub enum Command {
         /// Seed of the synthetic noise.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Also denoise with FCL using this model (synthesis mode; CPU reference).
+        /// FCL model for the FCL rows (synthesis mode; CPU reference) [default: the built-in model].
         #[arg(long)]
         model: Option<PathBuf>,
+        /// Leave out the FCL rows (noisy and BNF only).
+        #[arg(long)]
+        no_fcl: bool,
         /// FCL passes (with --model).
         #[arg(long, default_value_t = 1)]
         passes: usize,
@@ -333,11 +336,21 @@ pub fn run(cli: Cli) -> Result<()> {
             only,
             seed,
             model,
+            no_fcl,
             passes,
             vertex_iters,
         } => {
-            let fcl = match model {
-                Some(p) => Some((
+            let fcl = match (no_fcl, model) {
+                (true, _) => None,
+                (false, None) => Some((
+                    Model::builtin(),
+                    DenoiseOptions {
+                        passes: passes.max(1),
+                        vertex_iters,
+                        ..Default::default()
+                    },
+                )),
+                (false, Some(p)) => Some((
                     Model::load(&p)?,
                     DenoiseOptions {
                         passes: passes.max(1),
@@ -345,7 +358,6 @@ pub fn run(cli: Cli) -> Result<()> {
                         ..Default::default()
                     },
                 )),
-                None => None,
             };
             eval_synth(&clean, &noise, impulsive, &only, seed, fcl.as_ref(), quiet)
         }
