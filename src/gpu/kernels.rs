@@ -39,6 +39,13 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("pool", include_str!("../../shaders/pool.wgsl")),
     ("similarity", include_str!("../../shaders/similarity.wgsl")),
     ("filter", include_str!("../../shaders/filter.wgsl")),
+    ("adam", include_str!("../../shaders/adam.wgsl")),
+    (
+        "act_backward",
+        include_str!("../../shaders/act_backward.wgsl"),
+    ),
+    ("col_sum", include_str!("../../shaders/col_sum.wgsl")),
+    ("transpose", include_str!("../../shaders/transpose.wgsl")),
 ];
 
 /// (pipeline name, file, entry point).
@@ -56,6 +63,10 @@ const PIPELINES: &[(&str, &str, &str)] = &[
     ("pool", "pool", "main"),
     ("similarity", "similarity", "main"),
     ("filter", "filter", "main"),
+    ("adam", "adam", "main"),
+    ("act_backward", "act_backward", "main"),
+    ("col_sum", "col_sum", "main"),
+    ("transpose", "transpose", "main"),
 ];
 
 /// The full source of kernel file `name`.

@@ -2,6 +2,7 @@
 //! them, and [`GpuDenoiser`], the FCL pipeline a host renderer embeds.
 
 mod adapters;
+pub mod backward;
 pub mod denoiser;
 pub mod geometry;
 pub mod kernels;

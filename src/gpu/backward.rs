@@ -1,0 +1,228 @@
+//! Training building blocks on the GPU, each the port of a CPU function in `crate::train`:
+//! the backward of a Linear layer with its activation (dv, dW = dvᵀ·X, db, dX = dv·W, through
+//! transposes and the forward GEMM kernel) and the Adam update. The full GPU trainer composes
+//! these with the forward kernels (not built yet).
+
+use super::kernels::{params4, Kernels};
+use super::network::{gemm, pad4, Act, Gemm};
+use super::scratch;
+
+/// Parameter block of `transpose.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct TransposeParams {
+    rows: u32,
+    cols: u32,
+    src_stride: u32,
+    src_off: u32,
+    dst_stride: u32,
+    p0: u32,
+    p1: u32,
+    p2: u32,
+}
+
+/// Records `dst = srcᵀ` for a `[rows, cols]` block into rows of `dst_stride` floats.
+#[allow(clippy::too_many_arguments)]
+pub fn transpose(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    src: &wgpu::Buffer,
+    rows: usize,
+    cols: usize,
+    src_stride: usize,
+    dst: &wgpu::Buffer,
+    dst_stride: usize,
+) {
+    let p = TransposeParams {
+        rows: rows as u32,
+        cols: cols as u32,
+        src_stride: src_stride as u32,
+        src_off: 0,
+        dst_stride: dst_stride as u32,
+        p0: 0,
+        p1: 0,
+        p2: 0,
+    };
+    k.dispatch_1d(
+        d,
+        pass,
+        "transpose",
+        bytemuck::bytes_of(&p),
+        &[src, dst],
+        rows * cols,
+    );
+}
+
+/// Parameter block of `adam.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct AdamParams {
+    n: u32,
+    lr: f32,
+    beta1: f32,
+    beta2: f32,
+    eps: f32,
+    c1: f32,
+    c2: f32,
+    p0: u32,
+}
+
+/// Records one Adam update of `n` parameters (`step` counts from 1, as on the CPU).
+#[allow(clippy::too_many_arguments)]
+pub fn adam(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    g: &wgpu::Buffer,
+    m: &wgpu::Buffer,
+    v: &wgpu::Buffer,
+    w: &wgpu::Buffer,
+    n: usize,
+    cfg: &crate::train::adam::AdamConfig,
+    lr: f32,
+    step: u64,
+) {
+    let t = step as i32;
+    let p = AdamParams {
+        n: n as u32,
+        lr,
+        beta1: cfg.beta1,
+        beta2: cfg.beta2,
+        eps: cfg.eps,
+        c1: 1.0 - cfg.beta1.powi(t),
+        c2: 1.0 - cfg.beta2.powi(t),
+        p0: 0,
+    };
+    k.dispatch_1d(d, pass, "adam", bytemuck::bytes_of(&p), &[g, m, v, w], n);
+}
+
+/// Scratch for [`linear_backward`] on up to `rows` rows and `k`/`out` widths.
+pub struct LinearBackwardScratch {
+    dv: wgpu::Buffer,
+    dv_t: wgpu::Buffer,
+    x_t: wgpu::Buffer,
+    w_t: wgpu::Buffer,
+    dv_pad: wgpu::Buffer,
+    dummy: wgpu::Buffer,
+}
+
+impl LinearBackwardScratch {
+    /// Buffers for `rows × k → out` layers. The transposed buffers are zero-initialised, so
+    /// their padding columns stay zero.
+    pub fn new(d: &wgpu::Device, rows: usize, k: usize, out: usize) -> Self {
+        let rp = pad4(rows);
+        Self {
+            dv: scratch(d, "dv", rows * out),
+            dv_t: scratch(d, "dv_t", out * rp),
+            x_t: scratch(d, "x_t", k * rp),
+            w_t: scratch(d, "w_t", k * pad4(out)),
+            dv_pad: scratch(d, "dv_pad", rp * pad4(out)),
+            dummy: scratch(d, "dummy", 4),
+        }
+    }
+}
+
+/// Buffers of one Linear layer's backward.
+pub struct LinearBackward<'a> {
+    /// Layer input `[rows, k]`.
+    pub x: &'a wgpu::Buffer,
+    /// Pre-activation `[rows, out]`.
+    pub v: &'a wgpu::Buffer,
+    /// Output `[rows, out]`.
+    pub y: &'a wgpu::Buffer,
+    /// Upstream gradient `[rows, out]`.
+    pub dy: &'a wgpu::Buffer,
+    /// Weights `[out, k]`.
+    pub w: &'a wgpu::Buffer,
+    /// Receives dW `[out, k]` (overwritten).
+    pub dw: &'a wgpu::Buffer,
+    /// Receives db `[out]` (overwritten).
+    pub db: &'a wgpu::Buffer,
+    /// Receives dX `[rows, k]`.
+    pub dx: &'a wgpu::Buffer,
+    /// Sizes.
+    pub rows: usize,
+    /// Input width (multiple of 4).
+    pub k: usize,
+    /// Outputs.
+    pub out: usize,
+    /// Activation of the forward.
+    pub act: Act,
+    /// Leaky-ReLU slope.
+    pub slope: f32,
+}
+
+/// Records the backward of `y = act(x Wᵀ + b)`, the GPU port of `train::backward::lin_bwd`.
+pub fn linear_backward(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    l: &LinearBackward,
+    s: &LinearBackwardScratch,
+) {
+    let (rows, kk, out) = (l.rows, l.k, l.out);
+    let rp = pad4(rows);
+    let op = pad4(out);
+    let ab = [rows as u32 * out as u32, l.act as u32, l.slope.to_bits(), 0];
+    k.dispatch_1d(
+        d,
+        pass,
+        "act_backward",
+        bytemuck::cast_slice(&ab),
+        &[l.dy, l.v, l.y, &s.dv],
+        rows * out,
+    );
+    k.dispatch_1d(
+        d,
+        pass,
+        "col_sum",
+        &params4(rows as u32, out as u32, out as u32, 0),
+        &[&s.dv, l.db],
+        out,
+    );
+    // dW = dvᵀ · X: both operands transposed so the reduction over rows is the GEMM's k.
+    transpose(k, d, pass, &s.dv, rows, out, out, &s.dv_t, rp);
+    transpose(k, d, pass, l.x, rows, kk, kk, &s.x_t, rp);
+    let g = Gemm {
+        x: &s.dv_t,
+        x_stride: rp,
+        x_off: 0,
+        k: rp,
+        w: &s.x_t,
+        w_stride: rp,
+        w_off: 0,
+        bias: None,
+        u: None,
+        y: l.dw,
+        y_stride: kk,
+        y_off: 0,
+        out: kk,
+        rows: out,
+        act: Act::Linear,
+        slope: l.slope,
+    };
+    gemm(k, d, pass, &g, &s.dummy);
+    // dX = dv · W = dv · (Wᵀ)ᵀ, with dv's columns padded to a multiple of 4.
+    transpose(k, d, pass, l.w, out, kk, kk, &s.w_t, op);
+    transpose(k, d, pass, &s.dv_t, out, rp, rp, &s.dv_pad, op);
+    let g = Gemm {
+        x: &s.dv_pad,
+        x_stride: op,
+        x_off: 0,
+        k: op,
+        w: &s.w_t,
+        w_stride: op,
+        w_off: 0,
+        bias: None,
+        u: None,
+        y: l.dx,
+        y_stride: kk,
+        y_off: 0,
+        out: kk,
+        rows,
+        act: Act::Linear,
+        slope: l.slope,
+    };
+    gemm(k, d, pass, &g, &s.dummy);
+}
