@@ -10,6 +10,36 @@ struct Params { rows: u32, out: u32, h_stride: u32, h_off: u32, slope: f32, p0: 
 @group(0) @binding(3) var<storage, read> row_adj: array<u32>;
 @group(0) @binding(4) var<storage, read> row_off: array<u32>;
 @group(0) @binding(5) var<storage, read_write> h: array<f32>;
+// Training only (entry point `train`): the pre-activation and the arg-max row of each output.
+@group(0) @binding(6) var<storage, read_write> pre: array<f32>;
+@group(0) @binding(7) var<storage, read_write> arg: array<u32>;
+
+struct NbMax {
+    pre: f32,
+    at: u32,
+}
+
+// Pre-activation and arg-max row of output `i`.
+fn neighbour_max(i: u32) -> NbMax {
+    let r = i / p.out;
+    let o = i % p.out;
+    let base = row_off[row_patch[r]];
+    let packed = row_adj[r];
+    let w2 = 2u * p.out;
+    var m = -3.4e38;
+    var at = r;
+    for (var e = 0u; e < 4u; e++) {
+        let slot = (packed >> (8u * e)) & 255u;
+        if slot != 255u {
+            let v = sn[(base + slot) * w2 + p.out + o];
+            if v > m {
+                m = v;
+                at = base + slot;
+            }
+        }
+    }
+    return NbMax(sn[r * w2 + o] + m, at);
+}
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -19,15 +49,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let r = i / p.out;
     let o = i % p.out;
-    let base = row_off[row_patch[r]];
-    let packed = row_adj[r];
-    let w2 = 2u * p.out;
-    var m = -3.4e38;
-    for (var e = 0u; e < 4u; e++) {
-        let slot = (packed >> (8u * e)) & 255u;
-        if slot != 255u {
-            m = max(m, sn[(base + slot) * w2 + p.out + o]);
-        }
+    h[r * p.h_stride + p.h_off + o] = lrelu(neighbour_max(i).pre, p.slope);
+}
+
+@compute @workgroup_size(64)
+fn train(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
+    if i >= p.rows * p.out {
+        return;
     }
-    h[r * p.h_stride + p.h_off + o] = lrelu(sn[r * w2 + o] + m, p.slope);
+    let r = i / p.out;
+    let o = i % p.out;
+    let va = neighbour_max(i);
+    h[r * p.h_stride + p.h_off + o] = lrelu(va.pre, p.slope);
+    pre[i] = va.pre;
+    arg[i] = va.at;
 }

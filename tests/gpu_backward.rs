@@ -171,3 +171,119 @@ fn adam_kernel_matches_the_cpu() {
         max_abs(&w, model.get(name))
     );
 }
+
+#[test]
+fn graph_conv_forward_and_backward_match_the_cpu() {
+    use fcl_gpu::cpu::{PassFeatures, Rows};
+    use fcl_gpu::gpu::backward::{graph_conv_backward, graph_conv_forward, GraphRows};
+    use fcl_gpu::gpu::network::{pack_rows, reverse_adjacency};
+    use fcl_gpu::patch::{self, PatchSource};
+    use fcl_gpu::train::backward::{gc_bwd, gc_fwd};
+    use fcl_gpu::{noise, procedural, Topology};
+    let Some(c) = ctx() else { return };
+    let k = Kernels::new(&c.device);
+    let cfg = Config::tiny();
+    let model = Model::init(cfg.clone(), 6).unwrap();
+    let mesh = noise::add_noise(
+        &procedural::cube(4),
+        &noise::NoiseSpec {
+            gaussian: 0.3,
+            seed: 1,
+            ..Default::default()
+        },
+    );
+    let topo = Topology::new(&mesh);
+    let pf = PassFeatures::new(&mesh, &topo, cfg.mean_iters);
+    let src = PatchSource {
+        topo: &topo,
+        positions: &mesh.positions,
+        faces: &mesh.faces,
+        normals: &pf.normals,
+        centroids: &pf.centroids,
+        angle: &pf.angle,
+    };
+    let batch = patch::build(&src, &[0, 11, 40, 77], cfg.r, cfg.n);
+    let rows = Rows::new(&batch);
+    let nr = rows.len();
+    let (kin, out) = (cfg.mn_gc[0], cfg.mn_gc[1]);
+    let mut rng = Rng::new(9);
+    let x: Vec<f32> = (0..nr * kin).map(|_| rng.normal() as f32).collect();
+    let dh: Vec<f32> = (0..nr * out).map(|_| rng.normal() as f32).collect();
+    let (h_cpu, cache) = gc_fwd(&model, "mn.gc1", &x, nr, kin, &rows.adj);
+    let mut g = zero_grads(&model);
+    let dx_cpu = gc_bwd(&model, "mn.gc1", &cache, &dh, &mut g);
+
+    let (row_patch, _, row_adj, row_off) = pack_rows(&batch);
+    let (rev_off, rev) = reverse_adjacency(&row_patch, &row_adj, &row_off);
+    let ub = |v: &[u32]| {
+        let mut v = v.to_vec();
+        v.resize(v.len().max(4), 0);
+        c.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: None,
+                contents: bytemuck::cast_slice(&v),
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+    };
+    let (rpb, rab, rob, revob, revb) = (
+        ub(&row_patch),
+        ub(&row_adj),
+        ub(&row_off),
+        ub(&rev_off),
+        ub(&rev),
+    );
+    let gr = GraphRows {
+        row_patch: &rpb,
+        row_adj: &rab,
+        row_off: &rob,
+        rev_off: &revob,
+        rev: &revb,
+        rows: nr,
+    };
+    let mut w2 = model.get("mn.gc1.w_self").to_vec();
+    w2.extend_from_slice(model.get("mn.gc1.w_nb"));
+    let mut b2 = model.get("mn.gc1.b").to_vec();
+    b2.resize(2 * out, 0.0);
+    let z = |n: usize| buf(&c, &vec![0.0; n]);
+    let (xb, w2b, b2b, dhb) = (buf(&c, &x), buf(&c, &w2), buf(&c, &b2), buf(&c, &dh));
+    let (sn, hb, pre, arg, dvn, dw2, db2, dxb, dummy) = (
+        z(nr * 2 * out),
+        z(nr * out),
+        z(nr * out),
+        z(nr * out),
+        z(nr * 2 * out),
+        z(2 * out * kin),
+        z(2 * out),
+        z(nr * kin),
+        z(4),
+    );
+    let s = LinearBackwardScratch::new(&c.device, nr, kin, 2 * out);
+    let mut enc = c.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        graph_conv_forward(
+            &k, &c.device, &mut pass, &gr, &xb, kin, &w2b, &b2b, out, cfg.slope, &sn, &hb, &pre,
+            &arg, &dummy,
+        );
+        graph_conv_backward(
+            &k, &c.device, &mut pass, &gr, &dhb, &pre, &arg, out, cfg.slope, &dvn, &xb, kin, &w2b,
+            &dw2, &db2, &dxb, &s,
+        );
+    }
+    c.queue.submit([enc.finish()]);
+    let rd =
+        |b: &wgpu::Buffer, n: usize| -> Vec<f32> { read_back(&c.device, &c.queue, b, n).unwrap() };
+    assert!(max_abs(&rd(&hb, nr * out), &h_cpu) < 1e-5, "forward h");
+    let dw = rd(&dw2, 2 * out * kin);
+    assert!(
+        max_abs(&dw[..out * kin], &g["mn.gc1.w_self"]) < 1e-4,
+        "dW_self"
+    );
+    assert!(max_abs(&dw[out * kin..], &g["mn.gc1.w_nb"]) < 1e-4, "dW_nb");
+    assert!(
+        max_abs(&rd(&db2, 2 * out)[..out], &g["mn.gc1.b"]) < 1e-4,
+        "db"
+    );
+    assert!(max_abs(&rd(&dxb, nr * kin), &dx_cpu) < 1e-4, "dX");
+    assert!(c.take_error().is_none());
+}

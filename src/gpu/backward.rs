@@ -226,3 +226,150 @@ pub fn linear_backward(
     };
     gemm(k, d, pass, &g, &s.dummy);
 }
+
+/// Parameter block shared by `graph_max.wgsl` (train entry) and `graph_max_backward.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GraphParams {
+    rows: u32,
+    out: u32,
+    h_stride: u32,
+    h_off: u32,
+    slope: f32,
+    p0: u32,
+    p1: u32,
+    p2: u32,
+}
+
+/// Stacked-row layout buffers a GraphConv needs (forward and backward).
+pub struct GraphRows<'a> {
+    /// Row → patch.
+    pub row_patch: &'a wgpu::Buffer,
+    /// Packed in-patch adjacency.
+    pub row_adj: &'a wgpu::Buffer,
+    /// Patch → first row.
+    pub row_off: &'a wgpu::Buffer,
+    /// Reverse adjacency offsets (see `network::reverse_adjacency`).
+    pub rev_off: &'a wgpu::Buffer,
+    /// Reverse adjacency items.
+    pub rev: &'a wgpu::Buffer,
+    /// Rows.
+    pub rows: usize,
+}
+
+/// Records a GraphConv forward that keeps what its backward needs: `sn = x · [W_self; W_nb]ᵀ + b`,
+/// then `h`, the pre-activation and the arg-max rows (GPU port of `train::backward::gc_fwd`).
+#[allow(clippy::too_many_arguments)]
+pub fn graph_conv_forward(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    g: &GraphRows,
+    x: &wgpu::Buffer,
+    kin: usize,
+    w2: &wgpu::Buffer,
+    b2: &wgpu::Buffer,
+    out: usize,
+    slope: f32,
+    sn: &wgpu::Buffer,
+    h: &wgpu::Buffer,
+    pre: &wgpu::Buffer,
+    arg: &wgpu::Buffer,
+    dummy: &wgpu::Buffer,
+) {
+    let gm = Gemm {
+        x,
+        x_stride: kin,
+        x_off: 0,
+        k: kin,
+        w: w2,
+        w_stride: kin,
+        w_off: 0,
+        bias: Some(b2),
+        u: None,
+        y: sn,
+        y_stride: 2 * out,
+        y_off: 0,
+        out: 2 * out,
+        rows: g.rows,
+        act: Act::Linear,
+        slope,
+    };
+    gemm(k, d, pass, &gm, dummy);
+    let p = GraphParams {
+        rows: g.rows as u32,
+        out: out as u32,
+        h_stride: out as u32,
+        h_off: 0,
+        slope,
+        p0: 0,
+        p1: 0,
+        p2: 0,
+    };
+    k.dispatch_1d(
+        d,
+        pass,
+        "graph_max_train",
+        bytemuck::bytes_of(&p),
+        &[sn, g.row_patch, g.row_adj, g.row_off, h, pre, arg],
+        g.rows * out,
+    );
+}
+
+/// Records a GraphConv backward from `dh`: `[dv | dn]` by the reverse-adjacency gather, then
+/// d[W_self; W_nb], d[b; 0] and dX by the Linear backward's products (GPU port of `gc_bwd`).
+#[allow(clippy::too_many_arguments)]
+pub fn graph_conv_backward(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    g: &GraphRows,
+    dh: &wgpu::Buffer,
+    pre: &wgpu::Buffer,
+    arg: &wgpu::Buffer,
+    out: usize,
+    slope: f32,
+    dvn: &wgpu::Buffer,
+    x: &wgpu::Buffer,
+    kin: usize,
+    w2: &wgpu::Buffer,
+    dw2: &wgpu::Buffer,
+    db2: &wgpu::Buffer,
+    dx: &wgpu::Buffer,
+    s: &LinearBackwardScratch,
+) {
+    let p = GraphParams {
+        rows: g.rows as u32,
+        out: out as u32,
+        h_stride: out as u32,
+        h_off: 0,
+        slope,
+        p0: 0,
+        p1: 0,
+        p2: 0,
+    };
+    k.dispatch_1d(
+        d,
+        pass,
+        "graph_max_backward",
+        bytemuck::bytes_of(&p),
+        &[dh, pre, arg, g.rev_off, g.rev, dvn],
+        g.rows * out,
+    );
+    let l = LinearBackward {
+        x,
+        v: dvn,
+        y: dvn,
+        dy: dvn,
+        w: w2,
+        dw: dw2,
+        db: db2,
+        dx,
+        rows: g.rows,
+        k: kin,
+        out: 2 * out,
+        act: Act::Linear,
+        slope,
+    };
+    linear_backward(k, d, pass, &l, s);
+}

@@ -46,6 +46,10 @@ pub const SOURCES: &[(&str, &str)] = &[
     ),
     ("col_sum", include_str!("../../shaders/col_sum.wgsl")),
     ("transpose", include_str!("../../shaders/transpose.wgsl")),
+    (
+        "graph_max_backward",
+        include_str!("../../shaders/graph_max_backward.wgsl"),
+    ),
 ];
 
 /// (pipeline name, file, entry point).
@@ -67,6 +71,8 @@ const PIPELINES: &[(&str, &str, &str)] = &[
     ("act_backward", "act_backward", "main"),
     ("col_sum", "col_sum", "main"),
     ("transpose", "transpose", "main"),
+    ("graph_max_train", "graph_max", "train"),
+    ("graph_max_backward", "graph_max_backward", "main"),
 ];
 
 /// The full source of kernel file `name`.

@@ -286,6 +286,42 @@ pub fn pack_rows(batch: &PatchBatch) -> (Vec<u32>, Vec<u32>, Vec<u32>, Vec<u32>)
     (row_patch, row_face, row_adj, row_off)
 }
 
+/// Reverse in-patch adjacency as CSR over stacked rows: for each row k, the rows j (ascending)
+/// whose adjacency lists k — the gather lists of GraphConv's backward.
+pub fn reverse_adjacency(
+    row_patch: &[u32],
+    row_adj: &[u32],
+    row_off: &[u32],
+) -> (Vec<u32>, Vec<u32>) {
+    let rows = row_patch.len();
+    let target = |j: usize, e: usize| {
+        let slot = (row_adj[j] >> (8 * e)) & 255;
+        (slot != 255).then(|| row_off[row_patch[j] as usize] + slot)
+    };
+    let mut off = vec![0u32; rows + 1];
+    for j in 0..rows {
+        for e in 0..ADJ {
+            if let Some(k) = target(j, e) {
+                off[k as usize + 1] += 1;
+            }
+        }
+    }
+    for k in 0..rows {
+        off[k + 1] += off[k];
+    }
+    let mut fill = off.clone();
+    let mut items = vec![0u32; off[rows] as usize];
+    for j in 0..rows {
+        for e in 0..ADJ {
+            if let Some(k) = target(j, e) {
+                items[fill[k as usize] as usize] = j as u32;
+                fill[k as usize] += 1;
+            }
+        }
+    }
+    (off, items)
+}
+
 /// Pooled intermediate buffers, sized for the largest chunk and reused by every chunk.
 pub struct NetScratch {
     /// Row capacity.
