@@ -287,3 +287,75 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     assert!(max_abs(&rd(&dxb, nr * kin), &dx_cpu) < 1e-4, "dX");
     assert!(c.take_error().is_none());
 }
+
+#[test]
+fn pooling_similarity_and_patch_sums_match_the_cpu() {
+    use fcl_gpu::cpu::Rows;
+    use fcl_gpu::gpu::backward::{patch_sum, pool_backward, pool_forward, similarity_backward};
+    use fcl_gpu::gpu::network::pack_rows;
+    use fcl_gpu::patch;
+    use fcl_gpu::procedural;
+    use fcl_gpu::train::backward::{pool_bwd, pool_fwd, sim_bwd};
+    use fcl_gpu::Topology;
+    let Some(c) = ctx() else { return };
+    let k = Kernels::new(&c.device);
+    let m = procedural::sphere(2);
+    let topo = Topology::new(&m);
+    let n = 24;
+    let batch = patch::layout(&topo, &m.face_centroids(), &[0, 9, 50, 100, 101], 2, n);
+    let rows = Rows::new(&batch);
+    let (nr, b) = (rows.len(), batch.len());
+    let (row_patch, _, _, row_off) = pack_rows(&batch);
+    let ub = |v: &[u32]| {
+        c.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: None,
+                contents: bytemuck::cast_slice(v),
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+    };
+    let (rpb, rob) = (ub(&row_patch), ub(&row_off));
+    let mut rng = Rng::new(4);
+    let w = 8;
+    let h: Vec<f32> = (0..nr * w).map(|_| rng.normal() as f32).collect();
+    let dg: Vec<f32> = (0..b * 2 * w).map(|_| rng.normal() as f32).collect();
+    let d = 4;
+    let gm: Vec<f32> = (0..nr * d).map(|_| rng.normal() as f32).collect();
+    let ds: Vec<f32> = (0..b * n).map(|_| rng.normal() as f32).collect();
+    let (g_cpu, arg_cpu) = pool_fwd(&h, w, &rows.off);
+    let mut dh_cpu = vec![0.0; nr * w];
+    pool_bwd(&dg, &arg_cpu, w, &rows.off, &mut dh_cpu);
+    let dgm_cpu = sim_bwd(&ds, &gm, d, &rows, n);
+    let mut sums_cpu = vec![0.0f32; b * w];
+    for r in 0..nr {
+        for o in 0..w {
+            sums_cpu[rows.patch[r] as usize * w + o] += h[r * w + o];
+        }
+    }
+    let z = |n: usize| buf(&c, &vec![0.0; n]);
+    let (hb, dgb, gmb, dsb) = (buf(&c, &h), buf(&c, &dg), buf(&c, &gm), buf(&c, &ds));
+    let (gb, argb, dhb, dgmb, sumb) = (z(b * 2 * w), z(b * w), z(nr * w), z(nr * d), z(b * w));
+    let mut enc = c.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pool_forward(&k, &c.device, &mut pass, &hb, w, 0, w, &rob, b, &gb, &argb);
+        pool_backward(
+            &k, &c.device, &mut pass, &dgb, &argb, w, &rpb, &rob, nr, &dhb, w, 0,
+        );
+        similarity_backward(
+            &k, &c.device, &mut pass, &dsb, &gmb, n, d, &rpb, &rob, nr, &dgmb,
+        );
+        patch_sum(&k, &c.device, &mut pass, &hb, w, w, &rob, b, &sumb);
+    }
+    c.queue.submit([enc.finish()]);
+    let rd = |bf: &wgpu::Buffer, n: usize| -> Vec<f32> {
+        read_back(&c.device, &c.queue, bf, n).unwrap()
+    };
+    assert!(max_abs(&rd(&gb, b * 2 * w), &g_cpu) < 1e-6, "pool forward");
+    assert!(max_abs(&rd(&dhb, nr * w), &dh_cpu) < 1e-5, "pool backward");
+    assert!(
+        max_abs(&rd(&dgmb, nr * d), &dgm_cpu) < 1e-4,
+        "similarity backward"
+    );
+    assert!(max_abs(&rd(&sumb, b * w), &sums_cpu) < 1e-4, "patch sums");
+}

@@ -373,3 +373,103 @@ pub fn graph_conv_backward(
     };
     linear_backward(k, d, pass, &l, s);
 }
+
+/// Records masked pooling that keeps the arg-max rows (`[B, 2w]` and `[B, w]`), the GPU port
+/// of `train::backward::pool_fwd`; `h` rows at `h_stride`/`h_off`.
+#[allow(clippy::too_many_arguments)]
+pub fn pool_forward(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    h: &wgpu::Buffer,
+    h_stride: usize,
+    h_off: usize,
+    width: usize,
+    row_off: &wgpu::Buffer,
+    patches: usize,
+    g: &wgpu::Buffer,
+    arg: &wgpu::Buffer,
+) {
+    k.dispatch_1d(
+        d,
+        pass,
+        "pool_train",
+        &params4(patches as u32, width as u32, h_stride as u32, h_off as u32),
+        &[h, row_off, g, arg],
+        patches * width,
+    );
+}
+
+/// Records the pooling backward into `dh` (accumulating), port of `pool_bwd`.
+#[allow(clippy::too_many_arguments)]
+pub fn pool_backward(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    dg: &wgpu::Buffer,
+    arg: &wgpu::Buffer,
+    width: usize,
+    row_patch: &wgpu::Buffer,
+    row_off: &wgpu::Buffer,
+    rows: usize,
+    dh: &wgpu::Buffer,
+    h_stride: usize,
+    h_off: usize,
+) {
+    k.dispatch_1d(
+        d,
+        pass,
+        "pool_backward",
+        &params4(rows as u32, width as u32, h_stride as u32, h_off as u32),
+        &[dg, arg, row_patch, row_off, dh],
+        rows * width,
+    );
+}
+
+/// Records per-patch sums of row vectors (`[B, width]`), the split layer's per-patch reduction.
+#[allow(clippy::too_many_arguments)]
+pub fn patch_sum(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    x: &wgpu::Buffer,
+    stride: usize,
+    width: usize,
+    row_off: &wgpu::Buffer,
+    patches: usize,
+    out: &wgpu::Buffer,
+) {
+    k.dispatch_1d(
+        d,
+        pass,
+        "patch_sum",
+        &params4(patches as u32, width as u32, stride as u32, 0),
+        &[x, row_off, out],
+        patches * width,
+    );
+}
+
+/// Records the similarity backward (`dG` for every row), port of `sim_bwd`.
+#[allow(clippy::too_many_arguments)]
+pub fn similarity_backward(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    ds: &wgpu::Buffer,
+    g: &wgpu::Buffer,
+    n: usize,
+    dg_width: usize,
+    row_patch: &wgpu::Buffer,
+    row_off: &wgpu::Buffer,
+    rows: usize,
+    dg: &wgpu::Buffer,
+) {
+    k.dispatch_1d(
+        d,
+        pass,
+        "similarity_backward",
+        &params4(rows as u32, n as u32, dg_width as u32, 0),
+        &[ds, g, row_patch, row_off, dg],
+        rows * dg_width,
+    );
+}

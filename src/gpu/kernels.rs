@@ -50,6 +50,15 @@ pub const SOURCES: &[(&str, &str)] = &[
         "graph_max_backward",
         include_str!("../../shaders/graph_max_backward.wgsl"),
     ),
+    (
+        "pool_backward",
+        include_str!("../../shaders/pool_backward.wgsl"),
+    ),
+    ("patch_sum", include_str!("../../shaders/patch_sum.wgsl")),
+    (
+        "similarity_backward",
+        include_str!("../../shaders/similarity_backward.wgsl"),
+    ),
 ];
 
 /// (pipeline name, file, entry point).
@@ -73,6 +82,10 @@ const PIPELINES: &[(&str, &str, &str)] = &[
     ("transpose", "transpose", "main"),
     ("graph_max_train", "graph_max", "train"),
     ("graph_max_backward", "graph_max_backward", "main"),
+    ("pool_train", "pool", "train"),
+    ("pool_backward", "pool_backward", "main"),
+    ("patch_sum", "patch_sum", "main"),
+    ("similarity_backward", "similarity_backward", "main"),
 ];
 
 /// The full source of kernel file `name`.
