@@ -359,3 +359,169 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     );
     assert!(max_abs(&rd(&sumb, b * w), &sums_cpu) < 1e-4, "patch sums");
 }
+
+#[test]
+fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences() {
+    use fcl_gpu::cpu::{self, PassFeatures, Rows};
+    use fcl_gpu::gpu::backward::{loss_grads, stage_weights, LossParams};
+    use fcl_gpu::gpu::network::pack_rows;
+    use fcl_gpu::patch::{self, PatchSource};
+    use fcl_gpu::train::backward::{losses_and_grads, Stage, Targets};
+    use fcl_gpu::{features, noise, procedural, Topology};
+    use glam::Vec3;
+    let Some(c) = ctx() else { return };
+    let k = Kernels::new(&c.device);
+    let cfg = Config::tiny();
+    let model = Model::init(cfg.clone(), 3).unwrap();
+    let clean = procedural::cube(3);
+    let noisy = noise::add_noise(
+        &clean,
+        &noise::NoiseSpec {
+            gaussian: 0.3,
+            seed: 2,
+            ..Default::default()
+        },
+    );
+    let topo = Topology::new(&noisy);
+    let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
+    let src = PatchSource {
+        topo: &topo,
+        positions: &noisy.positions,
+        faces: &noisy.faces,
+        normals: &pf.normals,
+        centroids: &pf.centroids,
+        angle: &pf.angle,
+    };
+    let batch = patch::build(&src, &[0, 5, 17, 30, 41], cfg.r, cfg.n);
+    let cn = clean.face_normals();
+    let target = features::coefficient_targets(&pf.normals, &cn);
+    let labels = features::category_labels(&clean, &Topology::new(&clean));
+    let n = cfg.n;
+    let b = batch.len();
+    let mut t = Targets {
+        wn: vec![0.0; b * n],
+        labels: vec![],
+        clean: vec![],
+        normals: vec![Vec3::ZERO; b * n],
+    };
+    for p in 0..b {
+        for j in 0..batch.valid[p] as usize {
+            let f = batch.faces[p * n + j] as usize;
+            t.wn[p * n + j] = target[f];
+            t.normals[p * n + j] = pf.normals[f];
+        }
+        t.labels.push(labels[batch.centers[p] as usize]);
+        t.clean.push(cn[batch.centers[p] as usize]);
+    }
+    let out = cpu::forward(&model, &batch);
+    let rows = Rows::new(&batch);
+    let nr = rows.len();
+    let (_, _, _, row_off) = pack_rows(&batch);
+    let mut wn_rows = Vec::new();
+    let mut row_t = Vec::new();
+    for p in 0..b {
+        for j in 0..batch.valid[p] as usize {
+            wn_rows.push(out.wn[p * n + j]);
+            let v = t.normals[p * n + j];
+            row_t.extend([t.wn[p * n + j], v.x, v.y, v.z]);
+        }
+    }
+    let patch_t: Vec<f32> = (0..b)
+        .flat_map(|p| [t.clean[p].x, t.clean[p].y, t.clean[p].z, t.labels[p] as f32])
+        .collect();
+    let rob = c
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: None,
+            contents: bytemuck::cast_slice(&row_off),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+    let (rtb, ptb) = (buf(&c, &row_t), buf(&c, &patch_t));
+    let run = |stage: Stage, wn: &[f32], wg: &[f32], lg: &[f32]| -> (Vec<f32>, Vec<f32>) {
+        let (w_mn, w_cls, w_norm) = stage_weights(stage);
+        let p = LossParams {
+            patches: b as u32,
+            n: n as u32,
+            w_mn,
+            w_cls,
+            w_norm,
+            inv_b: 1.0 / b as f32,
+            p0: 0,
+            p1: 0,
+        };
+        let (wnb, wgb, lgb) = (buf(&c, wn), buf(&c, wg), buf(&c, lg));
+        let (dwn, po) = (buf(&c, &vec![0.0; nr]), buf(&c, &vec![0.0; b * (n + 7)]));
+        let mut enc = c.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            loss_grads(
+                &k, &c.device, &mut pass, &p, &wnb, &wgb, &lgb, &rtb, &ptb, &rob, &dwn, &po,
+            );
+        }
+        c.queue.submit([enc.finish()]);
+        (
+            read_back(&c.device, &c.queue, &dwn, nr).unwrap(),
+            read_back(&c.device, &c.queue, &po, b * (n + 7)).unwrap(),
+        )
+    };
+    let total = |stage: Stage, po: &[f32]| -> f64 {
+        let (w_mn, w_cls, w_norm) = stage_weights(stage);
+        (0..b)
+            .map(|q| {
+                let o = q * (n + 7) + n;
+                (w_mn * po[o] + w_cls * po[o + 1] + w_norm * po[o + 2]) as f64 / b as f64
+            })
+            .sum()
+    };
+    for stage in [Stage::Mn, Stage::Cls, Stage::Joint] {
+        let (dwn, po) = run(stage, &wn_rows, &out.wg, &out.logits);
+        let (want, _) = losses_and_grads(&model, &batch, &t, stage, false);
+        assert!(
+            (total(stage, &po) - want.total).abs() < 1e-5 * (1.0 + want.total.abs()),
+            "{stage:?}: {} vs {}",
+            total(stage, &po),
+            want.total
+        );
+        // Finite differences of the kernel's own loss (f32: step 1e-3, tolerance 1e-3 + 5%).
+        let h = 1e-3f32;
+        for r in [0usize, 7, nr - 1] {
+            let mut a = wn_rows.clone();
+            a[r] += h;
+            let lp = total(stage, &run(stage, &a, &out.wg, &out.logits).1);
+            a[r] -= 2.0 * h;
+            let lm = total(stage, &run(stage, &a, &out.wg, &out.logits).1);
+            let num = ((lp - lm) / (2.0 * h as f64)) as f32;
+            assert!(
+                (dwn[r] - num).abs() <= 1e-3 + 0.05 * num.abs(),
+                "{stage:?} dW^n[{r}]: {} vs {num}",
+                dwn[r]
+            );
+        }
+        for (q, j) in [(0usize, 0usize), (2, 3)] {
+            let mut a = out.wg.clone();
+            a[q * n + j] += h;
+            let lp = total(stage, &run(stage, &wn_rows, &a, &out.logits).1);
+            a[q * n + j] -= 2.0 * h;
+            let lm = total(stage, &run(stage, &wn_rows, &a, &out.logits).1);
+            let num = ((lp - lm) / (2.0 * h as f64)) as f32;
+            let got = po[q * (n + 7) + j];
+            assert!(
+                (got - num).abs() <= 1e-3 + 0.05 * num.abs(),
+                "{stage:?} dW^g[{q},{j}]: {got} vs {num}"
+            );
+        }
+        for (q, cc) in [(1usize, 0usize), (4, 3)] {
+            let mut a = out.logits.clone();
+            a[q * 4 + cc] += h;
+            let lp = total(stage, &run(stage, &wn_rows, &out.wg, &a).1);
+            a[q * 4 + cc] -= 2.0 * h;
+            let lm = total(stage, &run(stage, &wn_rows, &out.wg, &a).1);
+            let num = ((lp - lm) / (2.0 * h as f64)) as f32;
+            let got = po[q * (n + 7) + n + 3 + cc];
+            assert!(
+                (got - num).abs() <= 1e-3 + 0.05 * num.abs(),
+                "{stage:?} dlogits[{q},{cc}]: {got} vs {num}"
+            );
+        }
+    }
+}

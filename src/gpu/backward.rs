@@ -473,3 +473,70 @@ pub fn similarity_backward(
         rows * dg_width,
     );
 }
+
+/// Parameter block of `loss_grads.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LossParams {
+    /// Patches in the batch.
+    pub patches: u32,
+    /// Slots N.
+    pub n: u32,
+    /// Weight of L_Mn in the stage loss.
+    pub w_mn: f32,
+    /// Weight of L_cls.
+    pub w_cls: f32,
+    /// Weight of L_normal.
+    pub w_norm: f32,
+    /// 1 / batch size.
+    pub inv_b: f32,
+    /// Padding.
+    pub p0: u32,
+    /// Padding.
+    pub p1: u32,
+}
+
+/// Stage weights (L_Mn, L_cls, L_normal) of spec §6, as the CPU uses them.
+pub fn stage_weights(stage: crate::train::backward::Stage) -> (f32, f32, f32) {
+    use crate::train::backward::{Stage, LAMBDA};
+    match stage {
+        Stage::Mn => (1.0, 0.0, 0.0),
+        Stage::Cls => (0.0, 1.0, 0.0),
+        Stage::Joint => (LAMBDA, LAMBDA, 1.0 - LAMBDA),
+    }
+}
+
+/// Records the per-patch losses and output gradients (see `loss_grads.wgsl` for the packing).
+#[allow(clippy::too_many_arguments)]
+pub fn loss_grads(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    p: &LossParams,
+    wn: &wgpu::Buffer,
+    wg: &wgpu::Buffer,
+    logits: &wgpu::Buffer,
+    row_targets: &wgpu::Buffer,
+    patch_targets: &wgpu::Buffer,
+    row_off: &wgpu::Buffer,
+    dwn: &wgpu::Buffer,
+    patch_out: &wgpu::Buffer,
+) {
+    k.dispatch_1d(
+        d,
+        pass,
+        "loss_grads",
+        bytemuck::bytes_of(p),
+        &[
+            wn,
+            wg,
+            logits,
+            row_targets,
+            patch_targets,
+            row_off,
+            dwn,
+            patch_out,
+        ],
+        p.patches as usize,
+    );
+}

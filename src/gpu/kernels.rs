@@ -59,6 +59,7 @@ pub const SOURCES: &[(&str, &str)] = &[
         "similarity_backward",
         include_str!("../../shaders/similarity_backward.wgsl"),
     ),
+    ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
 ];
 
 /// (pipeline name, file, entry point).
@@ -86,6 +87,7 @@ const PIPELINES: &[(&str, &str, &str)] = &[
     ("pool_backward", "pool_backward", "main"),
     ("patch_sum", "patch_sum", "main"),
     ("similarity_backward", "similarity_backward", "main"),
+    ("loss_grads", "loss_grads", "main"),
 ];
 
 /// The full source of kernel file `name`.
