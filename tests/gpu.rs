@@ -178,7 +178,11 @@ fn angle_between(a: &Mesh, b: &Mesh) -> f64 {
 /// The whole pipeline, GPU against CPU: face normals within 0.01° mean, vertices within
 /// 1e-5 of the bounding-box diagonal.
 fn check_denoise(mesh: &Mesh, cfg: &Config, opts: &DenoiseOptions) {
-    let model = Model::init(cfg.clone(), 6).unwrap();
+    check_denoise_with(&Model::init(cfg.clone(), 6).unwrap(), mesh, opts);
+}
+
+fn check_denoise_with(model: &Model, mesh: &Mesh, opts: &DenoiseOptions) {
+    let model = model.clone();
     let Some(mut g) = gpu(&model) else { return };
     let topo = Topology::new(mesh);
     let (want, _) = cpu::denoise(mesh, &topo, &model, opts, &|_, _| {});
@@ -365,21 +369,9 @@ fn cli_backend_gpu_matches_backend_cpu() {
 
 #[test]
 fn shipped_model_gives_the_same_result_on_gpu_and_cpu() {
-    let model = Model::builtin();
-    let Some(mut g) = gpu(&model) else { return };
-    let m = noisy_cube(6, 21);
-    let opts = DenoiseOptions::default();
-    let topo = Topology::new(&m);
-    let (want, _) = cpu::denoise(&m, &topo, &model, &opts, &|_, _| {});
-    let got = g.denoise(&m, &opts).unwrap();
-    let diag = m.bbox_diagonal();
-    let worst = got
-        .positions
-        .iter()
-        .zip(&want.positions)
-        .map(|(a, b)| a.distance(*b))
-        .fold(0.0f32, f32::max);
-    let ang = angle_between(&got, &want);
-    assert!(ang < 0.01, "normals differ by {ang}° on average");
-    assert!(worst < 1e-5 * diag, "vertices differ by {}", worst / diag);
+    check_denoise_with(
+        &Model::builtin(),
+        &noisy_cube(6, 21),
+        &DenoiseOptions::default(),
+    );
 }

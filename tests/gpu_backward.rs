@@ -1,6 +1,8 @@
 //! GPU training building blocks against their CPU counterparts (lavapipe in CI).
 //! Tolerance 1e-4 absolute on O(1) values: f32 sums in a different order.
 
+mod common;
+
 use fcl_gpu::gpu::backward::{adam, linear_backward, LinearBackward, LinearBackwardScratch};
 use fcl_gpu::gpu::kernels::Kernels;
 use fcl_gpu::gpu::network::Act as GAct;
@@ -362,57 +364,16 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
 
 #[test]
 fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences() {
-    use fcl_gpu::cpu::{self, PassFeatures, Rows};
+    use fcl_gpu::cpu::{self, Rows};
     use fcl_gpu::gpu::backward::{loss_grads, stage_weights, LossParams};
     use fcl_gpu::gpu::network::pack_rows;
-    use fcl_gpu::patch::{self, PatchSource};
-    use fcl_gpu::train::backward::{losses_and_grads, Stage, Targets};
-    use fcl_gpu::{features, noise, procedural, Topology};
-    use glam::Vec3;
+    use fcl_gpu::train::backward::{losses_and_grads, Stage};
     let Some(c) = ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 3).unwrap();
-    let clean = procedural::cube(3);
-    let noisy = noise::add_noise(
-        &clean,
-        &noise::NoiseSpec {
-            gaussian: 0.3,
-            seed: 2,
-            ..Default::default()
-        },
-    );
-    let topo = Topology::new(&noisy);
-    let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &noisy.positions,
-        faces: &noisy.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
-    let batch = patch::build(&src, &[0, 5, 17, 30, 41], cfg.r, cfg.n);
-    let cn = clean.face_normals();
-    let target = features::coefficient_targets(&pf.normals, &cn);
-    let labels = features::category_labels(&clean, &Topology::new(&clean));
-    let n = cfg.n;
-    let b = batch.len();
-    let mut t = Targets {
-        wn: vec![0.0; b * n],
-        labels: vec![],
-        clean: vec![],
-        normals: vec![Vec3::ZERO; b * n],
-    };
-    for p in 0..b {
-        for j in 0..batch.valid[p] as usize {
-            let f = batch.faces[p * n + j] as usize;
-            t.wn[p * n + j] = target[f];
-            t.normals[p * n + j] = pf.normals[f];
-        }
-        t.labels.push(labels[batch.centers[p] as usize]);
-        t.clean.push(cn[batch.centers[p] as usize]);
-    }
+    let (batch, t) = common::tiny_train_batch(&cfg);
+    let (n, b) = (cfg.n, batch.len());
     let out = cpu::forward(&model, &batch);
     let rows = Rows::new(&batch);
     let nr = rows.len();

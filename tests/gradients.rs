@@ -8,13 +8,14 @@
 //! one-sided differences, so a value passes if it matches the central, forward or backward
 //! difference. Inputs are seeded, so every check is deterministic.
 
-use fcl_gpu::cpu::{PassFeatures, Rows};
+mod common;
+
+use fcl_gpu::cpu::Rows;
 use fcl_gpu::model::{Config, Model};
-use fcl_gpu::patch::{self, PatchSource, ADJ, EMPTY};
+use fcl_gpu::patch::{self, ADJ, EMPTY};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::train::backward::*;
-use fcl_gpu::{features, noise, procedural, Topology};
-use glam::Vec3;
+use fcl_gpu::{procedural, Topology};
 
 const H: f32 = 1e-3;
 
@@ -34,50 +35,6 @@ fn fd_ok(analytic: f32, loss: impl Fn(f32) -> f64) -> (bool, f32) {
         close(analytic, central) || close(analytic, fwd) || close(analytic, bwd),
         central,
     )
-}
-
-/// A batch of tiny-config patches with real targets from a noisy cube.
-fn tiny_batch(cfg: &Config) -> (patch::PatchBatch, Targets) {
-    let clean = procedural::cube(3);
-    let noisy = noise::add_noise(
-        &clean,
-        &noise::NoiseSpec {
-            gaussian: 0.3,
-            seed: 2,
-            ..Default::default()
-        },
-    );
-    let topo = Topology::new(&noisy);
-    let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &noisy.positions,
-        faces: &noisy.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
-    let centers = vec![0, 5, 17, 30, 41];
-    let batch = patch::build(&src, &centers, cfg.r, cfg.n);
-    let cn = clean.face_normals();
-    let target = features::coefficient_targets(&pf.normals, &cn);
-    let labels = features::category_labels(&clean, &Topology::new(&clean));
-    let mut t = Targets {
-        wn: vec![0.0; batch.len() * cfg.n],
-        labels: vec![],
-        clean: vec![],
-        normals: vec![Vec3::ZERO; batch.len() * cfg.n],
-    };
-    for p in 0..batch.len() {
-        for j in 0..batch.valid[p] as usize {
-            let f = batch.faces[p * cfg.n + j] as usize;
-            t.wn[p * cfg.n + j] = target[f];
-            t.normals[p * cfg.n + j] = pf.normals[f];
-        }
-        t.labels.push(labels[batch.centers[p] as usize]);
-        t.clean.push(cn[batch.centers[p] as usize]);
-    }
-    (batch, t)
 }
 
 /// Checks `grads` against finite differences of the stage loss for a few entries of every
@@ -114,7 +71,7 @@ fn check_model(
 fn whole_network_gradients_match_finite_differences_in_every_stage() {
     let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 3).unwrap();
-    let (batch, t) = tiny_batch(&cfg);
+    let (batch, t) = common::tiny_train_batch(&cfg);
     for stage in [Stage::Mn, Stage::Cls, Stage::Joint] {
         let (l, g) = losses_and_grads(&model, &batch, &t, stage, true);
         let g = g.unwrap();
@@ -149,7 +106,7 @@ fn a_broken_backward_is_caught() {
     // Mutation test: drop the gradient routed through GraphConv's neighbour max (W_nb).
     let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 3).unwrap();
-    let (batch, t) = tiny_batch(&cfg);
+    let (batch, t) = common::tiny_train_batch(&cfg);
     let (_, g) = losses_and_grads(&model, &batch, &t, Stage::Mn, true);
     let mut g = g.unwrap();
     g.get_mut("mn.gc1.w_nb")

@@ -28,3 +28,57 @@ pub fn tempdir() -> tempfile::TempDir {
 pub fn bin() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_fcl-gpu"))
 }
+
+/// A batch of tiny-config patches with real targets from a noisy cube.
+pub fn tiny_train_batch(
+    cfg: &fcl_gpu::model::Config,
+) -> (
+    fcl_gpu::patch::PatchBatch,
+    fcl_gpu::train::backward::Targets,
+) {
+    use fcl_gpu::cpu::PassFeatures;
+    use fcl_gpu::patch::{self, PatchSource};
+    use fcl_gpu::train::backward::Targets;
+    use fcl_gpu::{features, noise, procedural, Topology};
+    use glam::Vec3;
+    let clean = procedural::cube(3);
+    let noisy = noise::add_noise(
+        &clean,
+        &noise::NoiseSpec {
+            gaussian: 0.3,
+            seed: 2,
+            ..Default::default()
+        },
+    );
+    let topo = Topology::new(&noisy);
+    let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
+    let src = PatchSource {
+        topo: &topo,
+        positions: &noisy.positions,
+        faces: &noisy.faces,
+        normals: &pf.normals,
+        centroids: &pf.centroids,
+        angle: &pf.angle,
+    };
+    let centers = vec![0, 5, 17, 30, 41];
+    let batch = patch::build(&src, &centers, cfg.r, cfg.n);
+    let cn = clean.face_normals();
+    let target = features::coefficient_targets(&pf.normals, &cn);
+    let labels = features::category_labels(&clean, &Topology::new(&clean));
+    let mut t = Targets {
+        wn: vec![0.0; batch.len() * cfg.n],
+        labels: vec![],
+        clean: vec![],
+        normals: vec![Vec3::ZERO; batch.len() * cfg.n],
+    };
+    for p in 0..batch.len() {
+        for j in 0..batch.valid[p] as usize {
+            let f = batch.faces[p * cfg.n + j] as usize;
+            t.wn[p * cfg.n + j] = target[f];
+            t.normals[p * cfg.n + j] = pf.normals[f];
+        }
+        t.labels.push(labels[batch.centers[p] as usize]);
+        t.clean.push(cn[batch.centers[p] as usize]);
+    }
+    (batch, t)
+}
