@@ -665,6 +665,28 @@ pub fn encode_network(
         );
     };
 
+    // Per-row MLP layers 1.. (LReLU), ping-ponging between the two activation buffers;
+    // returns which one holds the result.
+    let mlp_rest = |pass: &mut wgpu::ComputePass, module: &str, widths: &[usize]| {
+        let mut cur = 0;
+        for i in 1..widths.len() {
+            let layer = format!("{module}.mlp{i}");
+            lin(
+                pass,
+                &layer,
+                &s.act[cur],
+                widths[i - 1],
+                0,
+                widths[i - 1],
+                &s.act[1 - cur],
+                rows,
+                widths[i],
+                Act::LRelu,
+            );
+            cur = 1 - cur;
+        }
+        cur
+    };
     // M_n.
     let fw = gc_stack(pass, "mn", &cfg.mn_gc, &s.f_mn);
     pool(pass, &s.f_mn, fw, &cfg.mn_gc);
@@ -678,22 +700,7 @@ pub fn encode_network(
         &s.act[0],
         cfg.mn_mlp[0],
     );
-    let mut cur = 0;
-    for i in 1..cfg.mn_mlp.len() {
-        lin(
-            pass,
-            &format!("mn.mlp{i}"),
-            &s.act[cur],
-            cfg.mn_mlp[i - 1],
-            0,
-            cfg.mn_mlp[i - 1],
-            &s.act[1 - cur],
-            rows,
-            cfg.mn_mlp[i],
-            Act::LRelu,
-        );
-        cur = 1 - cur;
-    }
+    let cur = mlp_rest(pass, "mn", &cfg.mn_mlp);
     let last = *cfg.mn_mlp.last().unwrap();
     lin(
         pass,
@@ -759,22 +766,7 @@ pub fn encode_network(
         &s.act[0],
         cfg.mg_mlp[0],
     );
-    let mut cur = 0;
-    for i in 1..cfg.mg_mlp.len() {
-        lin(
-            pass,
-            &format!("mg.mlp{i}"),
-            &s.act[cur],
-            cfg.mg_mlp[i - 1],
-            0,
-            cfg.mg_mlp[i - 1],
-            &s.act[1 - cur],
-            rows,
-            cfg.mg_mlp[i],
-            Act::LRelu,
-        );
-        cur = 1 - cur;
-    }
+    let cur = mlp_rest(pass, "mg", &cfg.mg_mlp);
     let dg = cfg.d_g();
     k.dispatch_1d(
         d,
