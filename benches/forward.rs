@@ -6,7 +6,7 @@
 
 use fcl_gpu::cpu::{self, PassFeatures};
 use fcl_gpu::model::{Config, Model};
-use fcl_gpu::patch::{self, PatchSource};
+use fcl_gpu::patch;
 use fcl_gpu::{io, noise, procedural, Topology};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -66,14 +66,7 @@ fn main() {
     );
     let topo = Topology::new(&mesh);
     let pf = PassFeatures::new(&mesh, &topo, 20);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &mesh.positions,
-        faces: &mesh.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
+    let src = pf.source(&mesh, &topo);
     let (peak, how) = peak_gflops();
     println!("CPU forward on {name} patches (σ = 0.2 noise); fp32 peak {peak:.0} GFLOP/s = {how}");
     println!(

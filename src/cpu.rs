@@ -615,6 +615,18 @@ impl PassFeatures {
             normals,
         }
     }
+
+    /// What patches of `mesh` are cut from with these features.
+    pub fn source<'a>(&'a self, mesh: &'a Mesh, topo: &'a Topology) -> PatchSource<'a> {
+        PatchSource {
+            topo,
+            positions: &mesh.positions,
+            faces: &mesh.faces,
+            normals: &self.normals,
+            centroids: &self.centroids,
+            angle: &self.angle,
+        }
+    }
 }
 
 /// FCL denoising on the CPU: P passes of features → patches → network → filtered normals →
@@ -642,14 +654,7 @@ pub fn denoise(
     let chunk = opts.chunk.max(1);
     for pass in 0..opts.passes {
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
-        let src = PatchSource {
-            topo,
-            positions: &cur.positions,
-            faces: &cur.faces,
-            normals: &pf.normals,
-            centroids: &pf.centroids,
-            angle: &pf.angle,
-        };
+        let src = pf.source(&cur, topo);
         let mut filtered = Vec::with_capacity(nf);
         for start in (0..nf).step_by(chunk) {
             let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();

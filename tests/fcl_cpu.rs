@@ -3,25 +3,15 @@
 
 mod common;
 
-use fcl_gpu::cpu::{self, DenoiseOptions, PassFeatures};
+use fcl_gpu::cpu::{self, DenoiseOptions};
 use fcl_gpu::model::{Config, Model};
-use fcl_gpu::patch::{self, PatchSource, ADJ, EMPTY, FEAT};
+use fcl_gpu::patch::{self, ADJ, EMPTY, FEAT};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::{noise, procedural, Mesh, Topology};
 use glam::{Mat3, Vec3};
 
 fn batch_for(mesh: &Mesh, cfg: &Config, centers: &[u32]) -> patch::PatchBatch {
-    let topo = Topology::new(mesh);
-    let pf = PassFeatures::new(mesh, &topo, cfg.mean_iters);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &mesh.positions,
-        faces: &mesh.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
-    patch::build(&src, centers, cfg.r, cfg.n)
+    common::cpu_batch(mesh, cfg, centers).0
 }
 
 #[test]

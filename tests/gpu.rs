@@ -3,10 +3,10 @@
 
 mod common;
 
-use fcl_gpu::cpu::{self, DenoiseOptions, PassFeatures};
+use fcl_gpu::cpu::{self, DenoiseOptions};
 use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
 use fcl_gpu::model::{Config, Model};
-use fcl_gpu::patch::{self, PatchSource, FEAT};
+use fcl_gpu::patch::FEAT;
 use fcl_gpu::{features, io, metrics, noise, procedural, Mesh, Topology};
 use glam::Vec3;
 
@@ -56,26 +56,12 @@ fn max_abs(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-fn cpu_batch(mesh: &Mesh, cfg: &Config, centers: &[u32]) -> (patch::PatchBatch, PassFeatures) {
-    let topo = Topology::new(mesh);
-    let pf = PassFeatures::new(mesh, &topo, cfg.mean_iters);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &mesh.positions,
-        faces: &mesh.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
-    (patch::build(&src, centers, cfg.r, cfg.n), pf)
-}
-
 /// Face normals, mean-filter angle and patch features (frame + gather) against the CPU.
 fn check_features(mesh: &Mesh, cfg: &Config) {
     let model = Model::init(cfg.clone(), 1).unwrap();
     let Some(mut g) = gpu(&model) else { return };
     let centers: Vec<u32> = (0..mesh.num_faces() as u32).step_by(7).collect();
-    let (batch, pf) = cpu_batch(mesh, cfg, &centers);
+    let (batch, pf) = common::cpu_batch(mesh, cfg, &centers);
     let (normals, angle, x8) = g.features_probe(mesh, &batch).unwrap();
     let cpu_n: Vec<f32> = pf.normals.iter().flat_map(|n| n.to_array()).collect();
     // Normals: f32 cross product on the GPU vs f64 on the CPU, both normalised: 1e-5.
@@ -120,7 +106,7 @@ fn check_network(mesh: &Mesh, cfg: &Config, seed: u64) {
     let model = Model::init(cfg.clone(), seed).unwrap();
     let Some(mut g) = gpu(&model) else { return };
     let centers: Vec<u32> = (0..mesh.num_faces() as u32).step_by(3).take(300).collect();
-    let (batch, pf) = cpu_batch(mesh, cfg, &centers);
+    let (batch, pf) = common::cpu_batch(mesh, cfg, &centers);
     let want = cpu::forward(&model, &batch);
     let (got, filtered) = g.forward_batch(&batch, &pf.normals).unwrap();
     // Sigmoid outputs in (0, 1): absolute 1e-5 is ~1e-5 relative at their typical size.
@@ -164,7 +150,7 @@ fn gemm_kernel_matches_cpu_linear_on_awkward_sizes() {
     let model = Model::init(cfg.clone(), 8).unwrap();
     let Some(mut g) = gpu(&model) else { return };
     let m = procedural::octahedron(1, true);
-    let (batch, pf) = cpu_batch(&m, &cfg, &(0..m.num_faces() as u32).collect::<Vec<_>>());
+    let (batch, pf) = common::cpu_batch(&m, &cfg, &(0..m.num_faces() as u32).collect::<Vec<_>>());
     let want = cpu::forward(&model, &batch);
     let (got, _) = g.forward_batch(&batch, &pf.normals).unwrap();
     assert!(max_abs(&got.wn, &want.wn) < 2e-5);
@@ -315,7 +301,7 @@ fn mean_filter_of_a_plane_on_the_gpu_keeps_it_flat() {
     let model = Model::init(cfg.clone(), 1).unwrap();
     let Some(mut g) = gpu(&model) else { return };
     let m = procedural::grid(6, 6);
-    let (batch, _) = cpu_batch(&m, &cfg, &[0, 10]);
+    let (batch, _) = common::cpu_batch(&m, &cfg, &[0, 10]);
     let (_, angle, _) = g.features_probe(&m, &batch).unwrap();
     assert!(angle.iter().all(|a| a.abs() < 1e-3));
     let _ = features::CATEGORY_DEGREES;

@@ -176,12 +176,11 @@ fn adam_kernel_matches_the_cpu() {
 
 #[test]
 fn graph_conv_forward_and_backward_match_the_cpu() {
-    use fcl_gpu::cpu::{PassFeatures, Rows};
+    use fcl_gpu::cpu::Rows;
     use fcl_gpu::gpu::backward::{graph_conv_backward, graph_conv_forward, GraphRows};
     use fcl_gpu::gpu::network::{pack_rows, reverse_adjacency};
-    use fcl_gpu::patch::{self, PatchSource};
     use fcl_gpu::train::backward::{gc_bwd, gc_fwd};
-    use fcl_gpu::{noise, procedural, Topology};
+    use fcl_gpu::{noise, procedural};
     let Some(c) = ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();
@@ -194,17 +193,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
             ..Default::default()
         },
     );
-    let topo = Topology::new(&mesh);
-    let pf = PassFeatures::new(&mesh, &topo, cfg.mean_iters);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &mesh.positions,
-        faces: &mesh.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
-    let batch = patch::build(&src, &[0, 11, 40, 77], cfg.r, cfg.n);
+    let (batch, _) = common::cpu_batch(&mesh, &cfg, &[0, 11, 40, 77]);
     let rows = Rows::new(&batch);
     let nr = rows.len();
     let (kin, out) = (cfg.mn_gc[0], cfg.mn_gc[1]);

@@ -4,7 +4,7 @@
 //! these with the forward kernels (not built yet).
 
 use super::kernels::{params4, Kernels};
-use super::network::{gemm, pad4, Act, Gemm};
+use super::network::{gemm, pad4, Act, Gemm, GraphMaxParams};
 use super::scratch;
 
 /// Parameter block of `transpose.wgsl`.
@@ -227,20 +227,6 @@ pub fn linear_backward(
     gemm(k, d, pass, &g, &s.dummy);
 }
 
-/// Parameter block shared by `graph_max.wgsl` (train entry) and `graph_max_backward.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GraphParams {
-    rows: u32,
-    out: u32,
-    h_stride: u32,
-    h_off: u32,
-    slope: f32,
-    p0: u32,
-    p1: u32,
-    p2: u32,
-}
-
 /// Stacked-row layout buffers a GraphConv needs (forward and backward).
 pub struct GraphRows<'a> {
     /// Row → patch.
@@ -296,16 +282,7 @@ pub fn graph_conv_forward(
         slope,
     };
     gemm(k, d, pass, &gm, dummy);
-    let p = GraphParams {
-        rows: g.rows as u32,
-        out: out as u32,
-        h_stride: out as u32,
-        h_off: 0,
-        slope,
-        p0: 0,
-        p1: 0,
-        p2: 0,
-    };
+    let p = GraphMaxParams::new(g.rows, out, out, 0, slope);
     k.dispatch_1d(
         d,
         pass,
@@ -338,16 +315,7 @@ pub fn graph_conv_backward(
     dx: &wgpu::Buffer,
     s: &LinearBackwardScratch,
 ) {
-    let p = GraphParams {
-        rows: g.rows as u32,
-        out: out as u32,
-        h_stride: out as u32,
-        h_off: 0,
-        slope,
-        p0: 0,
-        p1: 0,
-        p2: 0,
-    };
+    let p = GraphMaxParams::new(g.rows, out, out, 0, slope);
     k.dispatch_1d(
         d,
         pass,

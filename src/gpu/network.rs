@@ -42,10 +42,10 @@ pub struct GemmParams {
     p1: u32,
 }
 
-/// Parameter block of `graph_max.wgsl`.
+/// Parameter block of `graph_max.wgsl` (both entries) and `graph_max_backward.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-struct GraphMaxParams {
+pub(crate) struct GraphMaxParams {
     rows: u32,
     out: u32,
     h_stride: u32,
@@ -54,6 +54,22 @@ struct GraphMaxParams {
     p0: u32,
     p1: u32,
     p2: u32,
+}
+
+impl GraphMaxParams {
+    /// `rows × out` outputs, h rows at `h_stride`/`h_off`.
+    pub(crate) fn new(rows: usize, out: usize, h_stride: usize, h_off: usize, slope: f32) -> Self {
+        Self {
+            rows: rows as u32,
+            out: out as u32,
+            h_stride: h_stride as u32,
+            h_off: h_off as u32,
+            slope,
+            p0: 0,
+            p1: 0,
+            p2: 0,
+        }
+    }
 }
 
 /// One dense product: `y[:, y_off..y_off+out] = act(x[:, x_off..x_off+k] · W[:, w_off..w_off+k]ᵀ + b + u[patch])`.
@@ -570,16 +586,7 @@ pub fn encode_network(
                     },
                     &s.dummy,
                 );
-                let gp = GraphMaxParams {
-                    rows: rows as u32,
-                    out: o as u32,
-                    h_stride: fw as u32,
-                    h_off: out_off as u32,
-                    slope,
-                    p0: 0,
-                    p1: 0,
-                    p2: 0,
-                };
+                let gp = GraphMaxParams::new(rows, o, fw, out_off, slope);
                 k.dispatch_1d(
                     d,
                     pass,

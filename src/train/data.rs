@@ -8,7 +8,7 @@ use crate::cpu::PassFeatures;
 use crate::features::{category_labels, coefficient_targets};
 use crate::model::{Config, CATEGORIES};
 use crate::noise::{add_noise, NoiseSpec};
-use crate::patch::{self, PatchBatch, PatchSource};
+use crate::patch::{self, PatchBatch};
 use crate::rng::Rng;
 use crate::{Mesh, Topology};
 use glam::Vec3;
@@ -80,14 +80,7 @@ impl Instance {
 
     /// Patches and targets centred at `centers`.
     pub fn batch(&self, centers: &[u32], cfg: &Config) -> (PatchBatch, Targets) {
-        let src = PatchSource {
-            topo: &self.topo,
-            positions: &self.noisy.positions,
-            faces: &self.noisy.faces,
-            normals: &self.pf.normals,
-            centroids: &self.pf.centroids,
-            angle: &self.pf.angle,
-        };
+        let src = self.pf.source(&self.noisy, &self.topo);
         let mut b = patch::layout(&self.topo, &self.layout_centroids, centers, cfg.r, cfg.n);
         patch::fill_features(&mut b, &src);
         let n = cfg.n;

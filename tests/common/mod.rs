@@ -36,8 +36,6 @@ pub fn tiny_train_batch(
     fcl_gpu::patch::PatchBatch,
     fcl_gpu::train::backward::Targets,
 ) {
-    use fcl_gpu::cpu::PassFeatures;
-    use fcl_gpu::patch::{self, PatchSource};
     use fcl_gpu::train::backward::Targets;
     use fcl_gpu::{features, noise, procedural, Topology};
     use glam::Vec3;
@@ -50,18 +48,7 @@ pub fn tiny_train_batch(
             ..Default::default()
         },
     );
-    let topo = Topology::new(&noisy);
-    let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
-    let src = PatchSource {
-        topo: &topo,
-        positions: &noisy.positions,
-        faces: &noisy.faces,
-        normals: &pf.normals,
-        centroids: &pf.centroids,
-        angle: &pf.angle,
-    };
-    let centers = vec![0, 5, 17, 30, 41];
-    let batch = patch::build(&src, &centers, cfg.r, cfg.n);
+    let (batch, pf) = cpu_batch(&noisy, cfg, &[0, 5, 17, 30, 41]);
     let cn = clean.face_normals();
     let target = features::coefficient_targets(&pf.normals, &cn);
     let labels = features::category_labels(&clean, &Topology::new(&clean));
@@ -81,4 +68,16 @@ pub fn tiny_train_batch(
         t.clean.push(cn[batch.centers[p] as usize]);
     }
     (batch, t)
+}
+
+/// CPU-made patches centred at `centers` (features from `mesh` itself) and the pass features.
+pub fn cpu_batch(
+    mesh: &fcl_gpu::Mesh,
+    cfg: &fcl_gpu::model::Config,
+    centers: &[u32],
+) -> (fcl_gpu::patch::PatchBatch, fcl_gpu::cpu::PassFeatures) {
+    let topo = fcl_gpu::Topology::new(mesh);
+    let pf = fcl_gpu::cpu::PassFeatures::new(mesh, &topo, cfg.mean_iters);
+    let batch = fcl_gpu::patch::build(&pf.source(mesh, &topo), centers, cfg.r, cfg.n);
+    (batch, pf)
 }
