@@ -1,7 +1,7 @@
-// Per-patch sums of row vectors: out[q, o] = Σ over the patch's rows of x[r, o] (rows in order:
+// Per-patch sums of row vectors: out[q, o] = Σ over the patch's rows of x[r, off + o] (rows in order:
 // deterministic). The split first layer's per-patch gradient uses it.
 
-struct Params { patches: u32, width: u32, stride: u32, p0: u32 }
+struct Params { patches: u32, width: u32, stride: u32, off: u32 }
 
 @group(0) @binding(0) var<uniform> p: Params;
 @group(0) @binding(1) var<storage, read> x: array<f32>;
@@ -18,7 +18,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let o = i % p.width;
     var s = 0.0;
     for (var r = row_off[q]; r < row_off[q + 1u]; r++) {
-        s += x[r * p.stride + o];
+        s += x[r * p.stride + p.off + o];
     }
     out[i] = s;
 }

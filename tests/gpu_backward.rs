@@ -3,7 +3,9 @@
 
 mod common;
 
-use fcl_gpu::gpu::backward::{adam, linear_backward, LinearBackward, LinearBackwardScratch};
+use fcl_gpu::gpu::backward::{
+    adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
+};
 use fcl_gpu::gpu::kernels::Kernels;
 use fcl_gpu::gpu::network::Act as GAct;
 use fcl_gpu::gpu::{read_back, GpuContext};
@@ -76,8 +78,14 @@ fn linear_backward_matches_the_cpu() {
                 b[o] + (0..kk).map(|j| x[r * kk + j] * w[o * kk + j]).sum::<f32>()
             })
             .collect();
+        // x sits at column 4 of rows 8 floats wider than it, as inside F.
+        let xs = kk + 8;
+        let mut xwide = vec![0.5f32; rows * xs];
+        for r in 0..rows {
+            xwide[r * xs + 4..r * xs + 4 + kk].copy_from_slice(&x[r * kk..(r + 1) * kk]);
+        }
         let (xb, vb, yb, dyb, wb) = (
-            buf(&c, &x),
+            buf(&c, &xwide),
             buf(&c, &v),
             buf(&c, &y),
             buf(&c, &dy),
@@ -98,14 +106,19 @@ fn linear_backward_matches_the_cpu() {
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
             let l = LinearBackward {
-                x: &xb,
+                x: Strided {
+                    buf: &xb,
+                    stride: xs,
+                    off: 4,
+                },
                 v: &vb,
                 y: &yb,
                 dy: &dyb,
                 w: &wb,
                 dw: &dwb,
                 db: &dbb,
-                dx: &dxb,
+                bias_cols: out,
+                dx: Some(&dxb),
                 rows,
                 k: kk,
                 out,
@@ -177,7 +190,9 @@ fn adam_kernel_matches_the_cpu() {
 #[test]
 fn graph_conv_forward_and_backward_match_the_cpu() {
     use fcl_gpu::cpu::Rows;
-    use fcl_gpu::gpu::backward::{graph_conv_backward, graph_conv_forward, GraphRows};
+    use fcl_gpu::gpu::backward::{
+        graph_conv_backward, graph_conv_forward, GraphConvBuffers, GraphRows,
+    };
     use fcl_gpu::gpu::network::{pack_rows, reverse_adjacency};
     use fcl_gpu::train::backward::{gc_bwd, gc_fwd};
     use fcl_gpu::{noise, procedural};
@@ -252,13 +267,31 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     let mut enc = c.device.create_command_encoder(&Default::default());
     {
         let mut pass = enc.begin_compute_pass(&Default::default());
-        graph_conv_forward(
-            &k, &c.device, &mut pass, &gr, &xb, kin, &w2b, &b2b, out, cfg.slope, &sn, &hb, &pre,
-            &arg, &dummy,
-        );
+        let mut l = GraphConvBuffers {
+            x: Strided::dense(&xb, kin),
+            kin,
+            w2: &w2b,
+            b2: &b2b,
+            out,
+            h: Strided::dense(&hb, out),
+            pre: &pre,
+            arg: &arg,
+            sn: &sn,
+            slope: cfg.slope,
+        };
+        graph_conv_forward(&k, &c.device, &mut pass, &gr, &l, &dummy);
+        l.h = Strided::dense(&dhb, out);
+        l.sn = &dvn;
         graph_conv_backward(
-            &k, &c.device, &mut pass, &gr, &dhb, &pre, &arg, out, cfg.slope, &dvn, &xb, kin, &w2b,
-            &dw2, &db2, &dxb, &s,
+            &k,
+            &c.device,
+            &mut pass,
+            &gr,
+            &l,
+            &dw2,
+            &db2,
+            Some(&dxb),
+            &s,
         );
     }
     c.queue.submit([enc.finish()]);
@@ -282,7 +315,9 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
 #[test]
 fn pooling_similarity_and_patch_sums_match_the_cpu() {
     use fcl_gpu::cpu::Rows;
-    use fcl_gpu::gpu::backward::{patch_sum, pool_backward, pool_forward, similarity_backward};
+    use fcl_gpu::gpu::backward::{
+        patch_sum, pool_backward, pool_forward, similarity_backward, Strided,
+    };
     use fcl_gpu::gpu::network::pack_rows;
     use fcl_gpu::patch;
     use fcl_gpu::procedural;
@@ -336,7 +371,16 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
         similarity_backward(
             &k, &c.device, &mut pass, &dsb, &gmb, n, d, &rpb, &rob, nr, &dgmb,
         );
-        patch_sum(&k, &c.device, &mut pass, &hb, w, w, &rob, b, &sumb);
+        patch_sum(
+            &k,
+            &c.device,
+            &mut pass,
+            Strided::dense(&hb, w),
+            w,
+            &rob,
+            b,
+            &sumb,
+        );
     }
     c.queue.submit([enc.finish()]);
     let rd = |bf: &wgpu::Buffer, n: usize| -> Vec<f32> {

@@ -1,7 +1,7 @@
 //! Training building blocks on the GPU, each the port of a CPU function in `crate::train`:
 //! the backward of a Linear layer with its activation (dv, dW = dvᵀ·X, db, dX = dv·W, through
-//! transposes and the forward GEMM kernel) and the Adam update. The full GPU trainer composes
-//! these with the forward kernels (not built yet).
+//! transposes and the forward GEMM kernel), GraphConv forward/backward, pooling, similarity,
+//! losses, block copies and the Adam update. `gpu::trainer` composes them into a training step.
 
 use super::kernels::{params4, Kernels};
 use super::network::{gemm, pad4, Act, Gemm, GraphMaxParams};
@@ -21,24 +21,47 @@ struct TransposeParams {
     p2: u32,
 }
 
-/// Records `dst = srcᵀ` for a `[rows, cols]` block into rows of `dst_stride` floats.
+/// A matrix inside a buffer: rows of `stride` floats, starting at column `off`.
+#[derive(Clone, Copy)]
+pub struct Strided<'a> {
+    /// The buffer.
+    pub buf: &'a wgpu::Buffer,
+    /// Row stride in floats.
+    pub stride: usize,
+    /// First column.
+    pub off: usize,
+}
+
+impl<'a> Strided<'a> {
+    /// A compact `[rows, width]` matrix.
+    pub fn dense(buf: &'a wgpu::Buffer, width: usize) -> Self {
+        Self {
+            buf,
+            stride: width,
+            off: 0,
+        }
+    }
+}
+
+/// Records `dst = srcᵀ` for a `[rows, cols]` block into `cols` rows of `dst_stride ≥ rows`
+/// floats; the padding columns are written as zeros.
 #[allow(clippy::too_many_arguments)]
 pub fn transpose(
     k: &Kernels,
     d: &wgpu::Device,
     pass: &mut wgpu::ComputePass,
-    src: &wgpu::Buffer,
+    src: Strided,
     rows: usize,
     cols: usize,
-    src_stride: usize,
     dst: &wgpu::Buffer,
     dst_stride: usize,
 ) {
+    debug_assert!(dst_stride >= rows);
     let p = TransposeParams {
         rows: rows as u32,
         cols: cols as u32,
-        src_stride: src_stride as u32,
-        src_off: 0,
+        src_stride: src.stride as u32,
+        src_off: src.off as u32,
         dst_stride: dst_stride as u32,
         p0: 0,
         p1: 0,
@@ -49,8 +72,8 @@ pub fn transpose(
         pass,
         "transpose",
         bytemuck::bytes_of(&p),
-        &[src, dst],
-        rows * cols,
+        &[src.buf, dst],
+        cols * dst_stride,
     );
 }
 
@@ -125,11 +148,12 @@ impl LinearBackwardScratch {
 
 /// Buffers of one Linear layer's backward.
 pub struct LinearBackward<'a> {
-    /// Layer input `[rows, k]`.
-    pub x: &'a wgpu::Buffer,
-    /// Pre-activation `[rows, out]`.
+    /// Layer input `[rows, k]` (strided).
+    pub x: Strided<'a>,
+    /// Pre-activation `[rows, out]`; for LReLU the output serves as well (same sign when
+    /// the slope is positive), so the forward need not keep both.
     pub v: &'a wgpu::Buffer,
-    /// Output `[rows, out]`.
+    /// Output `[rows, out]` (read by the sigmoid's derivative).
     pub y: &'a wgpu::Buffer,
     /// Upstream gradient `[rows, out]`.
     pub dy: &'a wgpu::Buffer,
@@ -137,10 +161,12 @@ pub struct LinearBackward<'a> {
     pub w: &'a wgpu::Buffer,
     /// Receives dW `[out, k]` (overwritten).
     pub dw: &'a wgpu::Buffer,
-    /// Receives db `[out]` (overwritten).
+    /// Receives db (overwritten, its first `bias_cols` entries).
     pub db: &'a wgpu::Buffer,
-    /// Receives dX `[rows, k]`.
-    pub dx: &'a wgpu::Buffer,
+    /// Outputs that have a bias (`out`, or the W_self half of a stacked GraphConv).
+    pub bias_cols: usize,
+    /// Receives dX `[rows, k]` (overwritten), if wanted.
+    pub dx: Option<&'a wgpu::Buffer>,
     /// Sizes.
     pub rows: usize,
     /// Input width (multiple of 4).
@@ -177,13 +203,22 @@ pub fn linear_backward(
         d,
         pass,
         "col_sum",
-        &params4(rows as u32, out as u32, out as u32, 0),
+        &params4(rows as u32, l.bias_cols as u32, out as u32, 0),
         &[&s.dv, l.db],
-        out,
+        l.bias_cols,
     );
     // dW = dvᵀ · X: both operands transposed so the reduction over rows is the GEMM's k.
-    transpose(k, d, pass, &s.dv, rows, out, out, &s.dv_t, rp);
-    transpose(k, d, pass, l.x, rows, kk, kk, &s.x_t, rp);
+    transpose(
+        k,
+        d,
+        pass,
+        Strided::dense(&s.dv, out),
+        rows,
+        out,
+        &s.dv_t,
+        rp,
+    );
+    transpose(k, d, pass, l.x, rows, kk, &s.x_t, rp);
     let g = Gemm {
         x: &s.dv_t,
         x_stride: rp,
@@ -203,9 +238,19 @@ pub fn linear_backward(
         slope: l.slope,
     };
     gemm(k, d, pass, &g, &s.dummy);
+    let Some(dx) = l.dx else { return };
     // dX = dv · W = dv · (Wᵀ)ᵀ, with dv's columns padded to a multiple of 4.
-    transpose(k, d, pass, l.w, out, kk, kk, &s.w_t, op);
-    transpose(k, d, pass, &s.dv_t, out, rp, rp, &s.dv_pad, op);
+    transpose(k, d, pass, Strided::dense(l.w, kk), out, kk, &s.w_t, op);
+    transpose(
+        k,
+        d,
+        pass,
+        Strided::dense(&s.dv_t, rp),
+        out,
+        rp,
+        &s.dv_pad,
+        op,
+    );
     let g = Gemm {
         x: &s.dv_pad,
         x_stride: op,
@@ -216,7 +261,7 @@ pub fn linear_backward(
         w_off: 0,
         bias: None,
         u: None,
-        y: l.dx,
+        y: dx,
         y_stride: kk,
         y_off: 0,
         out: kk,
@@ -243,103 +288,171 @@ pub struct GraphRows<'a> {
     pub rows: usize,
 }
 
+/// One GraphConv layer's buffers: stacked weights `[W_self; W_nb]` (`[2·out, kin]`) and bias
+/// `[b; 0]`, what the forward keeps (pre-activation, arg-max rows), and scratch.
+pub struct GraphConvBuffers<'a> {
+    /// Input features `[rows, kin]`.
+    pub x: Strided<'a>,
+    /// Input width (multiple of 4).
+    pub kin: usize,
+    /// Stacked weights.
+    pub w2: &'a wgpu::Buffer,
+    /// Stacked bias.
+    pub b2: &'a wgpu::Buffer,
+    /// Outputs.
+    pub out: usize,
+    /// Output h (forward) or its gradient dh (backward), `[rows, out]`.
+    pub h: Strided<'a>,
+    /// Pre-activation `[rows, out]`.
+    pub pre: &'a wgpu::Buffer,
+    /// Arg-max rows `[rows, out]`.
+    pub arg: &'a wgpu::Buffer,
+    /// Scratch `[rows, 2·out]`: the GEMM output (forward) or `[dv | dn]` (backward).
+    pub sn: &'a wgpu::Buffer,
+    /// Leaky-ReLU slope.
+    pub slope: f32,
+}
+
 /// Records a GraphConv forward that keeps what its backward needs: `sn = x · [W_self; W_nb]ᵀ + b`,
 /// then `h`, the pre-activation and the arg-max rows (GPU port of `train::backward::gc_fwd`).
-#[allow(clippy::too_many_arguments)]
 pub fn graph_conv_forward(
     k: &Kernels,
     d: &wgpu::Device,
     pass: &mut wgpu::ComputePass,
     g: &GraphRows,
-    x: &wgpu::Buffer,
-    kin: usize,
-    w2: &wgpu::Buffer,
-    b2: &wgpu::Buffer,
-    out: usize,
-    slope: f32,
-    sn: &wgpu::Buffer,
-    h: &wgpu::Buffer,
-    pre: &wgpu::Buffer,
-    arg: &wgpu::Buffer,
+    l: &GraphConvBuffers,
     dummy: &wgpu::Buffer,
 ) {
+    let out = l.out;
     let gm = Gemm {
-        x,
-        x_stride: kin,
-        x_off: 0,
-        k: kin,
-        w: w2,
-        w_stride: kin,
+        x: l.x.buf,
+        x_stride: l.x.stride,
+        x_off: l.x.off,
+        k: l.kin,
+        w: l.w2,
+        w_stride: l.kin,
         w_off: 0,
-        bias: Some(b2),
+        bias: Some(l.b2),
         u: None,
-        y: sn,
+        y: l.sn,
         y_stride: 2 * out,
         y_off: 0,
         out: 2 * out,
         rows: g.rows,
         act: Act::Linear,
-        slope,
+        slope: l.slope,
     };
     gemm(k, d, pass, &gm, dummy);
-    let p = GraphMaxParams::new(g.rows, out, out, 0, slope);
+    let p = GraphMaxParams::new(g.rows, out, l.h.stride, l.h.off, l.slope);
     k.dispatch_1d(
         d,
         pass,
         "graph_max_train",
         bytemuck::bytes_of(&p),
-        &[sn, g.row_patch, g.row_adj, g.row_off, h, pre, arg],
+        &[
+            l.sn,
+            g.row_patch,
+            g.row_adj,
+            g.row_off,
+            l.h.buf,
+            l.pre,
+            l.arg,
+        ],
         g.rows * out,
     );
 }
 
-/// Records a GraphConv backward from `dh`: `[dv | dn]` by the reverse-adjacency gather, then
-/// d[W_self; W_nb], d[b; 0] and dX by the Linear backward's products (GPU port of `gc_bwd`).
-#[allow(clippy::too_many_arguments)]
+/// Records a GraphConv backward from `l.h` (= dh): `[dv | dn]` by the reverse-adjacency
+/// gather, then d[W_self; W_nb], d[b; ·] (the W_self half only) and, if `dx` is given, dX by
+/// the Linear backward's products (GPU port of `gc_bwd`).
 pub fn graph_conv_backward(
     k: &Kernels,
     d: &wgpu::Device,
     pass: &mut wgpu::ComputePass,
     g: &GraphRows,
-    dh: &wgpu::Buffer,
-    pre: &wgpu::Buffer,
-    arg: &wgpu::Buffer,
-    out: usize,
-    slope: f32,
-    dvn: &wgpu::Buffer,
-    x: &wgpu::Buffer,
-    kin: usize,
-    w2: &wgpu::Buffer,
+    l: &GraphConvBuffers,
     dw2: &wgpu::Buffer,
     db2: &wgpu::Buffer,
-    dx: &wgpu::Buffer,
+    dx: Option<&wgpu::Buffer>,
     s: &LinearBackwardScratch,
 ) {
-    let p = GraphMaxParams::new(g.rows, out, out, 0, slope);
+    let out = l.out;
+    let p = GraphMaxParams::new(g.rows, out, l.h.stride, l.h.off, l.slope);
     k.dispatch_1d(
         d,
         pass,
         "graph_max_backward",
         bytemuck::bytes_of(&p),
-        &[dh, pre, arg, g.rev_off, g.rev, dvn],
+        &[l.h.buf, l.pre, l.arg, g.rev_off, g.rev, l.sn],
         g.rows * out,
     );
-    let l = LinearBackward {
-        x,
-        v: dvn,
-        y: dvn,
-        dy: dvn,
-        w: w2,
+    let lb = LinearBackward {
+        x: l.x,
+        v: l.sn,
+        y: l.sn,
+        dy: l.sn,
+        w: l.w2,
         dw: dw2,
         db: db2,
+        bias_cols: out,
         dx,
         rows: g.rows,
-        k: kin,
+        k: l.kin,
         out: 2 * out,
         act: Act::Linear,
-        slope,
+        slope: l.slope,
     };
-    linear_backward(k, d, pass, &l, s);
+    linear_backward(k, d, pass, &lb, s);
+}
+
+/// Parameter block of `copy_block.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct CopyParams {
+    rows: u32,
+    cols: u32,
+    src_stride: u32,
+    src_off: u32,
+    dst_stride: u32,
+    dst_off: u32,
+    accumulate: u32,
+    broadcast: u32,
+}
+
+/// Records `dst (+)= src` for a `[rows, cols]` block; with `row_patch`, source row = the
+/// row's patch (broadcasting per-patch values onto rows).
+#[allow(clippy::too_many_arguments)]
+pub fn copy_block(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut wgpu::ComputePass,
+    src: Strided,
+    dst: Strided,
+    rows: usize,
+    cols: usize,
+    accumulate: bool,
+    row_patch: Option<&wgpu::Buffer>,
+) {
+    let p = CopyParams {
+        rows: rows as u32,
+        cols: cols as u32,
+        src_stride: src.stride as u32,
+        src_off: src.off as u32,
+        dst_stride: dst.stride as u32,
+        dst_off: dst.off as u32,
+        accumulate: accumulate as u32,
+        broadcast: row_patch.is_some() as u32,
+    };
+    // Without a broadcast the map binding is unused; any buffer will do.
+    let map = row_patch.unwrap_or(src.buf);
+    k.dispatch_1d(
+        d,
+        pass,
+        "copy_block",
+        bytemuck::bytes_of(&p),
+        &[src.buf, map, dst.buf],
+        rows * cols,
+    );
 }
 
 /// Records masked pooling that keeps the arg-max rows (`[B, 2w]` and `[B, w]`), the GPU port
@@ -400,8 +513,7 @@ pub fn patch_sum(
     k: &Kernels,
     d: &wgpu::Device,
     pass: &mut wgpu::ComputePass,
-    x: &wgpu::Buffer,
-    stride: usize,
+    x: Strided,
     width: usize,
     row_off: &wgpu::Buffer,
     patches: usize,
@@ -411,8 +523,8 @@ pub fn patch_sum(
         d,
         pass,
         "patch_sum",
-        &params4(patches as u32, width as u32, stride as u32, 0),
-        &[x, row_off, out],
+        &params4(patches as u32, width as u32, x.stride as u32, x.off as u32),
+        &[x.buf, row_off, out],
         patches * width,
     );
 }

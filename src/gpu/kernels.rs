@@ -60,6 +60,7 @@ pub const SOURCES: &[(&str, &str)] = &[
         include_str!("../../shaders/similarity_backward.wgsl"),
     ),
     ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
+    ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
 ];
 
 /// (pipeline name, file, entry point).
@@ -88,6 +89,7 @@ const PIPELINES: &[(&str, &str, &str)] = &[
     ("patch_sum", "patch_sum", "main"),
     ("similarity_backward", "similarity_backward", "main"),
     ("loss_grads", "loss_grads", "main"),
+    ("copy_block", "copy_block", "main"),
 ];
 
 /// The full source of kernel file `name`.

@@ -7,6 +7,7 @@ pub mod denoiser;
 pub mod geometry;
 pub mod kernels;
 pub mod network;
+pub mod trainer;
 
 pub use adapters::{instance, list_adapters, AdapterReport};
 pub use denoiser::{GpuDenoiser, Prepared, VertexLayout};

@@ -204,38 +204,15 @@ impl GpuWeights {
     pub fn new(device: &wgpu::Device, model: &Model) -> Result<Self> {
         Self::check(&model.config)?;
         let mut layers = HashMap::new();
-        let specs = model.config.tensor_specs();
-        for (name, shape) in &specs {
-            let Some(layer) = name
-                .strip_suffix(".w")
-                .or_else(|| name.strip_suffix(".w_self"))
-            else {
-                continue;
-            };
-            let (out, k) = (shape[0], shape[1]);
-            let kp = pad4(k);
-            let pad = |w: &[f32]| -> Vec<f32> {
-                let mut v = vec![0.0f32; out * kp];
-                for o in 0..out {
-                    v[o * kp..o * kp + k].copy_from_slice(&w[o * k..(o + 1) * k]);
-                }
-                v
-            };
-            let (w, b) = if name.ends_with(".w_self") {
-                let mut w = pad(model.get(name));
-                w.extend(pad(model.get(&format!("{layer}.w_nb"))));
-                let mut b = model.get(&format!("{layer}.b")).to_vec();
-                b.resize(2 * out, 0.0);
-                (w, b)
-            } else {
-                (
-                    pad(model.get(name)),
-                    model.get(&format!("{layer}.b")).to_vec(),
-                )
-            };
+        for l in PackedLayer::all(&model.config) {
+            let (w, b) = l.pack(model.tensors());
             layers.insert(
-                layer.to_string(),
-                (storage(device, layer, &w), storage(device, layer, &b), kp),
+                l.name.clone(),
+                (
+                    storage(device, &l.name, &w),
+                    storage(device, &l.name, &b),
+                    l.kp,
+                ),
             );
         }
         Ok(Self { layers })
@@ -244,6 +221,102 @@ impl GpuWeights {
     fn get(&self, layer: &str) -> (&wgpu::Buffer, &wgpu::Buffer, usize) {
         let (w, b, k) = &self.layers[layer];
         (w, b, *k)
+    }
+}
+
+/// One layer in the GPU layout: weights `[out, kp]` with the input padded to a multiple of 4
+/// by zero columns; a GraphConv stacks `[W_self; W_nb]` into `[2·out, kp]` with bias `[b; 0]`.
+#[derive(Clone, Debug)]
+pub struct PackedLayer {
+    /// Layer name (`mn.gc0`, `cls.fc1`, ...).
+    pub name: String,
+    /// Input width of the model tensor.
+    pub k: usize,
+    /// Padded input width.
+    pub kp: usize,
+    /// Outputs (per half, for a GraphConv).
+    pub out: usize,
+    /// Whether it is a GraphConv (stacked halves).
+    pub graph: bool,
+}
+
+impl PackedLayer {
+    /// Every layer of `config`, in tensor order.
+    pub fn all(config: &Config) -> Vec<Self> {
+        config
+            .tensor_specs()
+            .into_iter()
+            .filter_map(|(name, shape)| {
+                let (layer, graph) = match (name.strip_suffix(".w"), name.strip_suffix(".w_self")) {
+                    (Some(l), _) => (l.to_string(), false),
+                    (_, Some(l)) => (l.to_string(), true),
+                    _ => return None,
+                };
+                Some(Self {
+                    name: layer,
+                    k: shape[1],
+                    kp: pad4(shape[1]),
+                    out: shape[0],
+                    graph,
+                })
+            })
+            .collect()
+    }
+
+    /// Rows of the packed weight matrix (and length of the packed bias).
+    pub fn rows(&self) -> usize {
+        if self.graph {
+            2 * self.out
+        } else {
+            self.out
+        }
+    }
+
+    /// The weight tensors of this layer in the model's naming.
+    pub fn weight_names(&self) -> Vec<String> {
+        if self.graph {
+            vec![
+                format!("{}.w_self", self.name),
+                format!("{}.w_nb", self.name),
+            ]
+        } else {
+            vec![format!("{}.w", self.name)]
+        }
+    }
+
+    /// Packs this layer's tensors (weights, or any tensor-shaped state such as Adam moments).
+    pub fn pack(&self, t: &std::collections::BTreeMap<String, Vec<f32>>) -> (Vec<f32>, Vec<f32>) {
+        let (out, k, kp) = (self.out, self.k, self.kp);
+        let mut w = vec![0.0f32; self.rows() * kp];
+        for (h, name) in self.weight_names().iter().enumerate() {
+            let src = &t[name];
+            for o in 0..out {
+                let r = h * out + o;
+                w[r * kp..r * kp + k].copy_from_slice(&src[o * k..(o + 1) * k]);
+            }
+        }
+        let mut b = t[&format!("{}.b", self.name)].clone();
+        b.resize(self.rows(), 0.0);
+        (w, b)
+    }
+
+    /// The inverse of [`Self::pack`]: writes this layer's tensors into `t`.
+    pub fn unpack(
+        &self,
+        w: &[f32],
+        b: &[f32],
+        t: &mut std::collections::BTreeMap<String, Vec<f32>>,
+    ) {
+        let (out, k, kp) = (self.out, self.k, self.kp);
+        for (h, name) in self.weight_names().iter().enumerate() {
+            let mut v = vec![0.0f32; out * k];
+            for o in 0..out {
+                let r = h * out + o;
+                v[o * k..(o + 1) * k].copy_from_slice(&w[r * kp..r * kp + k]);
+            }
+            t.insert(name.clone(), v);
+        }
+        t.insert(format!("{}.b", self.name), b[..out].to_vec());
     }
 }
 

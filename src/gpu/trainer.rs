@@ -1,0 +1,1001 @@
+//! One training step on the GPU: the training forward of spec §3 (keeping what the backward
+//! needs), the losses of spec §6, the hand-derived backward and Adam, all recorded into one
+//! command buffer per step from the kernels of `gpu::backward` and `gpu::network`. The CPU
+//! reference is `train::backward::losses_and_grads` plus `train::adam::AdamState::update`.
+//!
+//! Parameters, gradients and Adam moments live on the GPU in the packed layout of
+//! [`PackedLayer`]; they are converted to the model's tensors only to save a checkpoint.
+//!
+//! The first per-row MLP layer on `[F_j, z_patch]` runs as one GEMM over an explicit per-row
+//! input `X = [F, broadcast z]` (F is written straight into X by the GraphConvs), so its backward
+//! is a plain Linear backward followed by per-patch sums of the z columns. That costs `rows ×
+//! z_width` more multiply-adds than the inference form but computes the same function.
+
+use super::backward::{
+    adam, copy_block, graph_conv_backward, graph_conv_forward, linear_backward, loss_grads,
+    patch_sum, pool_backward, pool_forward, similarity_backward, stage_weights, GraphConvBuffers,
+    GraphRows, LinearBackward, LinearBackwardScratch, LossParams, Strided,
+};
+use super::kernels::{params4, Kernels};
+use super::network::{gemm, pack_rows, reverse_adjacency, Act, Gemm, GpuWeights, PackedLayer};
+use super::{read_back, scratch, GpuContext};
+use crate::model::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
+use crate::patch::{PatchBatch, FEAT};
+use crate::train::adam::{AdamConfig, AdamState};
+use crate::train::backward::{Grads, Losses, Stage, Targets};
+use crate::{Error, Result};
+use std::collections::BTreeMap;
+
+/// A layer's parameters, gradients and Adam moments on the GPU (packed layout).
+struct Layer {
+    spec: PackedLayer,
+    w: wgpu::Buffer,
+    b: wgpu::Buffer,
+    gw: wgpu::Buffer,
+    gb: wgpu::Buffer,
+    mw: wgpu::Buffer,
+    vw: wgpu::Buffer,
+    mb: wgpu::Buffer,
+    vb: wgpu::Buffer,
+}
+
+/// The buffers of one module's GraphConv stack and per-row input X = [F, z].
+struct Module {
+    name: &'static str,
+    widths: [usize; 3],
+    /// Row width of X (F plus the broadcast z).
+    xw: usize,
+    x: wgpu::Buffer,
+    dx: wgpu::Buffer,
+    pre: [wgpu::Buffer; 3],
+    arg: [wgpu::Buffer; 3],
+    /// Pooled `[B, 2·w3]` and its arg-max rows (M_n and the classifier).
+    pool: wgpu::Buffer,
+    parg: wgpu::Buffer,
+    dpool: wgpu::Buffer,
+    /// Outputs of the module's dense layers, in order.
+    ys: Vec<wgpu::Buffer>,
+}
+
+impl Module {
+    fn offsets(&self) -> [usize; 3] {
+        [0, self.widths[0], self.widths[0] + self.widths[1]]
+    }
+    fn fw(&self) -> usize {
+        Config::face_width(&self.widths)
+    }
+}
+
+/// Per-step buffers, sized for `cap_rows` rows and `cap_patches` patches.
+struct Buffers {
+    x8: wgpu::Buffer,
+    x8g: wgpu::Buffer,
+    row_patch: wgpu::Buffer,
+    row_adj: wgpu::Buffer,
+    row_off: wgpu::Buffer,
+    rev_off: wgpu::Buffer,
+    rev: wgpu::Buffer,
+    row_targets: wgpu::Buffer,
+    patch_targets: wgpu::Buffer,
+    sn: wgpu::Buffer,
+    tmp: wgpu::Buffer,
+    mn: Module,
+    cls: Module,
+    mg: Module,
+    logits: wgpu::Buffer,
+    sim: wgpu::Buffer,
+    wg: wgpu::Buffer,
+    dwn: wgpu::Buffer,
+    patch_out: wgpu::Buffer,
+    dwg: wgpu::Buffer,
+    dlogits: wgpu::Buffer,
+    dq: wgpu::Buffer,
+    dr: [wgpu::Buffer; 2],
+    dp: [wgpu::Buffer; 2],
+    lin: LinearBackwardScratch,
+    dummy: wgpu::Buffer,
+}
+
+/// Trains a model on the GPU, one batch per [`GpuTrainer::step`].
+pub struct GpuTrainer {
+    ctx: GpuContext,
+    kernels: Kernels,
+    cfg: Config,
+    layers: BTreeMap<String, Layer>,
+    bufs: Buffers,
+    cap_rows: usize,
+    cap_patches: usize,
+    adam_cfg: AdamConfig,
+    step: u64,
+}
+
+/// Which of a step's parts to record.
+#[derive(Clone, Copy, PartialEq)]
+enum Update {
+    /// Forward, losses and gradients only.
+    GradsOnly,
+    /// And an Adam update at this learning rate.
+    Adam(f32),
+}
+
+fn module_layers(stage: Stage) -> &'static [&'static str] {
+    match stage {
+        Stage::Mn => &["mn."],
+        Stage::Cls => &["cls."],
+        Stage::Joint => &["mn.", "cls.", "mg."],
+    }
+}
+
+impl GpuTrainer {
+    /// Uploads `model` and `adam` (moments and step count) onto `ctx`'s device, with buffers
+    /// for batches of up to `batch` patches.
+    pub fn new(
+        ctx: GpuContext,
+        model: &Model,
+        adam: &AdamState,
+        adam_cfg: AdamConfig,
+        batch: usize,
+    ) -> Result<Self> {
+        let cfg = model.config.clone();
+        GpuWeights::check(&cfg)?;
+        if cfg.slope <= 0.0 {
+            // The LReLU backward reads the sign of the output, equal to the pre-activation's
+            // only for a positive slope.
+            return Err(Error::Unsupported(
+                "GPU training needs a positive leaky-ReLU slope".into(),
+            ));
+        }
+        let cap_patches = batch.max(1);
+        let cap_rows = cap_patches * cfg.n;
+        let d = &ctx.device;
+        let z = |label: &str, n: usize| scratch(d, label, n);
+        let mut layers = BTreeMap::new();
+        for spec in PackedLayer::all(&cfg) {
+            let nw = spec.rows() * spec.kp;
+            let nb = spec.rows();
+            let l = Layer {
+                w: z(&spec.name, nw),
+                b: z(&spec.name, nb),
+                gw: z("gw", nw),
+                gb: z("gb", nb),
+                mw: z("mw", nw),
+                vw: z("vw", nw),
+                mb: z("mb", nb),
+                vb: z("vb", nb),
+                spec,
+            };
+            layers.insert(l.spec.name.clone(), l);
+        }
+        let (r, p) = (cap_rows, cap_patches);
+        let module = |name: &'static str,
+                      widths: [usize; 3],
+                      zw: usize,
+                      dense: Vec<usize>,
+                      per_row: usize| {
+            let xw = Config::face_width(&widths) + zw;
+            let ys = dense
+                .iter()
+                .enumerate()
+                .map(|(i, &w)| z("y", if i < per_row { r * w } else { p * w }))
+                .collect();
+            Module {
+                name,
+                widths,
+                xw,
+                x: z("x", r * xw),
+                dx: z("dx", r * xw),
+                pre: widths.map(|w| z("pre", r * w)),
+                arg: widths.map(|w| z("arg", r * w)),
+                pool: z("pool", p * 2 * widths[2]),
+                parg: z("parg", p * widths[2]),
+                dpool: z("dpool", p * 2 * widths[2]),
+                ys,
+            }
+        };
+        // Dense layers: M_n's MLP (per row, the last one W^n), the classifier's FCs (per
+        // patch, the last one the logits), M_g's MLP (per row) then the similarity FCs (per
+        // patch, the last one W^g).
+        let mut mn_dense = cfg.mn_mlp.clone();
+        mn_dense.push(1);
+        let mn_rows = mn_dense.len();
+        let mut mg_dense = cfg.mg_mlp.clone();
+        let mg_rows = mg_dense.len();
+        mg_dense.extend(&cfg.sim_fc);
+        let gcmax = cfg
+            .mn_gc
+            .iter()
+            .chain(&cfg.cls_gc)
+            .chain(&cfg.mg_gc)
+            .copied()
+            .max()
+            .unwrap();
+        let widest = |v: &[usize]| v.iter().copied().max().unwrap_or(0);
+        let row_w = widest(&[widest(&cfg.mn_mlp), widest(&cfg.mg_mlp), 1]);
+        let patch_w = widest(&[
+            widest(&cfg.cls_fc),
+            widest(&cfg.sim_fc),
+            cfg.n,
+            CATEGORIES,
+            2 * cfg.cls_gc[2],
+            cfg.q_width(),
+        ]);
+        let mn = module("mn", cfg.mn_gc, 2 * cfg.mn_gc[2], mn_dense, mn_rows);
+        let cls = module("cls", cfg.cls_gc, 0, cfg.cls_fc.clone(), 0);
+        let mg = module("mg", cfg.mg_gc, cfg.q_width(), mg_dense, mg_rows);
+        let kmax = widest(&[mn.xw, cls.xw, mg.xw, row_w, patch_w, 8]);
+        let outmax = widest(&[2 * gcmax, row_w, patch_w]);
+        let bufs = Buffers {
+            x8: z("x8", r * 8),
+            x8g: z("x8g", r * 8),
+            row_patch: z("row_patch", r),
+            row_adj: z("row_adj", r),
+            row_off: z("row_off", p + 1),
+            rev_off: z("rev_off", r + 1),
+            rev: z("rev", 4 * r),
+            row_targets: z("row_targets", 4 * r),
+            patch_targets: z("patch_targets", 4 * p),
+            sn: z("sn", r * 2 * gcmax),
+            tmp: z("tmp", r * gcmax),
+            logits: z("logits", p * CATEGORIES),
+            sim: z("sim", p * cfg.n),
+            wg: z("wg", p * cfg.n),
+            dwn: z("dwn", r),
+            patch_out: z("patch_out", p * (cfg.n + 7)),
+            dwg: z("dwg", p * cfg.n),
+            dlogits: z("dlogits", p * CATEGORIES),
+            dq: z("dq", p * cfg.q_width()),
+            dr: [z("dr0", r * row_w), z("dr1", r * row_w)],
+            dp: [z("dp0", p * patch_w), z("dp1", p * patch_w)],
+            lin: LinearBackwardScratch::new(d, r, kmax, outmax),
+            dummy: z("dummy", 4),
+            mn,
+            cls,
+            mg,
+        };
+        let kernels = Kernels::new(d);
+        let mut t = Self {
+            ctx,
+            kernels,
+            cfg,
+            layers,
+            bufs,
+            cap_rows,
+            cap_patches,
+            adam_cfg,
+            step: 0,
+        };
+        t.load(model, adam)?;
+        Ok(t)
+    }
+
+    /// The device this trainer runs on.
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// Replaces the weights and the Adam state on the GPU.
+    pub fn load(&mut self, model: &Model, adam: &AdamState) -> Result<()> {
+        if model.config != self.cfg {
+            return Err(Error::Invalid(
+                "GPU trainer: model config differs from the one it was built for".into(),
+            ));
+        }
+        let q = &self.ctx.queue;
+        for l in self.layers.values() {
+            for (src, wb, bb) in [
+                (model.tensors(), &l.w, &l.b),
+                (&adam.m, &l.mw, &l.mb),
+                (&adam.v, &l.vw, &l.vb),
+            ] {
+                let (w, b) = l.spec.pack(src);
+                q.write_buffer(wb, 0, bytemuck::cast_slice(&w));
+                q.write_buffer(bb, 0, bytemuck::cast_slice(&b));
+            }
+        }
+        self.step = adam.step;
+        Ok(())
+    }
+
+    /// Downloads the weights and the Adam state into `model` and `adam`.
+    pub fn store(&self, model: &mut Model, adam: &mut AdamState) -> Result<()> {
+        let mut t = BTreeMap::new();
+        let mut m = BTreeMap::new();
+        let mut v = BTreeMap::new();
+        for l in self.layers.values() {
+            for (dst, wb, bb) in [
+                (&mut t, &l.w, &l.b),
+                (&mut m, &l.mw, &l.mb),
+                (&mut v, &l.vw, &l.vb),
+            ] {
+                let w = self.read(wb, l.spec.rows() * l.spec.kp)?;
+                let b = self.read(bb, l.spec.rows())?;
+                l.spec.unpack(&w, &b, dst);
+            }
+        }
+        for (k, val) in t {
+            *model.get_mut(&k) = val;
+        }
+        adam.m = m;
+        adam.v = v;
+        adam.step = self.step;
+        Ok(())
+    }
+
+    fn read(&self, b: &wgpu::Buffer, n: usize) -> Result<Vec<f32>> {
+        read_back(&self.ctx.device, &self.ctx.queue, b, n)
+    }
+
+    /// One training step on a batch: losses, gradients and an Adam update at rate `lr`
+    /// (the GPU port of `trainer::batch_grads` followed by `AdamState::update`).
+    pub fn step(
+        &mut self,
+        batch: &PatchBatch,
+        t: &Targets,
+        stage: Stage,
+        lr: f32,
+    ) -> Result<Losses> {
+        self.run(batch, t, stage, Update::Adam(lr))
+    }
+
+    /// Losses and gradients of a batch without updating (for gradient checks): gradients of
+    /// the modules `stage` does not train are zero, as on the CPU.
+    pub fn gradients(
+        &mut self,
+        batch: &PatchBatch,
+        t: &Targets,
+        stage: Stage,
+    ) -> Result<(Losses, Grads)> {
+        let losses = self.run(batch, t, stage, Update::GradsOnly)?;
+        let mut g = BTreeMap::new();
+        let trained = module_layers(stage);
+        for l in self.layers.values() {
+            let (w, b) = if trained.iter().any(|m| l.spec.name.starts_with(m)) {
+                (
+                    self.read(&l.gw, l.spec.rows() * l.spec.kp)?,
+                    self.read(&l.gb, l.spec.rows())?,
+                )
+            } else {
+                (
+                    vec![0.0; l.spec.rows() * l.spec.kp],
+                    vec![0.0; l.spec.rows()],
+                )
+            };
+            l.spec.unpack(&w, &b, &mut g);
+        }
+        Ok((losses, g))
+    }
+
+    fn upload(&self, batch: &PatchBatch, t: &Targets) -> Result<(usize, usize)> {
+        let b = batch.len();
+        let n = batch.n;
+        if b > self.cap_patches || n != self.cfg.n {
+            return Err(Error::Invalid(format!(
+                "GPU trainer: batch of {b} patches of {n} (built for {} of {})",
+                self.cap_patches, self.cfg.n
+            )));
+        }
+        let (row_patch, _, row_adj, row_off) = pack_rows(batch);
+        let rows = row_patch.len();
+        debug_assert!(rows <= self.cap_rows);
+        let (rev_off, rev) = reverse_adjacency(&row_patch, &row_adj, &row_off);
+        let mut x8 = Vec::with_capacity(rows * 8);
+        let mut x8g = Vec::with_capacity(rows * 8);
+        let mut row_targets = Vec::with_capacity(rows * 4);
+        for p in 0..b {
+            for j in 0..batch.valid[p] as usize {
+                let i = p * n + j;
+                let f = &batch.feat[i * FEAT..i * FEAT + MN_IN];
+                x8.extend_from_slice(f);
+                x8.push(0.0);
+                // The geometric modules read the first GEO_IN features; the padding columns
+                // are zero so their weight gradients stay zero.
+                x8g.extend_from_slice(&f[..GEO_IN]);
+                x8g.extend_from_slice(&[0.0, 0.0]);
+                let nv = t.normals[i];
+                row_targets.extend_from_slice(&[t.wn[i], nv.x, nv.y, nv.z]);
+            }
+        }
+        let patch_targets: Vec<f32> = (0..b)
+            .flat_map(|p| {
+                let c = t.clean[p];
+                [c.x, c.y, c.z, t.labels[p] as f32]
+            })
+            .collect();
+        let bf = &self.bufs;
+        let q = &self.ctx.queue;
+        let wr = |buf: &wgpu::Buffer, bytes: &[u8]| {
+            if !bytes.is_empty() {
+                q.write_buffer(buf, 0, bytes);
+            }
+        };
+        wr(&bf.x8, bytemuck::cast_slice(&x8));
+        wr(&bf.x8g, bytemuck::cast_slice(&x8g));
+        wr(&bf.row_patch, bytemuck::cast_slice(&row_patch));
+        wr(&bf.row_adj, bytemuck::cast_slice(&row_adj));
+        wr(&bf.row_off, bytemuck::cast_slice(&row_off));
+        wr(&bf.rev_off, bytemuck::cast_slice(&rev_off));
+        wr(&bf.rev, bytemuck::cast_slice(&rev));
+        wr(&bf.row_targets, bytemuck::cast_slice(&row_targets));
+        wr(&bf.patch_targets, bytemuck::cast_slice(&patch_targets));
+        Ok((b, rows))
+    }
+
+    fn run(
+        &mut self,
+        batch: &PatchBatch,
+        t: &Targets,
+        stage: Stage,
+        update: Update,
+    ) -> Result<Losses> {
+        let (b, rows) = self.upload(batch, t)?;
+        if b == 0 {
+            return Ok(Losses::default());
+        }
+        if let Update::Adam(_) = update {
+            self.step += 1;
+        }
+        let d = &self.ctx.device;
+        let mut enc = d.create_command_encoder(&Default::default());
+        // The classifier's dF is only its pooling gradient: start from zero.
+        enc.clear_buffer(&self.bufs.cls.dx, 0, None);
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            let s = Step {
+                k: &self.kernels,
+                d,
+                cfg: &self.cfg,
+                layers: &self.layers,
+                bf: &self.bufs,
+                b,
+                rows,
+            };
+            s.record(&mut pass, stage);
+            if let Update::Adam(lr) = update {
+                for l in self.layers.values() {
+                    if !module_layers(stage)
+                        .iter()
+                        .any(|m| l.spec.name.starts_with(m))
+                    {
+                        continue;
+                    }
+                    let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
+                    let k = &self.kernels;
+                    let c = &self.adam_cfg;
+                    adam(
+                        k, d, &mut pass, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step,
+                    );
+                    adam(
+                        k, d, &mut pass, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step,
+                    );
+                }
+            }
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        let n = self.cfg.n;
+        let out = self.read(&self.bufs.patch_out, b * (n + 7))?;
+        if let Some(e) = self.ctx.take_error() {
+            return Err(Error::Gpu(format!("training step: {e}")));
+        }
+        let mut l = Losses::default();
+        for p in 0..b {
+            l.mn += out[p * (n + 7) + n] as f64 / b as f64;
+            l.cls += out[p * (n + 7) + n + 1] as f64 / b as f64;
+            l.normal += out[p * (n + 7) + n + 2] as f64 / b as f64;
+        }
+        // Report only what the stage computes, as the CPU does.
+        if stage == Stage::Cls {
+            l.mn = 0.0;
+        }
+        if stage == Stage::Mn {
+            l.cls = 0.0;
+        }
+        if stage != Stage::Joint {
+            l.normal = 0.0;
+        }
+        let (a, c, e) = stage_weights(stage);
+        l.total = a as f64 * l.mn + c as f64 * l.cls + e as f64 * l.normal;
+        Ok(l)
+    }
+}
+
+/// What recording one step needs.
+struct Step<'a> {
+    k: &'a Kernels,
+    d: &'a wgpu::Device,
+    cfg: &'a Config,
+    layers: &'a BTreeMap<String, Layer>,
+    bf: &'a Buffers,
+    b: usize,
+    rows: usize,
+}
+
+impl Step<'_> {
+    fn graph_rows(&self) -> GraphRows<'_> {
+        GraphRows {
+            row_patch: &self.bf.row_patch,
+            row_adj: &self.bf.row_adj,
+            row_off: &self.bf.row_off,
+            rev_off: &self.bf.rev_off,
+            rev: &self.bf.rev,
+            rows: self.rows,
+        }
+    }
+
+    /// `y = act(x Wᵀ + b)` for `rows` rows of layer `name`.
+    #[allow(clippy::too_many_arguments)]
+    fn dense(
+        &self,
+        pass: &mut wgpu::ComputePass,
+        name: &str,
+        x: Strided,
+        y: &wgpu::Buffer,
+        rows: usize,
+        act: Act,
+    ) {
+        let l = &self.layers[name];
+        gemm(
+            self.k,
+            self.d,
+            pass,
+            &Gemm {
+                x: x.buf,
+                x_stride: x.stride,
+                x_off: x.off,
+                k: l.spec.kp,
+                w: &l.w,
+                w_stride: l.spec.kp,
+                w_off: 0,
+                bias: Some(&l.b),
+                u: None,
+                y,
+                y_stride: l.spec.out,
+                y_off: 0,
+                out: l.spec.out,
+                rows,
+                act,
+                slope: self.cfg.slope,
+            },
+            &self.bf.dummy,
+        );
+    }
+
+    /// Backward of [`Self::dense`]: gradients into the layer's slots, dX into `dx` if given.
+    #[allow(clippy::too_many_arguments)]
+    fn dense_backward(
+        &self,
+        pass: &mut wgpu::ComputePass,
+        name: &str,
+        x: Strided,
+        y: &wgpu::Buffer,
+        dy: &wgpu::Buffer,
+        dx: Option<&wgpu::Buffer>,
+        rows: usize,
+        act: Act,
+    ) {
+        let l = &self.layers[name];
+        let lb = LinearBackward {
+            x,
+            v: y,
+            y,
+            dy,
+            w: &l.w,
+            dw: &l.gw,
+            db: &l.gb,
+            bias_cols: l.spec.out,
+            dx,
+            rows,
+            k: l.spec.kp,
+            out: l.spec.out,
+            act,
+            slope: self.cfg.slope,
+        };
+        linear_backward(self.k, self.d, pass, &lb, &self.bf.lin);
+    }
+
+    fn gc_buffers<'b>(
+        &'b self,
+        m: &'b Module,
+        input: &'b wgpu::Buffer,
+        i: usize,
+    ) -> GraphConvBuffers<'b> {
+        let off = m.offsets();
+        let (x, kin) = if i == 0 {
+            (Strided::dense(input, 8), 8)
+        } else {
+            (
+                Strided {
+                    buf: &m.x,
+                    stride: m.xw,
+                    off: off[i - 1],
+                },
+                m.widths[i - 1],
+            )
+        };
+        let name = format!("{}.gc{i}", m.name);
+        let l = &self.layers[&name];
+        GraphConvBuffers {
+            x,
+            kin,
+            w2: &l.w,
+            b2: &l.b,
+            out: m.widths[i],
+            h: Strided {
+                buf: &m.x,
+                stride: m.xw,
+                off: off[i],
+            },
+            pre: &m.pre[i],
+            arg: &m.arg[i],
+            sn: &self.bf.sn,
+            slope: self.cfg.slope,
+        }
+    }
+
+    /// The three GraphConvs, F = [h1, h2, h3] written into the first columns of X.
+    fn gc_stack(&self, pass: &mut wgpu::ComputePass, m: &Module, input: &wgpu::Buffer) {
+        let g = self.graph_rows();
+        for i in 0..3 {
+            graph_conv_forward(
+                self.k,
+                self.d,
+                pass,
+                &g,
+                &self.gc_buffers(m, input, i),
+                &self.bf.dummy,
+            );
+        }
+    }
+
+    /// Backward of [`Self::gc_stack`] from dF in the first columns of `m.dx`.
+    fn gc_stack_backward(&self, pass: &mut wgpu::ComputePass, m: &Module, input: &wgpu::Buffer) {
+        let g = self.graph_rows();
+        let off = m.offsets();
+        for i in (0..3).rev() {
+            let mut l = self.gc_buffers(m, input, i);
+            l.h = Strided {
+                buf: &m.dx,
+                stride: m.xw,
+                off: off[i],
+            };
+            let p = &self.layers[&format!("{}.gc{i}", m.name)];
+            let dx = (i > 0).then_some(&self.bf.tmp);
+            graph_conv_backward(self.k, self.d, pass, &g, &l, &p.gw, &p.gb, dx, &self.bf.lin);
+            if i > 0 {
+                // dh_{i-1} = its slice of dF + this layer's dX.
+                let w = m.widths[i - 1];
+                copy_block(
+                    self.k,
+                    self.d,
+                    pass,
+                    Strided::dense(&self.bf.tmp, w),
+                    Strided {
+                        buf: &m.dx,
+                        stride: m.xw,
+                        off: off[i - 1],
+                    },
+                    self.rows,
+                    w,
+                    true,
+                    None,
+                );
+            }
+        }
+    }
+
+    fn pool(&self, pass: &mut wgpu::ComputePass, m: &Module) {
+        pool_forward(
+            self.k,
+            self.d,
+            pass,
+            &m.x,
+            m.xw,
+            m.offsets()[2],
+            m.widths[2],
+            &self.bf.row_off,
+            self.b,
+            &m.pool,
+            &m.parg,
+        );
+    }
+
+    fn pool_backward(&self, pass: &mut wgpu::ComputePass, m: &Module, dg: &wgpu::Buffer) {
+        pool_backward(
+            self.k,
+            self.d,
+            pass,
+            dg,
+            &m.parg,
+            m.widths[2],
+            &self.bf.row_patch,
+            &self.bf.row_off,
+            self.rows,
+            &m.dx,
+            m.xw,
+            m.offsets()[2],
+        );
+    }
+
+    /// Puts the per-patch `z` (`[B, zw]`) beside F in every row of X.
+    fn broadcast(&self, pass: &mut wgpu::ComputePass, m: &Module, z: &wgpu::Buffer) {
+        let zw = m.xw - m.fw();
+        copy_block(
+            self.k,
+            self.d,
+            pass,
+            Strided::dense(z, zw),
+            Strided {
+                buf: &m.x,
+                stride: m.xw,
+                off: m.fw(),
+            },
+            self.rows,
+            zw,
+            false,
+            Some(&self.bf.row_patch),
+        );
+    }
+
+    fn record(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let (b, rows, n) = (self.b, self.rows, cfg.n);
+        let need_mn = stage != Stage::Cls;
+        let need_cls = stage != Stage::Mn;
+        let need_mg = stage == Stage::Joint;
+
+        // ---- forward ----
+        let mn = &bf.mn;
+        let nmn = cfg.mn_mlp.len();
+        if need_mn {
+            self.gc_stack(pass, mn, &bf.x8);
+            self.pool(pass, mn);
+            self.broadcast(pass, mn, &mn.pool);
+            let mut x = Strided::dense(&mn.x, mn.xw);
+            for i in 0..=nmn {
+                let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
+                self.dense(pass, &format!("mn.mlp{i}"), x, &mn.ys[i], rows, act);
+                x = Strided::dense(&mn.ys[i], self.layers[&format!("mn.mlp{i}")].spec.out);
+            }
+        }
+        let cls = &bf.cls;
+        let ncls = cfg.cls_fc.len();
+        if need_cls {
+            self.gc_stack(pass, cls, &bf.x8g);
+            self.pool(pass, cls);
+            let mut x = Strided::dense(&cls.pool, 2 * cfg.cls_gc[2]);
+            for i in 0..=ncls {
+                let (y, act) = if i == ncls {
+                    (&bf.logits, Act::Linear)
+                } else {
+                    (&cls.ys[i], Act::LRelu)
+                };
+                self.dense(pass, &format!("cls.fc{i}"), x, y, b, act);
+                x = Strided::dense(y, self.layers[&format!("cls.fc{i}")].spec.out);
+            }
+        }
+        let mg = &bf.mg;
+        let nmg = cfg.mg_mlp.len();
+        let nsim = cfg.sim_fc.len();
+        let q = &cls.ys[ncls - 1];
+        if need_mg {
+            self.gc_stack(pass, mg, &bf.x8g);
+            self.broadcast(pass, mg, q);
+            let mut x = Strided::dense(&mg.x, mg.xw);
+            for i in 0..nmg {
+                self.dense(pass, &format!("mg.mlp{i}"), x, &mg.ys[i], rows, Act::LRelu);
+                x = Strided::dense(&mg.ys[i], cfg.mg_mlp[i]);
+            }
+            self.k.dispatch_1d(
+                self.d,
+                pass,
+                "similarity",
+                &params4(b as u32, n as u32, cfg.d_g() as u32, 0),
+                &[&mg.ys[nmg - 1], &bf.row_off, &bf.sim],
+                b * n,
+            );
+            let mut x = Strided::dense(&bf.sim, n);
+            for i in 0..=nsim {
+                let (y, act) = if i == nsim {
+                    (&bf.wg, Act::Sigmoid)
+                } else {
+                    (&mg.ys[nmg + i], Act::LRelu)
+                };
+                self.dense(pass, &format!("mg.fc{i}"), x, y, b, act);
+                x = Strided::dense(y, self.layers[&format!("mg.fc{i}")].spec.out);
+            }
+        }
+
+        // ---- losses and their gradients at the outputs ----
+        let (w_mn, w_cls, w_norm) = stage_weights(stage);
+        let lp = LossParams {
+            patches: b as u32,
+            n: n as u32,
+            w_mn,
+            w_cls,
+            w_norm,
+            inv_b: 1.0 / b as f32,
+            p0: 0,
+            p1: 0,
+        };
+        loss_grads(
+            self.k,
+            self.d,
+            pass,
+            &lp,
+            &mn.ys[nmn],
+            &bf.wg,
+            &bf.logits,
+            &bf.row_targets,
+            &bf.patch_targets,
+            &bf.row_off,
+            &bf.dwn,
+            &bf.patch_out,
+        );
+
+        // ---- backward: M_g, the classifier (with dq from M_g), M_n ----
+        let po = Strided {
+            buf: &bf.patch_out,
+            stride: n + 7,
+            off: 0,
+        };
+        if need_mg {
+            copy_block(
+                self.k,
+                self.d,
+                pass,
+                po,
+                Strided::dense(&bf.dwg, n),
+                b,
+                n,
+                false,
+                None,
+            );
+            let mut dy = &bf.dwg;
+            for i in (0..=nsim).rev() {
+                let name = format!("mg.fc{i}");
+                let (y, act) = if i == nsim {
+                    (&bf.wg, Act::Sigmoid)
+                } else {
+                    (&mg.ys[nmg + i], Act::LRelu)
+                };
+                let x = if i == 0 {
+                    Strided::dense(&bf.sim, n)
+                } else {
+                    Strided::dense(&mg.ys[nmg + i - 1], cfg.sim_fc[i - 1])
+                };
+                let dx = &bf.dp[i % 2];
+                self.dense_backward(pass, &name, x, y, dy, Some(dx), b, act);
+                dy = dx;
+            }
+            let dg = &bf.dr[0];
+            similarity_backward(
+                self.k,
+                self.d,
+                pass,
+                dy,
+                &mg.ys[nmg - 1],
+                n,
+                cfg.d_g(),
+                &bf.row_patch,
+                &bf.row_off,
+                rows,
+                dg,
+            );
+            let mut dy = dg;
+            for i in (0..nmg).rev() {
+                let x = if i == 0 {
+                    Strided::dense(&mg.x, mg.xw)
+                } else {
+                    Strided::dense(&mg.ys[i - 1], cfg.mg_mlp[i - 1])
+                };
+                let dx = if i == 0 {
+                    &mg.dx
+                } else {
+                    &bf.dr[(nmg - i) % 2]
+                };
+                let name = format!("mg.mlp{i}");
+                self.dense_backward(pass, &name, x, &mg.ys[i], dy, Some(dx), rows, Act::LRelu);
+                dy = dx;
+            }
+            let dz = Strided {
+                buf: &mg.dx,
+                stride: mg.xw,
+                off: mg.fw(),
+            };
+            patch_sum(
+                self.k,
+                self.d,
+                pass,
+                dz,
+                cfg.q_width(),
+                &bf.row_off,
+                b,
+                &bf.dq,
+            );
+            self.gc_stack_backward(pass, mg, &bf.x8g);
+        }
+        if need_cls {
+            let lo = Strided { off: n + 3, ..po };
+            copy_block(
+                self.k,
+                self.d,
+                pass,
+                lo,
+                Strided::dense(&bf.dlogits, CATEGORIES),
+                b,
+                CATEGORIES,
+                false,
+                None,
+            );
+            let mut dy = &bf.dlogits;
+            for i in (0..=ncls).rev() {
+                let (y, act) = if i == ncls {
+                    (&bf.logits, Act::Linear)
+                } else {
+                    (&cls.ys[i], Act::LRelu)
+                };
+                let x = if i == 0 {
+                    Strided::dense(&cls.pool, 2 * cfg.cls_gc[2])
+                } else {
+                    Strided::dense(&cls.ys[i - 1], cfg.cls_fc[i - 1])
+                };
+                let dx = if i == 0 { &cls.dpool } else { &bf.dp[i % 2] };
+                self.dense_backward(pass, &format!("cls.fc{i}"), x, y, dy, Some(dx), b, act);
+                if i == ncls && need_mg {
+                    // q feeds both the logits and M_g.
+                    let qw = cfg.q_width();
+                    copy_block(
+                        self.k,
+                        self.d,
+                        pass,
+                        Strided::dense(&bf.dq, qw),
+                        Strided::dense(dx, qw),
+                        b,
+                        qw,
+                        true,
+                        None,
+                    );
+                }
+                dy = dx;
+            }
+            self.pool_backward(pass, cls, &cls.dpool);
+            self.gc_stack_backward(pass, cls, &bf.x8g);
+        }
+        if need_mn {
+            let mut dy = &bf.dwn;
+            for i in (0..=nmn).rev() {
+                let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
+                let x = if i == 0 {
+                    Strided::dense(&mn.x, mn.xw)
+                } else {
+                    Strided::dense(&mn.ys[i - 1], cfg.mn_mlp[i - 1])
+                };
+                let dx = if i == 0 {
+                    &mn.dx
+                } else {
+                    &bf.dr[(nmn - i) % 2]
+                };
+                let name = format!("mn.mlp{i}");
+                self.dense_backward(pass, &name, x, &mn.ys[i], dy, Some(dx), rows, act);
+                dy = dx;
+            }
+            // The pooled half of X: per-patch sums, then back through the pooling into h3.
+            let dz = Strided {
+                buf: &mn.dx,
+                stride: mn.xw,
+                off: mn.fw(),
+            };
+            patch_sum(
+                self.k,
+                self.d,
+                pass,
+                dz,
+                2 * cfg.mn_gc[2],
+                &bf.row_off,
+                b,
+                &mn.dpool,
+            );
+            self.pool_backward(pass, mn, &mn.dpool);
+            self.gc_stack_backward(pass, mn, &bf.x8);
+        }
+    }
+}

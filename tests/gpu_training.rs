@@ -1,0 +1,76 @@
+//! GPU training against the CPU reference (lavapipe in CI): whole-network gradients in every
+//! stage, and the GPU trainer's runs.
+//! Gradient tolerance per tensor: 1e-5 + 1e-3 × the tensor's largest CPU gradient (f32 sums
+//! in a different order; the arg-max choices are identical because the forwards agree to ~1e-6).
+
+mod common;
+
+use fcl_gpu::gpu::trainer::GpuTrainer;
+use fcl_gpu::gpu::GpuContext;
+use fcl_gpu::model::{Config, Model};
+use fcl_gpu::train::adam::{AdamConfig, AdamState};
+use fcl_gpu::train::backward::{losses_and_grads, Stage};
+
+fn ctx() -> Option<GpuContext> {
+    match GpuContext::new() {
+        Ok(c) => Some(c),
+        Err(e) => {
+            if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
+            None
+        }
+    }
+}
+
+#[test]
+fn whole_network_gpu_gradients_match_the_cpu_in_every_stage() {
+    let Some(c) = ctx() else { return };
+    let cfg = Config::tiny();
+    let model = Model::init(cfg.clone(), 3).unwrap();
+    let (batch, t) = common::tiny_train_batch(&cfg);
+    let mut tr = GpuTrainer::new(
+        c,
+        &model,
+        &AdamState::new(&model),
+        AdamConfig::default(),
+        batch.len(),
+    )
+    .unwrap();
+    for stage in [Stage::Mn, Stage::Cls, Stage::Joint] {
+        let (lc, gc) = losses_and_grads(&model, &batch, &t, stage, true);
+        let gc = gc.unwrap();
+        let (lg, gg) = tr.gradients(&batch, &t, stage).unwrap();
+        for (what, a, b) in [
+            ("L_Mn", lg.mn, lc.mn),
+            ("L_cls", lg.cls, lc.cls),
+            ("L_normal", lg.normal, lc.normal),
+            ("total", lg.total, lc.total),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-5 + 1e-4 * b.abs(),
+                "{stage:?} {what}: GPU {a} vs CPU {b}"
+            );
+        }
+        assert_eq!(gg.len(), gc.len());
+        let mut checked = 0;
+        for (name, want) in &gc {
+            let got = &gg[name];
+            let scale = want.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+            let diff = got
+                .iter()
+                .zip(want)
+                .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                diff <= 1e-5 + 1e-3 * scale,
+                "{stage:?} {name}: max |GPU − CPU| {diff:e} (largest CPU gradient {scale:e})"
+            );
+            if scale > 0.0 {
+                checked += 1;
+            }
+        }
+        eprintln!("{stage:?}: {checked} non-zero gradient tensors agree");
+        assert!(checked > 0);
+    }
+}
