@@ -365,6 +365,7 @@ pub fn graph_conv_forward(
 /// Records a GraphConv backward from `l.h` (= dh): `[dv | dn]` by the reverse-adjacency
 /// gather, then d[W_self; W_nb], d[b; ·] (the W_self half only) and, if `dx` is given, dX by
 /// the Linear backward's products (GPU port of `gc_bwd`).
+#[allow(clippy::too_many_arguments)]
 pub fn graph_conv_backward(
     k: &Kernels,
     d: &wgpu::Device,
