@@ -131,7 +131,7 @@ pub struct TrainArgs {
     /// Skip validation.
     #[arg(long)]
     pub no_val: bool,
-    /// Where training runs (the GPU backward kernels are not built yet).
+    /// Where training runs: the CPU reference or the GPU's backward kernels.
     #[arg(long, value_enum, default_value_t = TrainBackend::Cpu)]
     pub backend: TrainBackend,
     /// Continue from a checkpoint (its settings win over the flags above).
@@ -150,7 +150,7 @@ pub struct TrainArgs {
 pub enum TrainBackend {
     /// The CPU reference.
     Cpu,
-    /// The GPU (not available yet).
+    /// The GPU (any adapter wgpu finds; see `fcl-gpu adapters`).
     Gpu,
 }
 
@@ -953,11 +953,6 @@ fn info() {
 
 fn train(a: TrainArgs, quiet: bool) -> Result<()> {
     use crate::train::{data, trainer};
-    if a.backend == TrainBackend::Gpu {
-        return Err(Error::Unsupported(
-            "training on the GPU is not built yet: use --backend cpu".into(),
-        ));
-    }
     let (ckpt, csv) = trainer::side_paths(&a.out);
     let mut state = match &a.resume {
         Some(p) => {
@@ -1065,6 +1060,24 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
             "no training meshes left after --holdout/--only".into(),
         ));
     }
+    let mut engine = match a.backend {
+        TrainBackend::Cpu => trainer::Engine::Cpu,
+        TrainBackend::Gpu => {
+            let ctx = crate::gpu::GpuContext::new()?;
+            if ctx.info.device_type == wgpu::DeviceType::Cpu {
+                say(
+                    quiet,
+                    &format!(
+                        "note: training on a software GPU ({}); the CPU backend is faster there",
+                        ctx.info.name
+                    ),
+                );
+            } else {
+                say(quiet, &format!("training on {}", ctx.describe()));
+            }
+            trainer::Engine::gpu(ctx, &state)?
+        }
+    };
     say(quiet, &format!("training '{}' on {} noisy meshes ({} levels), validating on {} meshes; checkpoint {}, log {}", cfg.name, inst.len(), levels.len(), val.len(), ckpt.display(), csv.display()));
     if a.resume.is_none() || !csv.exists() {
         io::write_atomic(&csv, format!("{}\n", trainer::CSV_HEADER).as_bytes())?;
@@ -1094,6 +1107,7 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
         last = Some(l.clone());
     };
     state = trainer::train(
+        &mut engine,
         state,
         &inst,
         &val,

@@ -16,19 +16,6 @@ use fcl_gpu::train::backward::{lin_bwd, lin_fwd, zero_grads, Act};
 use std::collections::BTreeMap;
 use wgpu::util::DeviceExt;
 
-fn ctx() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(c) => Some(c),
-        Err(e) => {
-            if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
-            }
-            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
-            None
-        }
-    }
-}
-
 fn buf(c: &GpuContext, data: &[f32]) -> wgpu::Buffer {
     let mut v = data.to_vec();
     v.resize(v.len().max(4), 0.0);
@@ -52,7 +39,7 @@ fn max_abs(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn linear_backward_matches_the_cpu() {
-    let Some(c) = ctx() else { return };
+    let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let model = Model::init(Config::tiny(), 4).unwrap();
     let mut rng = Rng::new(2);
@@ -151,7 +138,7 @@ fn linear_backward_matches_the_cpu() {
 
 #[test]
 fn adam_kernel_matches_the_cpu() {
-    let Some(c) = ctx() else { return };
+    let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let mut model = Model::init(Config::tiny(), 1).unwrap();
     let name = "mg.fc0.w";
@@ -196,7 +183,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     use fcl_gpu::gpu::network::{pack_rows, reverse_adjacency};
     use fcl_gpu::train::backward::{gc_bwd, gc_fwd};
     use fcl_gpu::{noise, procedural};
-    let Some(c) = ctx() else { return };
+    let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 6).unwrap();
@@ -323,7 +310,7 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     use fcl_gpu::procedural;
     use fcl_gpu::train::backward::{pool_bwd, pool_fwd, sim_bwd};
     use fcl_gpu::Topology;
-    let Some(c) = ctx() else { return };
+    let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let m = procedural::sphere(2);
     let topo = Topology::new(&m);
@@ -401,7 +388,7 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
     use fcl_gpu::gpu::backward::{loss_grads, stage_weights, LossParams};
     use fcl_gpu::gpu::network::pack_rows;
     use fcl_gpu::train::backward::{losses_and_grads, Stage};
-    let Some(c) = ctx() else { return };
+    let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 3).unwrap();

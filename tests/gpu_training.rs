@@ -6,27 +6,13 @@
 mod common;
 
 use fcl_gpu::gpu::trainer::GpuTrainer;
-use fcl_gpu::gpu::GpuContext;
 use fcl_gpu::model::{Config, Model};
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
 use fcl_gpu::train::backward::{losses_and_grads, Stage};
 
-fn ctx() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(c) => Some(c),
-        Err(e) => {
-            if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
-            }
-            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
-            None
-        }
-    }
-}
-
 #[test]
 fn whole_network_gpu_gradients_match_the_cpu_in_every_stage() {
-    let Some(c) = ctx() else { return };
+    let Some(c) = common::gpu_ctx() else { return };
     let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 3).unwrap();
     let (batch, t) = common::tiny_train_batch(&cfg);

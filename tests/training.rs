@@ -1,5 +1,6 @@
-//! Training on the CPU: each stage lowers its loss, and an interrupted run resumed from its
-//! checkpoint ends with exactly the weights of an uninterrupted one.
+//! Training on the CPU and on the GPU (lavapipe in CI): each stage lowers its loss, and an
+//! interrupted run resumed from its checkpoint ends with exactly the weights of an
+//! uninterrupted one.
 
 mod common;
 
@@ -7,7 +8,7 @@ use fcl_gpu::model::Config;
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::procedural;
 use fcl_gpu::train::data::{instances, Instance};
-use fcl_gpu::train::trainer::{self, EpochLog, TrainConfig};
+use fcl_gpu::train::trainer::{self, Engine, EpochLog, TrainConfig, TrainState};
 
 fn data(cfg: &Config) -> Vec<Instance> {
     let levels = [NoiseSpec {
@@ -26,8 +27,19 @@ fn data(cfg: &Config) -> Vec<Instance> {
     d
 }
 
-#[test]
-fn every_stage_lowers_its_loss() {
+/// Makes the engine a run trains on (`None`: skipped, no GPU).
+type MakeEngine = dyn Fn(&TrainState) -> Option<Engine>;
+
+fn cpu(_: &TrainState) -> Option<Engine> {
+    Some(Engine::Cpu)
+}
+
+fn gpu(s: &TrainState) -> Option<Engine> {
+    common::gpu_ctx().map(|c| Engine::gpu(c, s).unwrap())
+}
+
+/// Trains `tiny` for 20 epochs per stage; returns the epoch logs (empty when skipped).
+fn every_stage_lowers_its_loss(make: &MakeEngine) -> Vec<EpochLog> {
     let cfg = Config::tiny();
     let d = data(&cfg);
     let tc = TrainConfig {
@@ -39,10 +51,20 @@ fn every_stage_lowers_its_loss() {
         seed: 3,
     };
     let state = trainer::start(cfg, tc).unwrap();
+    let Some(mut engine) = make(&state) else {
+        return Vec::new();
+    };
     let mut logs: Vec<EpochLog> = Vec::new();
-    trainer::train(state, &d, &[], None, None, &|_, _, _, _| {}, &mut |l| {
-        logs.push(l.clone())
-    })
+    trainer::train(
+        &mut engine,
+        state,
+        &d,
+        &[],
+        None,
+        None,
+        &|_, _, _, _| {},
+        &mut |l| logs.push(l.clone()),
+    )
     .unwrap();
     assert_eq!(logs.len(), 60);
     for stage in 1..=3 {
@@ -52,10 +74,10 @@ fn every_stage_lowers_its_loss() {
         eprintln!("stage {stage}: loss {first:.5} -> {last:.5}");
         assert!(last < 0.9 * first, "stage {stage}: {first} -> {last}");
     }
+    logs
 }
 
-#[test]
-fn resumed_run_equals_uninterrupted_run() {
+fn resumed_run_equals_uninterrupted_run(make: &MakeEngine) {
     let cfg = Config::tiny();
     let d = data(&cfg);
     let tc = TrainConfig {
@@ -66,45 +88,77 @@ fn resumed_run_equals_uninterrupted_run() {
         samples_per_mesh: 32,
         seed: 5,
     };
-    let full = trainer::train(
-        trainer::start(cfg.clone(), tc.clone()).unwrap(),
-        &d,
-        &[],
-        None,
-        None,
-        &|_, _, _, _| {},
-        &mut |_| {},
-    )
-    .unwrap();
+    let start = trainer::start(cfg.clone(), tc.clone()).unwrap();
+    let Some(mut engine) = make(&start) else {
+        return;
+    };
+    let run = |engine: &mut Engine, s: TrainState, ckpt, stop| {
+        trainer::train(
+            engine,
+            s,
+            &d,
+            &[],
+            ckpt,
+            stop,
+            &|_, _, _, _| {},
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let full = run(&mut engine, start, None, None);
 
     let dir = common::tempdir();
     let ckpt = dir.path().join("run.ckpt.safetensors");
-    let part = trainer::train(
+    let part = run(
+        &mut engine,
         trainer::start(cfg, tc).unwrap(),
-        &d,
-        &[],
         Some(&ckpt),
         Some(1),
-        &|_, _, _, _| {},
-        &mut |_| {},
-    )
-    .unwrap();
+    );
     assert_eq!((part.stage, part.epoch), (0, 1), "stopped after one epoch");
     let loaded = trainer::load_checkpoint(&ckpt).unwrap();
     assert_eq!(loaded, part, "checkpoint round trip is exact");
-    let resumed = trainer::train(
-        loaded,
-        &d,
-        &[],
-        Some(&ckpt),
-        None,
-        &|_, _, _, _| {},
-        &mut |_| {},
-    )
-    .unwrap();
+    // A fresh engine, as after a restart.
+    let mut engine = make(&loaded).unwrap();
+    let resumed = run(&mut engine, loaded, Some(&ckpt), None);
     assert_eq!(
         resumed.model, full.model,
         "bit-exact weights after resuming"
     );
     assert_eq!(resumed.adam, full.adam);
+}
+
+#[test]
+fn cpu_training_lowers_every_stage_loss() {
+    assert_eq!(every_stage_lowers_its_loss(&cpu).len(), 60);
+}
+
+#[test]
+fn gpu_training_lowers_every_stage_loss_and_follows_the_cpu() {
+    let g = every_stage_lowers_its_loss(&gpu);
+    if g.is_empty() {
+        return;
+    }
+    // Same data, seeds and step order: the epoch losses agree to f32 noise amplified by 60
+    // epochs of Adam (measured: equal to 5 digits on lavapipe).
+    let c = every_stage_lowers_its_loss(&cpu);
+    for (a, b) in g.iter().zip(&c) {
+        let (x, y) = (a.losses.total, b.losses.total);
+        assert!(
+            (x - y).abs() <= 1e-4 + 0.02 * y.abs(),
+            "stage {} epoch {}: GPU loss {x} vs CPU {y}",
+            a.stage,
+            a.epoch
+        );
+    }
+}
+
+#[test]
+fn cpu_resumed_run_equals_uninterrupted_run() {
+    resumed_run_equals_uninterrupted_run(&cpu);
+}
+
+#[test]
+fn gpu_resumed_run_equals_uninterrupted_run() {
+    resumed_run_equals_uninterrupted_run(&gpu);
 }

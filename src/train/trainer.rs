@@ -1,6 +1,6 @@
-//! The three-stage trainer (spec §6) on the CPU: epochs of category-balanced batches, Adam
-//! with step decay, a checkpoint after every epoch (written atomically), validation E_a on
-//! held-out meshes, one CSV row per epoch, and exact resumption.
+//! The three-stage trainer (spec §6), its steps on the CPU or the GPU ([`Engine`]): epochs of
+//! category-balanced batches, Adam with step decay, a checkpoint after every epoch (written
+//! atomically), validation E_a on held-out meshes, one CSV row per epoch, and exact resumption.
 
 use super::adam::{step_decay, AdamConfig, AdamState};
 use super::backward::{losses_and_grads, zero_grads, Grads, Losses, Stage, Targets};
@@ -135,6 +135,71 @@ fn stage_grads(mut g: Grads, stage: Stage) -> Grads {
     g
 }
 
+/// Where training steps run. The GPU engine keeps weights and Adam moments on the device and
+/// hands them back to the [`TrainState`] after every epoch (for validation and checkpoints).
+pub enum Engine {
+    /// The CPU reference ([`batch_grads`] and [`AdamState::update`]).
+    Cpu,
+    /// The GPU ([`crate::gpu::trainer::GpuTrainer`]).
+    Gpu(Box<crate::gpu::trainer::GpuTrainer>),
+}
+
+impl Engine {
+    /// A GPU engine for `state` on `ctx`.
+    pub fn gpu(ctx: crate::gpu::GpuContext, state: &TrainState) -> Result<Self> {
+        let t = crate::gpu::trainer::GpuTrainer::new(
+            ctx,
+            &state.model,
+            &state.adam,
+            adam_config(&state.train),
+            state.train.batch.max(1),
+        )?;
+        Ok(Self::Gpu(Box::new(t)))
+    }
+
+    fn load(&mut self, state: &TrainState) -> Result<()> {
+        match self {
+            Self::Cpu => Ok(()),
+            Self::Gpu(t) => t.load(&state.model, &state.adam),
+        }
+    }
+
+    fn store(&mut self, state: &mut TrainState) -> Result<()> {
+        match self {
+            Self::Cpu => Ok(()),
+            Self::Gpu(t) => t.store(&mut state.model, &mut state.adam),
+        }
+    }
+
+    fn step(
+        &mut self,
+        state: &mut TrainState,
+        batch: &PatchBatch,
+        t: &Targets,
+        stage: Stage,
+        lr: f32,
+    ) -> Result<Losses> {
+        match self {
+            Self::Cpu => {
+                let (l, g) = batch_grads(&state.model, batch, t, stage);
+                let cfg = adam_config(&state.train);
+                state
+                    .adam
+                    .update(&mut state.model, &stage_grads(g, stage), &cfg, lr);
+                Ok(l)
+            }
+            Self::Gpu(g) => g.step(batch, t, stage, lr),
+        }
+    }
+}
+
+fn adam_config(t: &TrainConfig) -> AdamConfig {
+    AdamConfig {
+        lr: t.lr,
+        ..Default::default()
+    }
+}
+
 /// Mean E_a (degrees) of FCL-denoised noisy validation meshes against their clean versions.
 pub fn validate(model: &Model, val: &[(Mesh, Mesh)]) -> f64 {
     if val.is_empty() {
@@ -149,10 +214,12 @@ pub fn validate(model: &Model, val: &[(Mesh, Mesh)]) -> f64 {
     s / val.len() as f64
 }
 
-/// Runs (or continues) training from `state` until every stage is done. After each epoch it
-/// calls `on_epoch` (logging), writes `checkpoint` atomically, and stops early if
-/// `stop_after` epochs have run in this call (for tests of resumption).
+/// Runs (or continues) training from `state` on `engine` until every stage is done. After
+/// each epoch it calls `on_epoch` (logging), writes `checkpoint` atomically, and stops early
+/// if `stop_after` epochs have run in this call (for tests of resumption).
+#[allow(clippy::too_many_arguments)]
 pub fn train(
+    engine: &mut Engine,
     mut state: TrainState,
     data: &[Instance],
     val: &[(Mesh, Mesh)],
@@ -162,10 +229,7 @@ pub fn train(
     on_epoch: &mut dyn FnMut(&EpochLog),
 ) -> Result<TrainState> {
     let cfg: Config = state.model.config.clone();
-    let adam_cfg = AdamConfig {
-        lr: state.train.lr,
-        ..Default::default()
-    };
+    engine.load(&state)?;
     let mut ran = 0;
     while state.stage < 3 {
         let s = state.stage;
@@ -173,6 +237,7 @@ pub fn train(
             state.stage += 1;
             state.epoch = 0;
             state.adam = AdamState::new(&state.model); // a fresh optimiser per stage
+            engine.load(&state)?;
             continue;
         }
         if stop_after.is_some_and(|k| ran >= k) {
@@ -192,7 +257,9 @@ pub fn train(
         let nb = samples.len().div_ceil(state.train.batch.max(1));
         // Batches are built on a second thread while this one trains (prefetch).
         let (tx, rx) = std::sync::mpsc::sync_channel::<(PatchBatch, Targets)>(2);
-        std::thread::scope(|scope| {
+        std::thread::scope(|scope| -> Result<()> {
+            // Owned here so an error drops it and unblocks the producer before the join.
+            let rx = rx;
             let samples = &samples;
             let cfg = &cfg;
             let bsz = state.train.batch.max(1);
@@ -204,17 +271,16 @@ pub fn train(
                 }
             });
             for (i, (batch, t)) in rx.iter().enumerate() {
-                let (l, g) = batch_grads(&state.model, &batch, &t, stage);
-                state
-                    .adam
-                    .update(&mut state.model, &stage_grads(g, stage), &adam_cfg, lr);
+                let l = engine.step(&mut state, &batch, &t, stage, lr)?;
                 sum.mn += l.mn / nb as f64;
                 sum.cls += l.cls / nb as f64;
                 sum.normal += l.normal / nb as f64;
                 sum.total += l.total / nb as f64;
                 on_batch(s, i + 1, nb, &l);
             }
-        });
+            Ok(())
+        })?;
+        engine.store(&mut state)?;
         let secs = t0.elapsed().as_secs_f64();
         state.epoch += 1;
         ran += 1;

@@ -81,3 +81,17 @@ pub fn cpu_batch(
     let batch = fcl_gpu::patch::build(&pf.source(mesh, &topo), centers, cfg.r, cfg.n);
     (batch, pf)
 }
+
+/// A GPU device of our own, or a loud skip (a failure under FCL_REQUIRE_GPU=1, as in CI).
+pub fn gpu_ctx() -> Option<fcl_gpu::gpu::GpuContext> {
+    match fcl_gpu::gpu::GpuContext::new() {
+        Ok(c) => Some(c),
+        Err(e) => {
+            if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
+            None
+        }
+    }
+}
