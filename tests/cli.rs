@@ -409,10 +409,32 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(String::from_utf8_lossy(&r.stderr).contains("nothing left to train"));
+    // The same run on the GPU: its own outputs, the same shape of log, close weights.
+    let cpu_model = fcl_gpu::model::Model::load(&out).unwrap();
     let r = common::bin()
         .args(args(&["--backend", "gpu", "--force"]))
         .output()
         .unwrap();
-    assert_eq!(r.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("not built yet"));
+    let err = String::from_utf8_lossy(&r.stderr);
+    if fcl_gpu::gpu::GpuContext::new().is_err() {
+        assert!(std::env::var("FCL_REQUIRE_GPU").as_deref() != Ok("1"));
+        eprintln!("\n*** SKIPPED: train --backend gpu (no GPU adapter) ***\n");
+        assert_eq!(r.status.code(), Some(1), "{err}");
+        return;
+    }
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("training on"), "{err}");
+    let csv = std::fs::read_to_string(dir.path().join("m.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    let gpu_model = fcl_gpu::model::Model::load(&out).unwrap();
+    let diff = cpu_model
+        .tensors()
+        .iter()
+        .flat_map(|(k, v)| v.iter().zip(gpu_model.get(k)).map(|(a, b)| (a - b).abs()))
+        .fold(0.0f32, f32::max);
+    // Adam normalises each gradient, so a weight whose gradient is rounding noise on both
+    // backends can step ±lr either way: 12 steps of lr ≤ 0.001 bound the drift (measured on
+    // lavapipe: 4.1e-4). The gradient checks themselves are in tests/gpu_training.rs.
+    eprintln!("largest GPU/CPU weight difference after training: {diff:e}");
+    assert!(diff < 5e-3, "GPU and CPU runs differ by {diff}");
 }
