@@ -1,10 +1,16 @@
-//! Training throughput on the CPU: samples/s and achieved GFLOP/s (forward + backward) of the
-//! joint stage for `small`, on patches from two noisy training meshes (procedural fallback).
+//! Training throughput on the CPU and the GPU: samples/s and achieved GFLOP/s (forward +
+//! backward) for `small`, on patches from two noisy training meshes (procedural fallback).
+//! The GPU row times whole steps (forward, backward, Adam, loss read-back) on the adapter
+//! `GpuContext::new` picks (lavapipe on a machine without a GPU).
 //!
 //! `cargo bench --bench train`. FLOPs: the spec §8 nominal forward count × 3 (the backward
-//! of every dense layer is two products of the forward's size: dX and dW).
+//! of every dense layer is two products of the forward's size: dX and dW); the GPU's explicit
+//! per-row input of the split layer does more work than that count, which it does not credit.
 
+use fcl_gpu::gpu::trainer::GpuTrainer;
+use fcl_gpu::gpu::GpuContext;
 use fcl_gpu::model::Config;
+use fcl_gpu::train::adam::{AdamConfig, AdamState};
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::train::backward::Stage;
 use fcl_gpu::train::data::{epoch_samples, instances, make_batch};
@@ -43,8 +49,9 @@ fn main() {
         &cfg,
     ));
     let samples = epoch_samples(&data, 512, 1, 2, 0);
-    println!("| stage | batch | samples/s | GFLOP/s (fwd+bwd, nominal ×3) |");
-    println!("|---|---|---|---|");
+    let gpu = GpuContext::new();
+    println!("| backend | stage | batch | samples/s | GFLOP/s (fwd+bwd, nominal ×3) |");
+    println!("|---|---|---|---|---|");
     for (stage, name) in [(Stage::Mn, "1 (M_n)"), (Stage::Joint, "3 (joint)")] {
         let batches: Vec<_> = samples
             .chunks(64)
@@ -55,18 +62,49 @@ fn main() {
             .flat_map(|(b, _)| b.valid.iter().map(|&v| cfg.flops_per_patch(v as usize)))
             .sum::<f64>()
             * 3.0;
+        // Stage 1 runs only M_n: about 60% of the nominal network; report the full count only for stage 3.
+        let rate = |s: f64| {
+            if stage == Stage::Joint {
+                format!("{:.1}", flops / s / 1e9)
+            } else {
+                "—".into()
+            }
+        };
         let _ = batch_grads(&model, &batches[0].0, &batches[0].1, stage);
         let t = Instant::now();
         for (b, tg) in &batches {
             std::hint::black_box(batch_grads(&model, b, tg, stage));
         }
         let s = t.elapsed().as_secs_f64();
-        // Stage 1 runs only M_n: about 60% of the nominal network; report the full count only for stage 3.
-        let g = if stage == Stage::Joint {
-            format!("{:.1}", flops / s / 1e9)
-        } else {
-            "—".into()
-        };
-        println!("| {name} | 64 | {:.0} | {g} |", samples.len() as f64 / s);
+        println!(
+            "| CPU | {name} | 64 | {:.0} | {} |",
+            samples.len() as f64 / s,
+            rate(s)
+        );
+        let Ok(ctx) = &gpu else { continue };
+        let label = ctx.info.name.clone();
+        let ctx = GpuContext::new().unwrap();
+        let mut tr = GpuTrainer::new(
+            ctx,
+            &model,
+            &AdamState::new(&model),
+            AdamConfig::default(),
+            64,
+        )
+        .unwrap();
+        tr.step(&batches[0].0, &batches[0].1, stage, 1e-4).unwrap();
+        let t = Instant::now();
+        for (b, tg) in &batches {
+            std::hint::black_box(tr.step(b, tg, stage, 1e-4).unwrap());
+        }
+        let s = t.elapsed().as_secs_f64();
+        println!(
+            "| GPU ({label}) | {name} | 64 | {:.0} | {} |",
+            samples.len() as f64 / s,
+            rate(s)
+        );
+    }
+    if let Err(e) = gpu {
+        println!("*** GPU rows skipped: {e} ***");
     }
 }
