@@ -1085,6 +1085,7 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
     let t0 = Instant::now();
     let pb = std::cell::RefCell::new(ProgressBar::hidden());
     let mut rows = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+    let bsz = state.train.batch.max(1);
     let on_batch = |stage: usize, i: usize, n: usize, l: &crate::train::backward::Losses| {
         let p = pb.borrow();
         if i == 1 {
@@ -1095,7 +1096,13 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
             return;
         }
         p.set_position(i as u64);
-        p.set_message(format!("stage {} loss {:.5}", stage + 1, l.total));
+        // Batches after the first, over the time since the bar started (at batch 1).
+        let rate = ((i - 1) * bsz) as f64 / p.elapsed().as_secs_f64().max(1e-9);
+        p.set_message(format!(
+            "stage {} loss {:.5}, {rate:.0} samples/s",
+            stage + 1,
+            l.total
+        ));
     };
     let mut last = None;
     let mut on_epoch = |l: &trainer::EpochLog| {
