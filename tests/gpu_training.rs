@@ -60,3 +60,29 @@ fn whole_network_gpu_gradients_match_the_cpu_in_every_stage() {
         assert!(checked > 0);
     }
 }
+
+#[test]
+fn validation_on_the_gpu_matches_the_cpu() {
+    use fcl_gpu::train::trainer::{validate, validate_on_gpu};
+    use fcl_gpu::{noise, procedural};
+    let Some(c) = common::gpu_ctx() else { return };
+    let model = Model::init(Config::tiny(), 2).unwrap();
+    let val: Vec<_> = [procedural::cube(4), procedural::sphere(2)]
+        .into_iter()
+        .map(|clean| {
+            let noisy = noise::add_noise(
+                &clean,
+                &noise::NoiseSpec {
+                    gaussian: 0.2,
+                    seed: 4,
+                    ..Default::default()
+                },
+            );
+            (clean, noisy)
+        })
+        .collect();
+    let cpu = validate(&model, &val);
+    let gpu = validate_on_gpu(&c, &model, &val).unwrap();
+    assert!(cpu.is_finite() && cpu > 0.0);
+    assert!((cpu - gpu).abs() < 0.01, "E_a CPU {cpu}° vs GPU {gpu}°");
+}

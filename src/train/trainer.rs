@@ -171,6 +171,17 @@ impl Engine {
         }
     }
 
+    /// Validation E_a of `model`: on the GPU engine's device when it is real hardware
+    /// ([`validate_on_gpu`]), else on the CPU (lavapipe is slower than the CPU reference).
+    pub fn validate(&self, model: &Model, val: &[(Mesh, Mesh)]) -> Result<f64> {
+        match self {
+            Self::Gpu(t) if t.context().info.device_type != wgpu::DeviceType::Cpu => {
+                validate_on_gpu(t.context(), model, val)
+            }
+            _ => Ok(validate(model, val)),
+        }
+    }
+
     fn step(
         &mut self,
         state: &mut TrainState,
@@ -212,6 +223,25 @@ pub fn validate(model: &Model, val: &[(Mesh, Mesh)]) -> f64 {
         s += metrics::angle_error(&out, clean).0;
     }
     s / val.len() as f64
+}
+
+/// [`validate`] with the GPU denoiser on `ctx`'s device (same options, same numbers to f32
+/// precision).
+pub fn validate_on_gpu(
+    ctx: &crate::gpu::GpuContext,
+    model: &Model,
+    val: &[(Mesh, Mesh)],
+) -> Result<f64> {
+    if val.is_empty() {
+        return Ok(f64::NAN);
+    }
+    let mut d = crate::gpu::GpuDenoiser::new(&ctx.device, &ctx.queue, model)?;
+    let mut s = 0.0;
+    for (clean, noisy) in val {
+        let out = d.denoise(noisy, &DenoiseOptions::default())?;
+        s += metrics::angle_error(&out, clean).0;
+    }
+    Ok(s / val.len() as f64)
 }
 
 /// Runs (or continues) training from `state` on `engine` until every stage is done. After
@@ -289,7 +319,7 @@ pub fn train(
             epoch: state.epoch,
             lr,
             losses: sum,
-            val_e_a: validate(&state.model, val),
+            val_e_a: engine.validate(&state.model, val)?,
             samples_per_s: samples.len() as f64 / secs,
         };
         if let Some(p) = checkpoint {
