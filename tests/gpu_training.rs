@@ -86,3 +86,26 @@ fn validation_on_the_gpu_matches_the_cpu() {
     assert!(cpu.is_finite() && cpu > 0.0);
     assert!((cpu - gpu).abs() < 0.01, "E_a CPU {cpu}° vs GPU {gpu}°");
 }
+
+#[test]
+fn a_batch_too_large_for_the_device_is_refused_with_a_hint() {
+    let Some(c) = common::gpu_ctx() else { return };
+    let cfg = Config::paper();
+    let limit = c.device.limits().max_storage_buffer_binding_size as usize;
+    // The smallest batch that cannot fit.
+    let per = GpuTrainer::largest_buffer_words(&cfg, 1) * 4;
+    let batch = limit / per + 1;
+    let model = Model::init(cfg, 1).unwrap();
+    let err = GpuTrainer::new(
+        c,
+        &model,
+        &AdamState::new(&model),
+        AdamConfig::default(),
+        batch,
+    )
+    .err()
+    .expect("refused");
+    let msg = err.to_string();
+    assert!(msg.contains("--batch"), "{msg}");
+    eprintln!("{msg}");
+}

@@ -147,6 +147,21 @@ impl GpuTrainer {
         }
         let cap_patches = batch.max(1);
         let cap_rows = cap_patches * cfg.n;
+        let limits = ctx.device.limits();
+        let limit = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let per_batch = Self::largest_buffer_words(&cfg, 1) as u64 * 4;
+        if per_batch * cap_patches as u64 > limit {
+            return Err(Error::Unsupported(format!(
+                "a batch of {cap_patches} '{}' patches needs {:.1} MiB in one buffer; {} allows {:.1} MiB: use --batch {} or less",
+                cfg.name,
+                (per_batch * cap_patches as u64) as f64 / 1048576.0,
+                ctx.info.name,
+                limit as f64 / 1048576.0,
+                (limit / per_batch).max(1)
+            )));
+        }
         let d = &ctx.device;
         let z = |label: &str, n: usize| scratch(d, label, n);
         let mut layers = BTreeMap::new();
@@ -266,6 +281,34 @@ impl GpuTrainer {
         };
         t.load(model, adam)?;
         Ok(t)
+    }
+
+    /// Floats in the largest buffer a batch of `patches` patches needs (per-row inputs X of
+    /// each module and the Linear backward's transposed scratch).
+    pub fn largest_buffer_words(cfg: &Config, patches: usize) -> usize {
+        let r = patches * cfg.n;
+        let rp = r.div_ceil(4) * 4;
+        let fw = |w: &[usize; 3]| Config::face_width(w);
+        let xw = [
+            fw(&cfg.mn_gc) + 2 * cfg.mn_gc[2],
+            fw(&cfg.cls_gc),
+            fw(&cfg.mg_gc) + cfg.q_width(),
+        ];
+        let gcmax = cfg
+            .mn_gc
+            .iter()
+            .chain(&cfg.cls_gc)
+            .chain(&cfg.mg_gc)
+            .max()
+            .unwrap();
+        let wide = xw
+            .into_iter()
+            .chain([2 * gcmax])
+            .chain(cfg.mn_mlp.iter().copied())
+            .chain(cfg.mg_mlp.iter().copied())
+            .max()
+            .unwrap();
+        (r * wide).max(rp * (wide.div_ceil(4) * 4))
     }
 
     /// The device this trainer runs on.
