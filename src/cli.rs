@@ -107,6 +107,9 @@ pub struct TrainArgs {
     /// Base learning rate (halved at --halve-at epochs of each stage); 0.01 stalls small batches.
     #[arg(long, default_value_t = 0.001)]
     pub lr: f32,
+    /// Steps of linear learning-rate warm-up at the start of each stage.
+    #[arg(long, default_value_t = crate::train::trainer::DEFAULT_WARMUP)]
+    pub warmup: usize,
     /// Epochs within a stage at which the learning rate halves.
     #[arg(long, value_delimiter = ',', default_values_t = [3usize, 6])]
     pub halve_at: Vec<usize>,
@@ -989,6 +992,7 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
                 batch: a.batch.max(1),
                 lr: a.lr,
                 halve_at: a.halve_at.clone(),
+                warmup: a.warmup,
                 samples_per_mesh: a.samples.max(1),
                 seed: a.seed,
             };

@@ -49,6 +49,7 @@ fn every_stage_lowers_its_loss(make: &MakeEngine) -> Vec<EpochLog> {
         halve_at: vec![15],
         samples_per_mesh: 64,
         seed: 3,
+        warmup: 0,
     };
     let state = trainer::start(cfg, tc).unwrap();
     let Some(mut engine) = make(&state) else {
@@ -87,6 +88,7 @@ fn resumed_run_equals_uninterrupted_run(make: &MakeEngine) {
         halve_at: vec![1],
         samples_per_mesh: 32,
         seed: 5,
+        warmup: 20,
     };
     let start = trainer::start(cfg.clone(), tc.clone()).unwrap();
     let Some(mut engine) = make(&start) else {

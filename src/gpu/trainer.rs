@@ -311,6 +311,11 @@ impl GpuTrainer {
         (r * wide).max(rp * (wide.div_ceil(4) * 4))
     }
 
+    /// Adam steps taken (since the last [`Self::load`]ed state's count).
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
     /// The device this trainer runs on.
     pub fn context(&self) -> &GpuContext {
         &self.ctx

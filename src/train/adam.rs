@@ -33,6 +33,16 @@ pub fn step_decay(base: f32, epoch: usize, halve_at: &[usize]) -> f32 {
     base * 0.5f32.powi(halve_at.iter().filter(|&&e| epoch >= e).count() as i32)
 }
 
+/// Linear warm-up: the rate at step `step` (from 0) of a stage ramps from `lr / warmup` to
+/// `lr` over the first `warmup` steps (0: none).
+pub fn warmup(lr: f32, step: u64, warmup: usize) -> f32 {
+    if warmup == 0 {
+        lr
+    } else {
+        lr * ((step + 1) as f32 / warmup as f32).min(1.0)
+    }
+}
+
 /// First and second moments of every tensor, and the step count.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct AdamState {
@@ -104,5 +114,9 @@ mod tests {
             assert!((b - a - 0.01).abs() < 1e-6);
         }
         assert_eq!(step_decay(0.01, 750, &[300, 700, 800]), 0.0025);
+        assert_eq!(warmup(0.01, 0, 4), 0.0025);
+        assert_eq!(warmup(0.01, 3, 4), 0.01);
+        assert_eq!(warmup(0.01, 9, 4), 0.01);
+        assert_eq!(warmup(0.01, 0, 0), 0.01);
     }
 }

@@ -2,7 +2,7 @@
 //! category-balanced batches, Adam with step decay, a checkpoint after every epoch (written
 //! atomically), validation E_a on held-out meshes, one CSV row per epoch, and exact resumption.
 
-use super::adam::{step_decay, AdamConfig, AdamState};
+use super::adam::{step_decay, warmup, AdamConfig, AdamState};
 use super::backward::{losses_and_grads, zero_grads, Grads, Losses, Stage, Targets};
 use super::data::{epoch_samples, make_batch, Instance};
 use crate::cpu::{self, DenoiseOptions};
@@ -30,6 +30,10 @@ pub struct TrainConfig {
     pub samples_per_mesh: usize,
     /// Seed of everything random (noise, sampling, initialisation).
     pub seed: u64,
+    /// Steps of linear learning-rate warm-up at the start of each stage (0 in checkpoints
+    /// written before it existed).
+    #[serde(default)]
+    pub warmup: usize,
 }
 
 impl Default for TrainConfig {
@@ -41,9 +45,14 @@ impl Default for TrainConfig {
             halve_at: vec![3, 6],
             samples_per_mesh: 256,
             seed: 0,
+            warmup: DEFAULT_WARMUP,
         }
     }
 }
+
+/// Default warm-up steps per stage: without a warm-up, Adam's first full-rate steps can push
+/// M_n's sigmoid output into f32 saturation, where its gradient is zero (docs/training.md).
+pub const DEFAULT_WARMUP: usize = 200;
 
 /// Where training stands: what a checkpoint holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -182,6 +191,14 @@ impl Engine {
         }
     }
 
+    /// Adam steps taken in the current stage.
+    fn steps(&self, state: &TrainState) -> u64 {
+        match self {
+            Self::Cpu => state.adam.step,
+            Self::Gpu(t) => t.steps(),
+        }
+    }
+
     fn step(
         &mut self,
         state: &mut TrainState,
@@ -301,6 +318,7 @@ pub fn train(
                 }
             });
             for (i, (batch, t)) in rx.iter().enumerate() {
+                let lr = warmup(lr, engine.steps(&state), state.train.warmup);
                 let l = engine.step(&mut state, &batch, &t, stage, lr)?;
                 sum.mn += l.mn / nb as f64;
                 sum.cls += l.cls / nb as f64;
