@@ -199,13 +199,15 @@ pub fn linear_backward(
         &[l.dy, l.v, l.y, &s.dv],
         rows * out,
     );
-    k.dispatch_1d(
+    // One workgroup per column (col_sum.wgsl folds columns past 65 535 into y).
+    let cols = l.bias_cols as u32;
+    k.dispatch(
         d,
         pass,
         "col_sum",
-        &params4(rows as u32, l.bias_cols as u32, out as u32, 0),
+        &params4(rows as u32, cols, out as u32, 0),
         &[&s.dv, l.db],
-        l.bias_cols,
+        (cols.min(65535), cols.div_ceil(65535), 1),
     );
     // dW = dvᵀ · X: both operands transposed so the reduction over rows is the GEMM's k.
     transpose(
