@@ -10,10 +10,9 @@ use fcl_gpu::model::{Config, Model};
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
 use fcl_gpu::train::backward::{losses_and_grads, Stage};
 
-#[test]
-fn whole_network_gpu_gradients_match_the_cpu_in_every_stage() {
+/// GPU against CPU losses and gradients of every tensor, in all three stages.
+fn gradients_match(cfg: Config) {
     let Some(c) = common::gpu_ctx() else { return };
-    let cfg = Config::tiny();
     let model = Model::init(cfg.clone(), 3).unwrap();
     let (batch, t) = common::tiny_train_batch(&cfg);
     let mut tr = GpuTrainer::new(
@@ -56,9 +55,22 @@ fn whole_network_gpu_gradients_match_the_cpu_in_every_stage() {
                 checked += 1;
             }
         }
-        eprintln!("{stage:?}: {checked} non-zero gradient tensors agree");
+        eprintln!(
+            "{} {stage:?}: {checked} non-zero gradient tensors agree",
+            cfg.name
+        );
         assert!(checked > 0);
     }
+}
+
+#[test]
+fn whole_network_gpu_gradients_match_the_cpu_in_every_stage() {
+    gradients_match(Config::tiny());
+}
+
+#[test]
+fn whole_network_gpu_gradients_match_the_cpu_for_small() {
+    gradients_match(Config::small());
 }
 
 #[test]
