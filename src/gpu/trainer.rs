@@ -784,75 +784,108 @@ impl Step<'_> {
     }
 
     fn record(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
-        let (cfg, bf) = (self.cfg, self.bf);
-        let (b, rows, n) = (self.b, self.rows, cfg.n);
         let need_mn = stage != Stage::Cls;
         let need_cls = stage != Stage::Mn;
         let need_mg = stage == Stage::Joint;
+        if need_mn {
+            self.forward_mn(pass);
+        }
+        if need_cls {
+            self.forward_cls(pass);
+        }
+        if need_mg {
+            self.forward_mg(pass);
+        }
+        self.losses(pass, stage);
+        // Backward in reverse: M_g first, since it hands dq to the classifier.
+        if need_mg {
+            self.backward_mg(pass);
+        }
+        if need_cls {
+            self.backward_cls(pass, need_mg);
+        }
+        if need_mn {
+            self.backward_mn(pass);
+        }
+    }
 
-        // ---- forward ----
+    /// M_n forward: GraphConvs, pooling, the MLP to W^n.
+    fn forward_mn(&self, pass: &mut wgpu::ComputePass) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let rows = self.rows;
         let mn = &bf.mn;
         let nmn = cfg.mn_mlp.len();
-        if need_mn {
-            self.gc_stack(pass, mn, &bf.x8);
-            self.pool(pass, mn);
-            self.broadcast(pass, mn, &mn.pool);
-            let mut x = Strided::dense(&mn.x, mn.xw);
-            for i in 0..=nmn {
-                let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
-                self.dense(pass, &format!("mn.mlp{i}"), x, &mn.ys[i], rows, act);
-                x = Strided::dense(&mn.ys[i], self.layers[&format!("mn.mlp{i}")].spec.out);
-            }
+        self.gc_stack(pass, mn, &bf.x8);
+        self.pool(pass, mn);
+        self.broadcast(pass, mn, &mn.pool);
+        let mut x = Strided::dense(&mn.x, mn.xw);
+        for i in 0..=nmn {
+            let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
+            self.dense(pass, &format!("mn.mlp{i}"), x, &mn.ys[i], rows, act);
+            x = Strided::dense(&mn.ys[i], self.layers[&format!("mn.mlp{i}")].spec.out);
         }
+    }
+
+    /// Classifier forward: GraphConvs, pooling, FCs to q and the logits.
+    fn forward_cls(&self, pass: &mut wgpu::ComputePass) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let b = self.b;
         let cls = &bf.cls;
         let ncls = cfg.cls_fc.len();
-        if need_cls {
-            self.gc_stack(pass, cls, &bf.x8g);
-            self.pool(pass, cls);
-            let mut x = Strided::dense(&cls.pool, 2 * cfg.cls_gc[2]);
-            for i in 0..=ncls {
-                let (y, act) = if i == ncls {
-                    (&bf.logits, Act::Linear)
-                } else {
-                    (&cls.ys[i], Act::LRelu)
-                };
-                self.dense(pass, &format!("cls.fc{i}"), x, y, b, act);
-                x = Strided::dense(y, self.layers[&format!("cls.fc{i}")].spec.out);
-            }
+        self.gc_stack(pass, cls, &bf.x8g);
+        self.pool(pass, cls);
+        let mut x = Strided::dense(&cls.pool, 2 * cfg.cls_gc[2]);
+        for i in 0..=ncls {
+            let (y, act) = if i == ncls {
+                (&bf.logits, Act::Linear)
+            } else {
+                (&cls.ys[i], Act::LRelu)
+            };
+            self.dense(pass, &format!("cls.fc{i}"), x, y, b, act);
+            x = Strided::dense(y, self.layers[&format!("cls.fc{i}")].spec.out);
         }
-        let mg = &bf.mg;
-        let nmg = cfg.mg_mlp.len();
-        let nsim = cfg.sim_fc.len();
-        let q = &cls.ys[ncls - 1];
-        if need_mg {
-            self.gc_stack(pass, mg, &bf.x8g);
-            self.broadcast(pass, mg, q);
-            let mut x = Strided::dense(&mg.x, mg.xw);
-            for i in 0..nmg {
-                self.dense(pass, &format!("mg.mlp{i}"), x, &mg.ys[i], rows, Act::LRelu);
-                x = Strided::dense(&mg.ys[i], cfg.mg_mlp[i]);
-            }
-            self.k.dispatch_1d(
-                self.d,
-                pass,
-                "similarity",
-                &params4(b as u32, n as u32, cfg.d_g() as u32, 0),
-                &[&mg.ys[nmg - 1], &bf.row_off, &bf.sim],
-                b * n,
-            );
-            let mut x = Strided::dense(&bf.sim, n);
-            for i in 0..=nsim {
-                let (y, act) = if i == nsim {
-                    (&bf.wg, Act::Sigmoid)
-                } else {
-                    (&mg.ys[nmg + i], Act::LRelu)
-                };
-                self.dense(pass, &format!("mg.fc{i}"), x, y, b, act);
-                x = Strided::dense(y, self.layers[&format!("mg.fc{i}")].spec.out);
-            }
-        }
+    }
 
-        // ---- losses and their gradients at the outputs ----
+    /// M_g forward: GraphConvs on [F, q], the MLP to G, similarity, FCs to W^g.
+    fn forward_mg(&self, pass: &mut wgpu::ComputePass) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let (b, rows, n) = (self.b, self.rows, cfg.n);
+        let (cls, mg) = (&bf.cls, &bf.mg);
+        let (ncls, nmg, nsim) = (cfg.cls_fc.len(), cfg.mg_mlp.len(), cfg.sim_fc.len());
+        let q = &cls.ys[ncls - 1];
+        self.gc_stack(pass, mg, &bf.x8g);
+        self.broadcast(pass, mg, q);
+        let mut x = Strided::dense(&mg.x, mg.xw);
+        for i in 0..nmg {
+            self.dense(pass, &format!("mg.mlp{i}"), x, &mg.ys[i], rows, Act::LRelu);
+            x = Strided::dense(&mg.ys[i], cfg.mg_mlp[i]);
+        }
+        self.k.dispatch_1d(
+            self.d,
+            pass,
+            "similarity",
+            &params4(b as u32, n as u32, cfg.d_g() as u32, 0),
+            &[&mg.ys[nmg - 1], &bf.row_off, &bf.sim],
+            b * n,
+        );
+        let mut x = Strided::dense(&bf.sim, n);
+        for i in 0..=nsim {
+            let (y, act) = if i == nsim {
+                (&bf.wg, Act::Sigmoid)
+            } else {
+                (&mg.ys[nmg + i], Act::LRelu)
+            };
+            self.dense(pass, &format!("mg.fc{i}"), x, y, b, act);
+            x = Strided::dense(y, self.layers[&format!("mg.fc{i}")].spec.out);
+        }
+    }
+
+    /// The losses of `stage` and their gradients at the network's outputs.
+    fn losses(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let (b, n) = (self.b, cfg.n);
+        let mn = &bf.mn;
+        let nmn = cfg.mn_mlp.len();
         let (w_mn, w_cls, w_norm) = stage_weights(stage);
         let lp = LossParams {
             patches: b as u32,
@@ -878,172 +911,193 @@ impl Step<'_> {
             &bf.dwn,
             &bf.patch_out,
         );
+    }
 
-        // ---- backward: M_g, the classifier (with dq from M_g), M_n ----
+    /// M_g backward from dW^g; leaves dq for the classifier.
+    fn backward_mg(&self, pass: &mut wgpu::ComputePass) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let (b, rows, n) = (self.b, self.rows, cfg.n);
+        let mg = &bf.mg;
+        let (nmg, nsim) = (cfg.mg_mlp.len(), cfg.sim_fc.len());
         let po = Strided {
             buf: &bf.patch_out,
             stride: n + 7,
             off: 0,
         };
-        if need_mg {
-            copy_block(
-                self.k,
-                self.d,
-                pass,
-                po,
-                Strided::dense(&bf.dwg, n),
-                b,
-                n,
-                false,
-                None,
-            );
-            let mut dy = &bf.dwg;
-            for i in (0..=nsim).rev() {
-                let name = format!("mg.fc{i}");
-                let (y, act) = if i == nsim {
-                    (&bf.wg, Act::Sigmoid)
-                } else {
-                    (&mg.ys[nmg + i], Act::LRelu)
-                };
-                let x = if i == 0 {
-                    Strided::dense(&bf.sim, n)
-                } else {
-                    Strided::dense(&mg.ys[nmg + i - 1], cfg.sim_fc[i - 1])
-                };
-                let dx = &bf.dp[i % 2];
-                self.dense_backward(pass, &name, x, y, dy, Some(dx), b, act);
-                dy = dx;
-            }
-            let dg = &bf.dr[0];
-            similarity_backward(
-                self.k,
-                self.d,
-                pass,
-                dy,
-                &mg.ys[nmg - 1],
-                n,
-                cfg.d_g(),
-                &bf.row_patch,
-                &bf.row_off,
-                rows,
-                dg,
-            );
-            let mut dy = dg;
-            for i in (0..nmg).rev() {
-                let x = if i == 0 {
-                    Strided::dense(&mg.x, mg.xw)
-                } else {
-                    Strided::dense(&mg.ys[i - 1], cfg.mg_mlp[i - 1])
-                };
-                let dx = if i == 0 {
-                    &mg.dx
-                } else {
-                    &bf.dr[(nmg - i) % 2]
-                };
-                let name = format!("mg.mlp{i}");
-                self.dense_backward(pass, &name, x, &mg.ys[i], dy, Some(dx), rows, Act::LRelu);
-                dy = dx;
-            }
-            let dz = Strided {
-                buf: &mg.dx,
-                stride: mg.xw,
-                off: mg.fw(),
+        copy_block(
+            self.k,
+            self.d,
+            pass,
+            po,
+            Strided::dense(&bf.dwg, n),
+            b,
+            n,
+            false,
+            None,
+        );
+        let mut dy = &bf.dwg;
+        for i in (0..=nsim).rev() {
+            let name = format!("mg.fc{i}");
+            let (y, act) = if i == nsim {
+                (&bf.wg, Act::Sigmoid)
+            } else {
+                (&mg.ys[nmg + i], Act::LRelu)
             };
-            patch_sum(
-                self.k,
-                self.d,
-                pass,
-                dz,
-                cfg.q_width(),
-                &bf.row_off,
-                b,
-                &bf.dq,
-            );
-            self.gc_stack_backward(pass, mg, &bf.x8g);
-        }
-        if need_cls {
-            let lo = Strided { off: n + 3, ..po };
-            copy_block(
-                self.k,
-                self.d,
-                pass,
-                lo,
-                Strided::dense(&bf.dlogits, CATEGORIES),
-                b,
-                CATEGORIES,
-                false,
-                None,
-            );
-            let mut dy = &bf.dlogits;
-            for i in (0..=ncls).rev() {
-                let (y, act) = if i == ncls {
-                    (&bf.logits, Act::Linear)
-                } else {
-                    (&cls.ys[i], Act::LRelu)
-                };
-                let x = if i == 0 {
-                    Strided::dense(&cls.pool, 2 * cfg.cls_gc[2])
-                } else {
-                    Strided::dense(&cls.ys[i - 1], cfg.cls_fc[i - 1])
-                };
-                let dx = if i == 0 { &cls.dpool } else { &bf.dp[i % 2] };
-                self.dense_backward(pass, &format!("cls.fc{i}"), x, y, dy, Some(dx), b, act);
-                if i == ncls && need_mg {
-                    // q feeds both the logits and M_g.
-                    let qw = cfg.q_width();
-                    copy_block(
-                        self.k,
-                        self.d,
-                        pass,
-                        Strided::dense(&bf.dq, qw),
-                        Strided::dense(dx, qw),
-                        b,
-                        qw,
-                        true,
-                        None,
-                    );
-                }
-                dy = dx;
-            }
-            self.pool_backward(pass, cls, &cls.dpool);
-            self.gc_stack_backward(pass, cls, &bf.x8g);
-        }
-        if need_mn {
-            let mut dy = &bf.dwn;
-            for i in (0..=nmn).rev() {
-                let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
-                let x = if i == 0 {
-                    Strided::dense(&mn.x, mn.xw)
-                } else {
-                    Strided::dense(&mn.ys[i - 1], cfg.mn_mlp[i - 1])
-                };
-                let dx = if i == 0 {
-                    &mn.dx
-                } else {
-                    &bf.dr[(nmn - i) % 2]
-                };
-                let name = format!("mn.mlp{i}");
-                self.dense_backward(pass, &name, x, &mn.ys[i], dy, Some(dx), rows, act);
-                dy = dx;
-            }
-            // The pooled half of X: per-patch sums, then back through the pooling into h3.
-            let dz = Strided {
-                buf: &mn.dx,
-                stride: mn.xw,
-                off: mn.fw(),
+            let x = if i == 0 {
+                Strided::dense(&bf.sim, n)
+            } else {
+                Strided::dense(&mg.ys[nmg + i - 1], cfg.sim_fc[i - 1])
             };
-            patch_sum(
-                self.k,
-                self.d,
-                pass,
-                dz,
-                2 * cfg.mn_gc[2],
-                &bf.row_off,
-                b,
-                &mn.dpool,
-            );
-            self.pool_backward(pass, mn, &mn.dpool);
-            self.gc_stack_backward(pass, mn, &bf.x8);
+            let dx = &bf.dp[i % 2];
+            self.dense_backward(pass, &name, x, y, dy, Some(dx), b, act);
+            dy = dx;
         }
+        let dg = &bf.dr[0];
+        similarity_backward(
+            self.k,
+            self.d,
+            pass,
+            dy,
+            &mg.ys[nmg - 1],
+            n,
+            cfg.d_g(),
+            &bf.row_patch,
+            &bf.row_off,
+            rows,
+            dg,
+        );
+        let mut dy = dg;
+        for i in (0..nmg).rev() {
+            let x = if i == 0 {
+                Strided::dense(&mg.x, mg.xw)
+            } else {
+                Strided::dense(&mg.ys[i - 1], cfg.mg_mlp[i - 1])
+            };
+            let dx = if i == 0 {
+                &mg.dx
+            } else {
+                &bf.dr[(nmg - i) % 2]
+            };
+            let name = format!("mg.mlp{i}");
+            self.dense_backward(pass, &name, x, &mg.ys[i], dy, Some(dx), rows, Act::LRelu);
+            dy = dx;
+        }
+        let dz = Strided {
+            buf: &mg.dx,
+            stride: mg.xw,
+            off: mg.fw(),
+        };
+        patch_sum(
+            self.k,
+            self.d,
+            pass,
+            dz,
+            cfg.q_width(),
+            &bf.row_off,
+            b,
+            &bf.dq,
+        );
+        self.gc_stack_backward(pass, mg, &bf.x8g);
+    }
+
+    /// Classifier backward from the logits' gradient (plus dq from M_g in the joint stage).
+    fn backward_cls(&self, pass: &mut wgpu::ComputePass, joint: bool) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let (b, n) = (self.b, cfg.n);
+        let cls = &bf.cls;
+        let ncls = cfg.cls_fc.len();
+        let po = Strided {
+            buf: &bf.patch_out,
+            stride: n + 7,
+            off: 0,
+        };
+        let lo = Strided { off: n + 3, ..po };
+        copy_block(
+            self.k,
+            self.d,
+            pass,
+            lo,
+            Strided::dense(&bf.dlogits, CATEGORIES),
+            b,
+            CATEGORIES,
+            false,
+            None,
+        );
+        let mut dy = &bf.dlogits;
+        for i in (0..=ncls).rev() {
+            let (y, act) = if i == ncls {
+                (&bf.logits, Act::Linear)
+            } else {
+                (&cls.ys[i], Act::LRelu)
+            };
+            let x = if i == 0 {
+                Strided::dense(&cls.pool, 2 * cfg.cls_gc[2])
+            } else {
+                Strided::dense(&cls.ys[i - 1], cfg.cls_fc[i - 1])
+            };
+            let dx = if i == 0 { &cls.dpool } else { &bf.dp[i % 2] };
+            self.dense_backward(pass, &format!("cls.fc{i}"), x, y, dy, Some(dx), b, act);
+            if i == ncls && joint {
+                // q feeds both the logits and M_g.
+                let qw = cfg.q_width();
+                copy_block(
+                    self.k,
+                    self.d,
+                    pass,
+                    Strided::dense(&bf.dq, qw),
+                    Strided::dense(dx, qw),
+                    b,
+                    qw,
+                    true,
+                    None,
+                );
+            }
+            dy = dx;
+        }
+        self.pool_backward(pass, cls, &cls.dpool);
+        self.gc_stack_backward(pass, cls, &bf.x8g);
+    }
+
+    /// M_n backward from dW^n.
+    fn backward_mn(&self, pass: &mut wgpu::ComputePass) {
+        let (cfg, bf) = (self.cfg, self.bf);
+        let (b, rows) = (self.b, self.rows);
+        let mn = &bf.mn;
+        let nmn = cfg.mn_mlp.len();
+        let mut dy = &bf.dwn;
+        for i in (0..=nmn).rev() {
+            let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
+            let x = if i == 0 {
+                Strided::dense(&mn.x, mn.xw)
+            } else {
+                Strided::dense(&mn.ys[i - 1], cfg.mn_mlp[i - 1])
+            };
+            let dx = if i == 0 {
+                &mn.dx
+            } else {
+                &bf.dr[(nmn - i) % 2]
+            };
+            let name = format!("mn.mlp{i}");
+            self.dense_backward(pass, &name, x, &mn.ys[i], dy, Some(dx), rows, act);
+            dy = dx;
+        }
+        // The pooled half of X: per-patch sums, then back through the pooling into h3.
+        let dz = Strided {
+            buf: &mn.dx,
+            stride: mn.xw,
+            off: mn.fw(),
+        };
+        patch_sum(
+            self.k,
+            self.d,
+            pass,
+            dz,
+            2 * cfg.mn_gc[2],
+            &bf.row_off,
+            b,
+            &mn.dpool,
+        );
+        self.pool_backward(pass, mn, &mn.dpool);
+        self.gc_stack_backward(pass, mn, &bf.x8);
     }
 }
