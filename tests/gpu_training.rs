@@ -27,6 +27,13 @@ fn gradients_match(cfg: Config) {
         let (lc, gc) = losses_and_grads(&model, &batch, &t, stage, true);
         let gc = gc.unwrap();
         let (lg, gg) = tr.gradients(&batch, &t, stage).unwrap();
+        // No float atomics anywhere: a second run gives the same bits.
+        let (lg2, gg2) = tr.gradients(&batch, &t, stage).unwrap();
+        assert_eq!(
+            (lg, &gg),
+            (lg2, &gg2),
+            "{stage:?}: GPU gradients are deterministic"
+        );
         for (what, a, b) in [
             ("L_Mn", lg.mn, lc.mn),
             ("L_cls", lg.cls, lc.cls),
