@@ -164,3 +164,57 @@ fn cpu_resumed_run_equals_uninterrupted_run() {
 fn gpu_resumed_run_equals_uninterrupted_run() {
     resumed_run_equals_uninterrupted_run(&gpu);
 }
+
+#[test]
+fn a_cpu_checkpoint_resumes_on_the_gpu() {
+    let cfg = Config::tiny();
+    let d = data(&cfg);
+    let tc = TrainConfig {
+        epochs: [2, 1, 2],
+        batch: 16,
+        lr: 0.01,
+        halve_at: vec![1],
+        samples_per_mesh: 32,
+        seed: 5,
+        warmup: 20,
+    };
+    let start = trainer::start(cfg, tc).unwrap();
+    // Skips (loudly) without a GPU; the engine that resumes is made from the checkpoint.
+    if gpu(&start).is_none() {
+        return;
+    }
+    let run = |engine: &mut Engine, s: TrainState, ckpt, stop| {
+        trainer::train(
+            engine,
+            s,
+            &d,
+            &[],
+            ckpt,
+            stop,
+            &|_, _, _, _| {},
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let full = run(&mut Engine::Cpu, start.clone(), None, None);
+    let dir = common::tempdir();
+    let ckpt = dir.path().join("run.ckpt.safetensors");
+    run(&mut Engine::Cpu, start, Some(&ckpt), Some(1));
+    let loaded = trainer::load_checkpoint(&ckpt).unwrap();
+    let resumed = run(&mut gpu(&loaded).unwrap(), loaded, None, None);
+    assert_eq!((resumed.stage, resumed.epoch), (full.stage, full.epoch));
+    let diff = full
+        .model
+        .tensors()
+        .iter()
+        .flat_map(|(k, v)| {
+            v.iter()
+                .zip(resumed.model.get(k))
+                .map(|(a, b)| (a - b).abs())
+        })
+        .fold(0.0f32, f32::max);
+    eprintln!("CPU run vs CPU-then-GPU run: largest weight difference {diff:e}");
+    // Same data and steps; only f32 summation order differs (measured 2.7e-7 on lavapipe; the
+    // bound leaves room for Adam's ±lr steps on rounding-noise gradients, see tests/cli.rs).
+    assert!(diff < 1e-3, "{diff}");
+}
