@@ -104,7 +104,7 @@ pub struct TrainArgs {
     /// Patches per batch.
     #[arg(long, default_value_t = 64)]
     pub batch: usize,
-    /// Base learning rate (halved at --halve-at epochs of each stage); 0.01 stalls small batches.
+    /// Base learning rate (warmed up over --warmup steps, halved at --halve-at epochs of each stage).
     #[arg(long, default_value_t = 0.001)]
     pub lr: f32,
     /// Steps of linear learning-rate warm-up at the start of each stage.
