@@ -1,5 +1,6 @@
 //! The GPU side: adapter discovery and device setup, WGSL kernels and the stages that bind
-//! them, and [`GpuDenoiser`], the FCL pipeline a host renderer embeds.
+//! them, [`GpuDenoiser`], the FCL pipeline a host renderer embeds, and
+//! [`trainer::GpuTrainer`], training on the GPU.
 
 mod adapters;
 pub mod backward;
