@@ -385,7 +385,7 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
 #[test]
 fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences() {
     use fcl_gpu::cpu::{self, Rows};
-    use fcl_gpu::gpu::backward::{loss_grads, stage_weights, LossParams};
+    use fcl_gpu::gpu::backward::{loss_grads, LossParams};
     use fcl_gpu::gpu::network::pack_rows;
     use fcl_gpu::train::backward::{losses_and_grads, Stage};
     let Some(c) = common::gpu_ctx() else { return };
@@ -419,7 +419,7 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
         });
     let (rtb, ptb) = (buf(&c, &row_t), buf(&c, &patch_t));
     let run = |stage: Stage, wn: &[f32], wg: &[f32], lg: &[f32]| -> (Vec<f32>, Vec<f32>) {
-        let (w_mn, w_cls, w_norm) = stage_weights(stage);
+        let (w_mn, w_cls, w_norm) = stage.loss_weights();
         let p = LossParams {
             patches: b as u32,
             n: n as u32,
@@ -446,7 +446,7 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
         )
     };
     let total = |stage: Stage, po: &[f32]| -> f64 {
-        let (w_mn, w_cls, w_norm) = stage_weights(stage);
+        let (w_mn, w_cls, w_norm) = stage.loss_weights();
         (0..b)
             .map(|q| {
                 let o = q * (n + 7) + n;

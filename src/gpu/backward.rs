@@ -579,16 +579,6 @@ pub struct LossParams {
     pub p1: u32,
 }
 
-/// Stage weights (L_Mn, L_cls, L_normal) of spec §6, as the CPU uses them.
-pub fn stage_weights(stage: crate::train::backward::Stage) -> (f32, f32, f32) {
-    use crate::train::backward::{Stage, LAMBDA};
-    match stage {
-        Stage::Mn => (1.0, 0.0, 0.0),
-        Stage::Cls => (0.0, 1.0, 0.0),
-        Stage::Joint => (LAMBDA, LAMBDA, 1.0 - LAMBDA),
-    }
-}
-
 /// Records the per-patch losses and output gradients (see `loss_grads.wgsl` for the packing).
 #[allow(clippy::too_many_arguments)]
 pub fn loss_grads(

@@ -13,8 +13,8 @@
 
 use super::backward::{
     adam, copy_block, graph_conv_backward, graph_conv_forward, linear_backward, loss_grads,
-    patch_sum, pool_backward, pool_forward, similarity_backward, stage_weights, GraphConvBuffers,
-    GraphRows, LinearBackward, LinearBackwardScratch, LossParams, Strided,
+    patch_sum, pool_backward, pool_forward, similarity_backward, GraphConvBuffers, GraphRows,
+    LinearBackward, LinearBackwardScratch, LossParams, Strided,
 };
 use super::kernels::{params4, Kernels};
 use super::network::{gemm, pack_rows, reverse_adjacency, Act, Gemm, GpuWeights, PackedLayer};
@@ -116,14 +116,6 @@ enum Update {
     GradsOnly,
     /// And an Adam update at this learning rate.
     Adam(f32),
-}
-
-fn module_layers(stage: Stage) -> &'static [&'static str] {
-    match stage {
-        Stage::Mn => &["mn."],
-        Stage::Cls => &["cls."],
-        Stage::Joint => &["mn.", "cls.", "mg."],
-    }
 }
 
 impl GpuTrainer {
@@ -395,9 +387,8 @@ impl GpuTrainer {
     ) -> Result<(Losses, Grads)> {
         let losses = self.run(batch, t, stage, Update::GradsOnly)?;
         let mut g = BTreeMap::new();
-        let trained = module_layers(stage);
         for l in self.layers.values() {
-            let (w, b) = if trained.iter().any(|m| l.spec.name.starts_with(m)) {
+            let (w, b) = if stage.trains(&l.spec.name) {
                 (
                     self.read(&l.gw, l.spec.rows() * l.spec.kp)?,
                     self.read(&l.gb, l.spec.rows())?,
@@ -500,10 +491,7 @@ impl GpuTrainer {
             s.record(&mut pass, stage);
             if let Update::Adam(lr) = update {
                 for l in self.layers.values() {
-                    if !module_layers(stage)
-                        .iter()
-                        .any(|m| l.spec.name.starts_with(m))
-                    {
+                    if !stage.trains(&l.spec.name) {
                         continue;
                     }
                     let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
@@ -531,16 +519,16 @@ impl GpuTrainer {
             l.normal += out[p * (n + 7) + n + 2] as f64 / b as f64;
         }
         // Report only what the stage computes, as the CPU does.
-        if stage == Stage::Cls {
+        if !stage.runs_mn() {
             l.mn = 0.0;
         }
-        if stage == Stage::Mn {
+        if !stage.runs_cls() {
             l.cls = 0.0;
         }
-        if stage != Stage::Joint {
+        if !stage.runs_mg() {
             l.normal = 0.0;
         }
-        let (a, c, e) = stage_weights(stage);
+        let (a, c, e) = stage.loss_weights();
         l.total = a as f64 * l.mn + c as f64 * l.cls + e as f64 * l.normal;
         Ok(l)
     }
@@ -784,9 +772,9 @@ impl Step<'_> {
     }
 
     fn record(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
-        let need_mn = stage != Stage::Cls;
-        let need_cls = stage != Stage::Mn;
-        let need_mg = stage == Stage::Joint;
+        let need_mn = stage.runs_mn();
+        let need_cls = stage.runs_cls();
+        let need_mg = stage.runs_mg();
         if need_mn {
             self.forward_mn(pass);
         }
@@ -886,7 +874,7 @@ impl Step<'_> {
         let (b, n) = (self.b, cfg.n);
         let mn = &bf.mn;
         let nmn = cfg.mn_mlp.len();
-        let (w_mn, w_cls, w_norm) = stage_weights(stage);
+        let (w_mn, w_cls, w_norm) = stage.loss_weights();
         let lp = LossParams {
             patches: b as u32,
             n: n as u32,

@@ -25,6 +25,42 @@ pub enum Stage {
     Joint,
 }
 
+impl Stage {
+    /// Whether the stage runs M_n (its loss or the filtering needs W^n).
+    pub fn runs_mn(self) -> bool {
+        self != Stage::Cls
+    }
+
+    /// Whether the stage runs the classifier.
+    pub fn runs_cls(self) -> bool {
+        self != Stage::Mn
+    }
+
+    /// Whether the stage runs M_g (only the joint stage filters normals).
+    pub fn runs_mg(self) -> bool {
+        self == Stage::Joint
+    }
+
+    /// Weights of (L_Mn, L_cls, L_normal) in the stage's loss.
+    pub fn loss_weights(self) -> (f32, f32, f32) {
+        match self {
+            Stage::Mn => (1.0, 0.0, 0.0),
+            Stage::Cls => (0.0, 1.0, 0.0),
+            Stage::Joint => (LAMBDA, LAMBDA, 1.0 - LAMBDA),
+        }
+    }
+
+    /// Whether the stage updates tensor or layer `name` (stages 1 and 2 train only their own
+    /// module).
+    pub fn trains(self, name: &str) -> bool {
+        match self {
+            Stage::Mn => name.starts_with("mn."),
+            Stage::Cls => name.starts_with("cls."),
+            Stage::Joint => true,
+        }
+    }
+}
+
 /// The per-batch training inputs besides the patches.
 #[derive(Clone, Debug, Default)]
 pub struct Targets {
@@ -613,9 +649,9 @@ pub fn losses_and_grads(
     let b = batch.len();
     let n = cfg.n;
     let bf = b.max(1) as f32;
-    let need_mn = stage != Stage::Cls;
-    let need_cls = stage != Stage::Mn;
-    let need_mg = stage == Stage::Joint;
+    let need_mn = stage.runs_mn();
+    let need_cls = stage.runs_cls();
+    let need_mg = stage.runs_mg();
     let mut g = want_grads.then(|| zero_grads(model));
     let mut losses = Losses::default();
 
@@ -709,21 +745,7 @@ pub fn losses_and_grads(
     let mut dwn = vec![0.0f32; nr]; // dL/dW^n per row
     let mut dlogits = vec![0.0f32; b * CATEGORIES];
     let mut dwg = vec![0.0f32; b * n];
-    let w_mn = match stage {
-        Stage::Mn => 1.0,
-        Stage::Cls => 0.0,
-        Stage::Joint => LAMBDA,
-    };
-    let w_cls = match stage {
-        Stage::Mn => 0.0,
-        Stage::Cls => 1.0,
-        Stage::Joint => LAMBDA,
-    };
-    let w_norm = if stage == Stage::Joint {
-        1.0 - LAMBDA
-    } else {
-        0.0
-    };
+    let (w_mn, w_cls, w_norm) = stage.loss_weights();
     if let Some(mn) = &mn {
         let wn = &mn.5;
         for p in 0..b {

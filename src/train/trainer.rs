@@ -133,14 +133,9 @@ pub fn batch_grads(
     (total, grads)
 }
 
-/// Keeps only the gradients stage `s` trains (stages 1 and 2 train their own module).
+/// Keeps only the gradients `stage` trains.
 fn stage_grads(mut g: Grads, stage: Stage) -> Grads {
-    let keep = |k: &str| match stage {
-        Stage::Mn => k.starts_with("mn."),
-        Stage::Cls => k.starts_with("cls."),
-        Stage::Joint => true,
-    };
-    g.retain(|k, _| keep(k));
+    g.retain(|k, _| stage.trains(k));
     g
 }
 
