@@ -160,6 +160,17 @@ impl Config {
         gc.iter().sum()
     }
 
+    /// The widest GraphConv output of the three modules.
+    pub fn widest_gc(&self) -> usize {
+        self.mn_gc
+            .iter()
+            .chain(&self.cls_gc)
+            .chain(&self.mg_gc)
+            .copied()
+            .max()
+            .unwrap()
+    }
+
     /// Width of G (the similarity divisor d_G).
     pub fn d_g(&self) -> usize {
         *self.mg_mlp.last().unwrap()

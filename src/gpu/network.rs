@@ -443,14 +443,7 @@ pub struct NetScratch {
 
 /// The widest row any per-row buffer of `c` holds, in floats.
 pub fn widest_row(c: &Config) -> usize {
-    let gcmax = c
-        .mn_gc
-        .iter()
-        .chain(&c.cls_gc)
-        .chain(&c.mg_gc)
-        .copied()
-        .max()
-        .unwrap();
+    let gcmax = c.widest_gc();
     [
         8,
         2 * gcmax,
@@ -468,14 +461,7 @@ pub fn widest_row(c: &Config) -> usize {
 impl NetScratch {
     /// Buffers for chunks of up to `rows` rows and `patches` patches.
     pub fn new(device: &wgpu::Device, c: &Config, rows: usize, patches: usize) -> Self {
-        let gcmax = c
-            .mn_gc
-            .iter()
-            .chain(&c.cls_gc)
-            .chain(&c.mg_gc)
-            .copied()
-            .max()
-            .unwrap();
+        let gcmax = c.widest_gc();
         let mlp = c.mn_mlp.iter().chain(&c.mg_mlp).copied().max().unwrap();
         let per_patch = c
             .cls_fc

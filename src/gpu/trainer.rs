@@ -66,6 +66,17 @@ impl Module {
     }
 }
 
+/// Row widths of the per-row inputs X of M_n (F and the pooled features), the classifier (F
+/// only) and M_g (F and q).
+fn x_widths(cfg: &Config) -> [usize; 3] {
+    let fw = |w: &[usize; 3]| Config::face_width(w);
+    [
+        fw(&cfg.mn_gc) + 2 * cfg.mn_gc[2],
+        fw(&cfg.cls_gc),
+        fw(&cfg.mg_gc) + cfg.q_width(),
+    ]
+}
+
 /// Per-step buffers, sized for `cap_rows` rows and `cap_patches` patches.
 struct Buffers {
     x8: wgpu::Buffer,
@@ -176,10 +187,9 @@ impl GpuTrainer {
         let (r, p) = (cap_rows, cap_patches);
         let module = |name: &'static str,
                       widths: [usize; 3],
-                      zw: usize,
+                      xw: usize,
                       dense: Vec<usize>,
                       per_row: usize| {
-            let xw = Config::face_width(&widths) + zw;
             let ys = dense
                 .iter()
                 .enumerate()
@@ -208,14 +218,7 @@ impl GpuTrainer {
         let mut mg_dense = cfg.mg_mlp.clone();
         let mg_rows = mg_dense.len();
         mg_dense.extend(&cfg.sim_fc);
-        let gcmax = cfg
-            .mn_gc
-            .iter()
-            .chain(&cfg.cls_gc)
-            .chain(&cfg.mg_gc)
-            .copied()
-            .max()
-            .unwrap();
+        let gcmax = cfg.widest_gc();
         let widest = |v: &[usize]| v.iter().copied().max().unwrap_or(0);
         let row_w = widest(&[widest(&cfg.mn_mlp), widest(&cfg.mg_mlp), 1]);
         let patch_w = widest(&[
@@ -226,9 +229,10 @@ impl GpuTrainer {
             2 * cfg.cls_gc[2],
             cfg.q_width(),
         ]);
-        let mn = module("mn", cfg.mn_gc, 2 * cfg.mn_gc[2], mn_dense, mn_rows);
-        let cls = module("cls", cfg.cls_gc, 0, cfg.cls_fc.clone(), 0);
-        let mg = module("mg", cfg.mg_gc, cfg.q_width(), mg_dense, mg_rows);
+        let [mn_xw, cls_xw, mg_xw] = x_widths(&cfg);
+        let mn = module("mn", cfg.mn_gc, mn_xw, mn_dense, mn_rows);
+        let cls = module("cls", cfg.cls_gc, cls_xw, cfg.cls_fc.clone(), 0);
+        let mg = module("mg", cfg.mg_gc, mg_xw, mg_dense, mg_rows);
         let kmax = widest(&[mn.xw, cls.xw, mg.xw, row_w, patch_w, 8]);
         let outmax = widest(&[2 * gcmax, row_w, patch_w]);
         let bufs = Buffers {
@@ -280,22 +284,9 @@ impl GpuTrainer {
     pub fn largest_buffer_words(cfg: &Config, patches: usize) -> usize {
         let r = patches * cfg.n;
         let rp = r.div_ceil(4) * 4;
-        let fw = |w: &[usize; 3]| Config::face_width(w);
-        let xw = [
-            fw(&cfg.mn_gc) + 2 * cfg.mn_gc[2],
-            fw(&cfg.cls_gc),
-            fw(&cfg.mg_gc) + cfg.q_width(),
-        ];
-        let gcmax = cfg
-            .mn_gc
-            .iter()
-            .chain(&cfg.cls_gc)
-            .chain(&cfg.mg_gc)
-            .max()
-            .unwrap();
-        let wide = xw
+        let wide = x_widths(cfg)
             .into_iter()
-            .chain([2 * gcmax])
+            .chain([2 * cfg.widest_gc()])
             .chain(cfg.mn_mlp.iter().copied())
             .chain(cfg.mg_mlp.iter().copied())
             .max()
