@@ -536,7 +536,16 @@ struct Step<'a> {
     rows: usize,
 }
 
-impl Step<'_> {
+/// One dense layer of a chain: the layer, its input and output, its rows and activation.
+struct Link<'a> {
+    name: String,
+    x: Strided<'a>,
+    y: &'a wgpu::Buffer,
+    rows: usize,
+    act: Act,
+}
+
+impl<'a> Step<'a> {
     fn graph_rows(&self) -> GraphRows<'_> {
         GraphRows {
             row_patch: &self.bf.row_patch,
@@ -548,75 +557,178 @@ impl Step<'_> {
         }
     }
 
-    /// `y = act(x Wᵀ + b)` for `rows` rows of layer `name`.
-    #[allow(clippy::too_many_arguments)]
-    fn dense(
-        &self,
-        pass: &mut wgpu::ComputePass,
-        name: &str,
-        x: Strided,
-        y: &wgpu::Buffer,
-        rows: usize,
-        act: Act,
-    ) {
-        let l = &self.layers[name];
+    /// `y = act(x Wᵀ + b)` for one link of a chain.
+    fn dense(&self, pass: &mut wgpu::ComputePass, link: &Link) {
+        let l = &self.layers[&link.name];
         gemm(
             self.k,
             self.d,
             pass,
             &Gemm {
-                x: x.buf,
-                x_stride: x.stride,
-                x_off: x.off,
+                x: link.x.buf,
+                x_stride: link.x.stride,
+                x_off: link.x.off,
                 k: l.spec.kp,
                 w: &l.w,
                 w_stride: l.spec.kp,
                 w_off: 0,
                 bias: Some(&l.b),
                 u: None,
-                y,
+                y: link.y,
                 y_stride: l.spec.out,
                 y_off: 0,
                 out: l.spec.out,
-                rows,
-                act,
+                rows: link.rows,
+                act: link.act,
                 slope: self.cfg.slope,
             },
             &self.bf.dummy,
         );
     }
 
-    /// Backward of [`Self::dense`]: gradients into the layer's slots, dX into `dx` if given.
-    #[allow(clippy::too_many_arguments)]
+    /// Backward of [`Self::dense`]: gradients into the layer's slots, dX into `dx`.
     fn dense_backward(
         &self,
         pass: &mut wgpu::ComputePass,
-        name: &str,
-        x: Strided,
-        y: &wgpu::Buffer,
+        link: &Link,
         dy: &wgpu::Buffer,
-        dx: Option<&wgpu::Buffer>,
-        rows: usize,
-        act: Act,
+        dx: &wgpu::Buffer,
     ) {
-        let l = &self.layers[name];
+        let l = &self.layers[&link.name];
         let lb = LinearBackward {
-            x,
-            v: y,
-            y,
+            x: link.x,
+            v: link.y,
+            y: link.y,
             dy,
             w: &l.w,
             dw: &l.gw,
             db: &l.gb,
             bias_cols: l.spec.out,
-            dx,
-            rows,
+            dx: Some(dx),
+            rows: link.rows,
             k: l.spec.kp,
             out: l.spec.out,
-            act,
+            act: link.act,
             slope: self.cfg.slope,
         };
         linear_backward(self.k, self.d, pass, &lb, &self.bf.lin);
+    }
+
+    /// Layers `{prefix}0, {prefix}1, ...` applied in turn to `x0`, layer i writing `outs[i]`;
+    /// LReLU everywhere but the last layer, which uses `last`. The forward and the backward
+    /// both walk this one description.
+    fn chain<'b>(
+        &self,
+        prefix: &str,
+        x0: Strided<'b>,
+        outs: Vec<&'b wgpu::Buffer>,
+        rows: usize,
+        last: Act,
+    ) -> Vec<Link<'b>> {
+        let count = outs.len();
+        let mut x = x0;
+        outs.into_iter()
+            .enumerate()
+            .map(|(i, y)| {
+                let name = format!("{prefix}{i}");
+                let out = self.layers[&name].spec.out;
+                let act = if i + 1 == count { last } else { Act::LRelu };
+                let link = Link {
+                    name,
+                    x,
+                    y,
+                    rows,
+                    act,
+                };
+                x = Strided::dense(y, out);
+                link
+            })
+            .collect()
+    }
+
+    /// M_n's MLP: [F, pooled] → … → W^n (sigmoid).
+    fn mn_chain(&self) -> Vec<Link<'a>> {
+        let mn = &self.bf.mn;
+        let x0 = Strided::dense(&mn.x, mn.xw);
+        self.chain(
+            "mn.mlp",
+            x0,
+            mn.ys.iter().collect(),
+            self.rows,
+            Act::Sigmoid,
+        )
+    }
+
+    /// The classifier's FCs: pooled → … → q → logits (linear).
+    fn cls_chain(&self) -> Vec<Link<'a>> {
+        let (bf, cfg) = (self.bf, self.cfg);
+        let x0 = Strided::dense(&bf.cls.pool, 2 * cfg.cls_gc[2]);
+        let mut outs: Vec<&wgpu::Buffer> = bf.cls.ys.iter().collect();
+        outs.push(&bf.logits);
+        self.chain("cls.fc", x0, outs, self.b, Act::Linear)
+    }
+
+    /// M_g's MLP: [F, q] → … → G.
+    fn mg_chain(&self) -> Vec<Link<'a>> {
+        let mg = &self.bf.mg;
+        let x0 = Strided::dense(&mg.x, mg.xw);
+        let outs = mg.ys[..self.cfg.mg_mlp.len()].iter().collect();
+        self.chain("mg.mlp", x0, outs, self.rows, Act::LRelu)
+    }
+
+    /// The similarity FCs: σ → … → W^g (sigmoid).
+    fn sim_chain(&self) -> Vec<Link<'a>> {
+        let bf = self.bf;
+        let x0 = Strided::dense(&bf.sim, self.cfg.n);
+        let mut outs: Vec<&wgpu::Buffer> = bf.mg.ys[self.cfg.mg_mlp.len()..].iter().collect();
+        outs.push(&bf.wg);
+        self.chain("mg.fc", x0, outs, self.b, Act::Sigmoid)
+    }
+
+    fn forward_chain(&self, pass: &mut wgpu::ComputePass, chain: &[Link]) {
+        for link in chain {
+            self.dense(pass, link);
+        }
+    }
+
+    /// Backward through `chain` from `dy`, the gradient of its last output. Layer i writes its
+    /// dX into `ping[(len − i) % 2]` (never the buffer it reads), layer 0 into `out` when
+    /// given; `also` (the same shape as the top layer's input) is added to the top layer's dX
+    /// when that input feeds a second consumer. Returns the chain input's gradient.
+    fn backward_chain<'b>(
+        &self,
+        pass: &mut wgpu::ComputePass,
+        chain: &[Link],
+        dy: &'b wgpu::Buffer,
+        ping: &'b [wgpu::Buffer; 2],
+        out: Option<&'b wgpu::Buffer>,
+        also: Option<&wgpu::Buffer>,
+    ) -> &'b wgpu::Buffer {
+        let len = chain.len();
+        let mut dy = dy;
+        for (i, link) in chain.iter().enumerate().rev() {
+            let dx = match out {
+                Some(o) if i == 0 => o,
+                _ => &ping[(len - i) % 2],
+            };
+            self.dense_backward(pass, link, dy, dx);
+            if let (Some(extra), true) = (also, i + 1 == len) {
+                let w = self.layers[&link.name].spec.kp;
+                copy_block(
+                    self.k,
+                    self.d,
+                    pass,
+                    Strided::dense(extra, w),
+                    Strided::dense(dx, w),
+                    link.rows,
+                    w,
+                    true,
+                    None,
+                );
+            }
+            dy = dx;
+        }
+        dy
     }
 
     fn gc_buffers<'b>(
@@ -790,81 +902,59 @@ impl Step<'_> {
 
     /// M_n forward: GraphConvs, pooling, the MLP to W^n.
     fn forward_mn(&self, pass: &mut wgpu::ComputePass) {
-        let (cfg, bf) = (self.cfg, self.bf);
-        let rows = self.rows;
-        let mn = &bf.mn;
-        let nmn = cfg.mn_mlp.len();
-        self.gc_stack(pass, mn, &bf.x8);
-        self.pool(pass, mn);
-        self.broadcast(pass, mn, &mn.pool);
-        let mut x = Strided::dense(&mn.x, mn.xw);
-        for i in 0..=nmn {
-            let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
-            self.dense(pass, &format!("mn.mlp{i}"), x, &mn.ys[i], rows, act);
-            x = Strided::dense(&mn.ys[i], self.layers[&format!("mn.mlp{i}")].spec.out);
-        }
+        let bf = self.bf;
+        self.gc_stack(pass, &bf.mn, &bf.x8);
+        self.pool(pass, &bf.mn);
+        self.broadcast(pass, &bf.mn, &bf.mn.pool);
+        self.forward_chain(pass, &self.mn_chain());
     }
 
     /// Classifier forward: GraphConvs, pooling, FCs to q and the logits.
     fn forward_cls(&self, pass: &mut wgpu::ComputePass) {
-        let (cfg, bf) = (self.cfg, self.bf);
-        let b = self.b;
-        let cls = &bf.cls;
-        let ncls = cfg.cls_fc.len();
-        self.gc_stack(pass, cls, &bf.x8g);
-        self.pool(pass, cls);
-        let mut x = Strided::dense(&cls.pool, 2 * cfg.cls_gc[2]);
-        for i in 0..=ncls {
-            let (y, act) = if i == ncls {
-                (&bf.logits, Act::Linear)
-            } else {
-                (&cls.ys[i], Act::LRelu)
-            };
-            self.dense(pass, &format!("cls.fc{i}"), x, y, b, act);
-            x = Strided::dense(y, self.layers[&format!("cls.fc{i}")].spec.out);
-        }
+        let bf = self.bf;
+        self.gc_stack(pass, &bf.cls, &bf.x8g);
+        self.pool(pass, &bf.cls);
+        self.forward_chain(pass, &self.cls_chain());
     }
 
     /// M_g forward: GraphConvs on [F, q], the MLP to G, similarity, FCs to W^g.
     fn forward_mg(&self, pass: &mut wgpu::ComputePass) {
         let (cfg, bf) = (self.cfg, self.bf);
-        let (b, rows, n) = (self.b, self.rows, cfg.n);
-        let (cls, mg) = (&bf.cls, &bf.mg);
-        let (ncls, nmg, nsim) = (cfg.cls_fc.len(), cfg.mg_mlp.len(), cfg.sim_fc.len());
-        let q = &cls.ys[ncls - 1];
+        let (b, n) = (self.b, cfg.n);
+        let mg = &bf.mg;
         self.gc_stack(pass, mg, &bf.x8g);
-        self.broadcast(pass, mg, q);
-        let mut x = Strided::dense(&mg.x, mg.xw);
-        for i in 0..nmg {
-            self.dense(pass, &format!("mg.mlp{i}"), x, &mg.ys[i], rows, Act::LRelu);
-            x = Strided::dense(&mg.ys[i], cfg.mg_mlp[i]);
-        }
+        self.broadcast(pass, mg, self.q());
+        self.forward_chain(pass, &self.mg_chain());
         self.k.dispatch_1d(
             self.d,
             pass,
             "similarity",
             &params4(b as u32, n as u32, cfg.d_g() as u32, 0),
-            &[&mg.ys[nmg - 1], &bf.row_off, &bf.sim],
+            &[self.g(), &bf.row_off, &bf.sim],
             b * n,
         );
-        let mut x = Strided::dense(&bf.sim, n);
-        for i in 0..=nsim {
-            let (y, act) = if i == nsim {
-                (&bf.wg, Act::Sigmoid)
-            } else {
-                (&mg.ys[nmg + i], Act::LRelu)
-            };
-            self.dense(pass, &format!("mg.fc{i}"), x, y, b, act);
-            x = Strided::dense(y, self.layers[&format!("mg.fc{i}")].spec.out);
-        }
+        self.forward_chain(pass, &self.sim_chain());
+    }
+
+    /// The category feature q (the classifier's last hidden layer).
+    fn q(&self) -> &'a wgpu::Buffer {
+        &self.bf.cls.ys[self.cfg.cls_fc.len() - 1]
+    }
+
+    /// M_g's per-row features G (its MLP's output).
+    fn g(&self) -> &'a wgpu::Buffer {
+        &self.bf.mg.ys[self.cfg.mg_mlp.len() - 1]
+    }
+
+    /// W^n per row (M_n's output).
+    fn wn(&self) -> &'a wgpu::Buffer {
+        &self.bf.mn.ys[self.cfg.mn_mlp.len()]
     }
 
     /// The losses of `stage` and their gradients at the network's outputs.
     fn losses(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
-        let (cfg, bf) = (self.cfg, self.bf);
-        let (b, n) = (self.b, cfg.n);
-        let mn = &bf.mn;
-        let nmn = cfg.mn_mlp.len();
+        let bf = self.bf;
+        let (b, n) = (self.b, self.cfg.n);
         let (w_mn, w_cls, w_norm) = stage.loss_weights();
         let lp = LossParams {
             patches: b as u32,
@@ -881,7 +971,7 @@ impl Step<'_> {
             self.d,
             pass,
             &lp,
-            &mn.ys[nmn],
+            self.wn(),
             &bf.wg,
             &bf.logits,
             &bf.row_targets,
@@ -892,75 +982,55 @@ impl Step<'_> {
         );
     }
 
+    /// The packed per-patch loss outputs (`loss_grads.wgsl`), from column `off`.
+    fn patch_out(&self, off: usize) -> Strided<'a> {
+        Strided {
+            buf: &self.bf.patch_out,
+            stride: self.cfg.n + 7,
+            off,
+        }
+    }
+
     /// M_g backward from dW^g; leaves dq for the classifier.
     fn backward_mg(&self, pass: &mut wgpu::ComputePass) {
         let (cfg, bf) = (self.cfg, self.bf);
         let (b, rows, n) = (self.b, self.rows, cfg.n);
         let mg = &bf.mg;
-        let (nmg, nsim) = (cfg.mg_mlp.len(), cfg.sim_fc.len());
-        let po = Strided {
-            buf: &bf.patch_out,
-            stride: n + 7,
-            off: 0,
-        };
+        let dwg = Strided::dense(&bf.dwg, n);
         copy_block(
             self.k,
             self.d,
             pass,
-            po,
-            Strided::dense(&bf.dwg, n),
+            self.patch_out(0),
+            dwg,
             b,
             n,
             false,
             None,
         );
-        let mut dy = &bf.dwg;
-        for i in (0..=nsim).rev() {
-            let name = format!("mg.fc{i}");
-            let (y, act) = if i == nsim {
-                (&bf.wg, Act::Sigmoid)
-            } else {
-                (&mg.ys[nmg + i], Act::LRelu)
-            };
-            let x = if i == 0 {
-                Strided::dense(&bf.sim, n)
-            } else {
-                Strided::dense(&mg.ys[nmg + i - 1], cfg.sim_fc[i - 1])
-            };
-            let dx = &bf.dp[i % 2];
-            self.dense_backward(pass, &name, x, y, dy, Some(dx), b, act);
-            dy = dx;
-        }
-        let dg = &bf.dr[0];
+        let dsim = self.backward_chain(pass, &self.sim_chain(), &bf.dwg, &bf.dp, None, None);
         similarity_backward(
             self.k,
             self.d,
             pass,
-            dy,
-            &mg.ys[nmg - 1],
+            dsim,
+            self.g(),
             n,
             cfg.d_g(),
             &bf.row_patch,
             &bf.row_off,
             rows,
-            dg,
+            &bf.dr[0],
         );
-        let mut dy = dg;
-        for i in (0..nmg).rev() {
-            let x = if i == 0 {
-                Strided::dense(&mg.x, mg.xw)
-            } else {
-                Strided::dense(&mg.ys[i - 1], cfg.mg_mlp[i - 1])
-            };
-            let dx = if i == 0 {
-                &mg.dx
-            } else {
-                &bf.dr[(nmg - i) % 2]
-            };
-            let name = format!("mg.mlp{i}");
-            self.dense_backward(pass, &name, x, &mg.ys[i], dy, Some(dx), rows, Act::LRelu);
-            dy = dx;
-        }
+        // dr[0] holds dG; the chain's top layer writes dr[1] first, so nothing is overwritten.
+        self.backward_chain(
+            pass,
+            &self.mg_chain(),
+            &bf.dr[0],
+            &bf.dr,
+            Some(&mg.dx),
+            None,
+        );
         let dz = Strided {
             buf: &mg.dx,
             stride: mg.xw,
@@ -979,60 +1049,19 @@ impl Step<'_> {
         self.gc_stack_backward(pass, mg, &bf.x8g);
     }
 
-    /// Classifier backward from the logits' gradient (plus dq from M_g in the joint stage).
+    /// Classifier backward from the logits' gradient (plus dq from M_g in the joint stage:
+    /// q feeds both the logits and M_g).
     fn backward_cls(&self, pass: &mut wgpu::ComputePass, joint: bool) {
-        let (cfg, bf) = (self.cfg, self.bf);
-        let (b, n) = (self.b, cfg.n);
+        let bf = self.bf;
         let cls = &bf.cls;
-        let ncls = cfg.cls_fc.len();
-        let po = Strided {
-            buf: &bf.patch_out,
-            stride: n + 7,
-            off: 0,
-        };
-        let lo = Strided { off: n + 3, ..po };
+        let dl = Strided::dense(&bf.dlogits, CATEGORIES);
+        let lo = self.patch_out(self.cfg.n + 3);
         copy_block(
-            self.k,
-            self.d,
-            pass,
-            lo,
-            Strided::dense(&bf.dlogits, CATEGORIES),
-            b,
-            CATEGORIES,
-            false,
-            None,
+            self.k, self.d, pass, lo, dl, self.b, CATEGORIES, false, None,
         );
-        let mut dy = &bf.dlogits;
-        for i in (0..=ncls).rev() {
-            let (y, act) = if i == ncls {
-                (&bf.logits, Act::Linear)
-            } else {
-                (&cls.ys[i], Act::LRelu)
-            };
-            let x = if i == 0 {
-                Strided::dense(&cls.pool, 2 * cfg.cls_gc[2])
-            } else {
-                Strided::dense(&cls.ys[i - 1], cfg.cls_fc[i - 1])
-            };
-            let dx = if i == 0 { &cls.dpool } else { &bf.dp[i % 2] };
-            self.dense_backward(pass, &format!("cls.fc{i}"), x, y, dy, Some(dx), b, act);
-            if i == ncls && joint {
-                // q feeds both the logits and M_g.
-                let qw = cfg.q_width();
-                copy_block(
-                    self.k,
-                    self.d,
-                    pass,
-                    Strided::dense(&bf.dq, qw),
-                    Strided::dense(dx, qw),
-                    b,
-                    qw,
-                    true,
-                    None,
-                );
-            }
-            dy = dx;
-        }
+        let dq = joint.then_some(&bf.dq);
+        let chain = self.cls_chain();
+        self.backward_chain(pass, &chain, &bf.dlogits, &bf.dp, Some(&cls.dpool), dq);
         self.pool_backward(pass, cls, &cls.dpool);
         self.gc_stack_backward(pass, cls, &bf.x8g);
     }
@@ -1040,26 +1069,8 @@ impl Step<'_> {
     /// M_n backward from dW^n.
     fn backward_mn(&self, pass: &mut wgpu::ComputePass) {
         let (cfg, bf) = (self.cfg, self.bf);
-        let (b, rows) = (self.b, self.rows);
         let mn = &bf.mn;
-        let nmn = cfg.mn_mlp.len();
-        let mut dy = &bf.dwn;
-        for i in (0..=nmn).rev() {
-            let act = if i == nmn { Act::Sigmoid } else { Act::LRelu };
-            let x = if i == 0 {
-                Strided::dense(&mn.x, mn.xw)
-            } else {
-                Strided::dense(&mn.ys[i - 1], cfg.mn_mlp[i - 1])
-            };
-            let dx = if i == 0 {
-                &mn.dx
-            } else {
-                &bf.dr[(nmn - i) % 2]
-            };
-            let name = format!("mn.mlp{i}");
-            self.dense_backward(pass, &name, x, &mn.ys[i], dy, Some(dx), rows, act);
-            dy = dx;
-        }
+        self.backward_chain(pass, &self.mn_chain(), &bf.dwn, &bf.dr, Some(&mn.dx), None);
         // The pooled half of X: per-patch sums, then back through the pooling into h3.
         let dz = Strided {
             buf: &mn.dx,
@@ -1073,7 +1084,7 @@ impl Step<'_> {
             dz,
             2 * cfg.mn_gc[2],
             &bf.row_off,
-            b,
+            self.b,
             &mn.dpool,
         );
         self.pool_backward(pass, mn, &mn.dpool);
