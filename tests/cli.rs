@@ -427,11 +427,7 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     let csv = std::fs::read_to_string(dir.path().join("m.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     let gpu_model = fcl_gpu::model::Model::load(&out).unwrap();
-    let diff = cpu_model
-        .tensors()
-        .iter()
-        .flat_map(|(k, v)| v.iter().zip(gpu_model.get(k)).map(|(a, b)| (a - b).abs()))
-        .fold(0.0f32, f32::max);
+    let diff = common::max_weight_diff(&cpu_model, &gpu_model);
     // Adam normalises each gradient, so a weight whose gradient is rounding noise on both
     // backends can step ±lr either way: 12 steps of lr ≤ 0.001 bound the drift (measured on
     // lavapipe: 4.1e-4). The gradient checks themselves are in tests/gpu_training.rs.

@@ -293,12 +293,7 @@ fn chunking_does_not_change_the_result() {
     );
     // GEMM blocking depends on the row count, so chunks reorder float sums: equal to rounding.
     let diag = m.bbox_diagonal();
-    let worst = a
-        .positions
-        .iter()
-        .zip(&b.positions)
-        .map(|(x, y)| x.distance(*y))
-        .fold(0.0f32, f32::max);
+    let worst = common::max_distance(&a.positions, &b.positions);
     assert!(
         worst < 1e-5 * diag,
         "chunked vs unchunked differ by {worst}"

@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::max_abs;
 use fcl_gpu::cpu::{self, DenoiseOptions};
 use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
 use fcl_gpu::model::{Config, Model};
@@ -12,16 +13,7 @@ use glam::Vec3;
 
 /// A denoiser on our own device, or a loud skip (a failure under FCL_REQUIRE_GPU=1).
 fn gpu(model: &Model) -> Option<GpuDenoiser> {
-    match GpuDenoiser::with_own_device(model) {
-        Ok(d) => Some(d),
-        Err(e) => {
-            if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
-            }
-            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
-            None
-        }
-    }
+    common::gpu_or_skip(GpuDenoiser::with_own_device(model))
 }
 
 fn noisy_cube(n: usize, seed: u64) -> Mesh {
@@ -46,14 +38,6 @@ fn real_mesh() -> Option<Mesh> {
             ..Default::default()
         },
     ))
-}
-
-fn max_abs(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 /// Face normals, mean-filter angle and patch features (frame + gather) against the CPU.
@@ -122,11 +106,7 @@ fn check_network(mesh: &Mesh, cfg: &Config, seed: u64) {
     let e = max_abs(&got.logits, &want.logits);
     assert!(e < 1e-5 * scale * 10.0, "logits: {e} (scale {scale})");
     let cpu_f = cpu::filter_normals(&batch, &want.coeff, &pf.normals);
-    let worst = cpu_f
-        .iter()
-        .zip(&filtered)
-        .map(|(a, b)| a.distance(*b))
-        .fold(0.0f32, f32::max);
+    let worst = common::max_distance(&cpu_f, &filtered);
     assert!(worst < 1e-5, "filtered normals differ by {worst}");
 }
 
@@ -174,12 +154,7 @@ fn check_denoise_with(model: &Model, mesh: &Mesh, opts: &DenoiseOptions) {
     let (want, _) = cpu::denoise(mesh, &topo, &model, opts, &|_, _| {});
     let got = g.denoise(mesh, opts).unwrap();
     let diag = mesh.bbox_diagonal();
-    let worst = got
-        .positions
-        .iter()
-        .zip(&want.positions)
-        .map(|(a, b)| a.distance(*b))
-        .fold(0.0f32, f32::max);
+    let worst = common::max_distance(&got.positions, &want.positions);
     let ang = angle_between(&got, &want);
     eprintln!(
         "denoise {} faces: normals {ang:.5}° mean, vertices {:.2e} × diagonal",
@@ -344,12 +319,7 @@ fn cli_backend_gpu_matches_backend_cpu() {
     assert!(gerr.contains("GPU:"), "prints the adapter: {gerr}");
     assert_eq!(g.faces, c.faces);
     let diag = c.bbox_diagonal();
-    let worst = g
-        .positions
-        .iter()
-        .zip(&c.positions)
-        .map(|(a, b)| a.distance(*b))
-        .fold(0.0f32, f32::max);
+    let worst = common::max_distance(&g.positions, &c.positions);
     assert!(worst < 1e-5 * diag, "{worst}");
 }
 

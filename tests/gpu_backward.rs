@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::max_abs;
 use fcl_gpu::gpu::backward::{
     adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
 };
@@ -27,14 +28,6 @@ fn buf(c: &GpuContext, data: &[f32]) -> wgpu::Buffer {
                 | wgpu::BufferUsages::COPY_SRC
                 | wgpu::BufferUsages::COPY_DST,
         })
-}
-
-fn max_abs(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 #[test]

@@ -50,10 +50,7 @@ fn gradients_match(cfg: Config) {
         for (name, want) in &gc {
             let got = &gg[name];
             let scale = want.iter().fold(0.0f32, |m, x| m.max(x.abs()));
-            let diff = got
-                .iter()
-                .zip(want)
-                .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+            let diff = common::max_abs(got, want);
             assert!(
                 diff <= 1e-5 + 1e-3 * scale,
                 "{stage:?} {name}: max |GPU − CPU| {diff:e} (largest CPU gradient {scale:e})"

@@ -78,7 +78,8 @@ fn every_stage_lowers_its_loss(make: &MakeEngine) -> Vec<EpochLog> {
     logs
 }
 
-fn resumed_run_equals_uninterrupted_run(make: &MakeEngine) {
+/// Data and a fresh 5-epoch `tiny` run for the resumption tests.
+fn resume_setup() -> (Vec<Instance>, TrainState) {
     let cfg = Config::tiny();
     let d = data(&cfg);
     let tc = TrainConfig {
@@ -90,39 +91,36 @@ fn resumed_run_equals_uninterrupted_run(make: &MakeEngine) {
         seed: 5,
         warmup: 20,
     };
-    let start = trainer::start(cfg.clone(), tc.clone()).unwrap();
+    (d, trainer::start(cfg, tc).unwrap())
+}
+
+/// Trains `s` on `engine` until done or `stop` epochs, checkpointing to `ckpt`.
+fn run(
+    engine: &mut Engine,
+    d: &[Instance],
+    s: TrainState,
+    ckpt: Option<&std::path::Path>,
+    stop: Option<usize>,
+) -> TrainState {
+    trainer::train(engine, s, d, &[], ckpt, stop, &|_, _, _, _| {}, &mut |_| {}).unwrap()
+}
+
+fn resumed_run_equals_uninterrupted_run(make: &MakeEngine) {
+    let (d, start) = resume_setup();
     let Some(mut engine) = make(&start) else {
         return;
     };
-    let run = |engine: &mut Engine, s: TrainState, ckpt, stop| {
-        trainer::train(
-            engine,
-            s,
-            &d,
-            &[],
-            ckpt,
-            stop,
-            &|_, _, _, _| {},
-            &mut |_| {},
-        )
-        .unwrap()
-    };
-    let full = run(&mut engine, start, None, None);
+    let full = run(&mut engine, &d, start.clone(), None, None);
 
     let dir = common::tempdir();
     let ckpt = dir.path().join("run.ckpt.safetensors");
-    let part = run(
-        &mut engine,
-        trainer::start(cfg, tc).unwrap(),
-        Some(&ckpt),
-        Some(1),
-    );
+    let part = run(&mut engine, &d, start, Some(&ckpt), Some(1));
     assert_eq!((part.stage, part.epoch), (0, 1), "stopped after one epoch");
     let loaded = trainer::load_checkpoint(&ckpt).unwrap();
     assert_eq!(loaded, part, "checkpoint round trip is exact");
     // A fresh engine, as after a restart.
     let mut engine = make(&loaded).unwrap();
-    let resumed = run(&mut engine, loaded, Some(&ckpt), None);
+    let resumed = run(&mut engine, &d, loaded, Some(&ckpt), None);
     assert_eq!(
         resumed.model, full.model,
         "bit-exact weights after resuming"
@@ -167,52 +165,19 @@ fn gpu_resumed_run_equals_uninterrupted_run() {
 
 #[test]
 fn a_cpu_checkpoint_resumes_on_the_gpu() {
-    let cfg = Config::tiny();
-    let d = data(&cfg);
-    let tc = TrainConfig {
-        epochs: [2, 1, 2],
-        batch: 16,
-        lr: 0.01,
-        halve_at: vec![1],
-        samples_per_mesh: 32,
-        seed: 5,
-        warmup: 20,
-    };
-    let start = trainer::start(cfg, tc).unwrap();
+    let (d, start) = resume_setup();
     // Skips (loudly) without a GPU; the engine that resumes is made from the checkpoint.
     if gpu(&start).is_none() {
         return;
     }
-    let run = |engine: &mut Engine, s: TrainState, ckpt, stop| {
-        trainer::train(
-            engine,
-            s,
-            &d,
-            &[],
-            ckpt,
-            stop,
-            &|_, _, _, _| {},
-            &mut |_| {},
-        )
-        .unwrap()
-    };
-    let full = run(&mut Engine::Cpu, start.clone(), None, None);
+    let full = run(&mut Engine::Cpu, &d, start.clone(), None, None);
     let dir = common::tempdir();
     let ckpt = dir.path().join("run.ckpt.safetensors");
-    run(&mut Engine::Cpu, start, Some(&ckpt), Some(1));
+    run(&mut Engine::Cpu, &d, start, Some(&ckpt), Some(1));
     let loaded = trainer::load_checkpoint(&ckpt).unwrap();
-    let resumed = run(&mut gpu(&loaded).unwrap(), loaded, None, None);
+    let resumed = run(&mut gpu(&loaded).unwrap(), &d, loaded, None, None);
     assert_eq!((resumed.stage, resumed.epoch), (full.stage, full.epoch));
-    let diff = full
-        .model
-        .tensors()
-        .iter()
-        .flat_map(|(k, v)| {
-            v.iter()
-                .zip(resumed.model.get(k))
-                .map(|(a, b)| (a - b).abs())
-        })
-        .fold(0.0f32, f32::max);
+    let diff = common::max_weight_diff(&full.model, &resumed.model);
     eprintln!("CPU run vs CPU-then-GPU run: largest weight difference {diff:e}");
     // Same data and steps; only f32 summation order differs (measured 2.7e-7 on lavapipe; the
     // bound leaves room for Adam's ±lr steps on rounding-noise gradients, see tests/cli.rs).

@@ -84,8 +84,14 @@ pub fn cpu_batch(
 
 /// A GPU device of our own, or a loud skip (a failure under FCL_REQUIRE_GPU=1, as in CI).
 pub fn gpu_ctx() -> Option<fcl_gpu::gpu::GpuContext> {
-    match fcl_gpu::gpu::GpuContext::new() {
-        Ok(c) => Some(c),
+    gpu_or_skip(fcl_gpu::gpu::GpuContext::new())
+}
+
+/// `Some` of a GPU object, or a loud skip when no adapter could be opened (a failure under
+/// FCL_REQUIRE_GPU=1, as in CI).
+pub fn gpu_or_skip<T>(r: fcl_gpu::Result<T>) -> Option<T> {
+    match r {
+        Ok(t) => Some(t),
         Err(e) => {
             if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
                 panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
@@ -94,4 +100,30 @@ pub fn gpu_ctx() -> Option<fcl_gpu::gpu::GpuContext> {
             None
         }
     }
+}
+
+/// Largest |a_i − b_i|.
+pub fn max_abs(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// Largest difference between any weight of two models of one config.
+pub fn max_weight_diff(a: &fcl_gpu::model::Model, b: &fcl_gpu::model::Model) -> f32 {
+    a.tensors()
+        .iter()
+        .map(|(k, v)| max_abs(v, b.get(k)))
+        .fold(0.0, f32::max)
+}
+
+/// Largest distance between corresponding points (positions, normals).
+pub fn max_distance(a: &[glam::Vec3], b: &[glam::Vec3]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0, f32::max)
 }
