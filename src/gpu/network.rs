@@ -753,6 +753,43 @@ pub fn encode_network(
         }
         cur
     };
+    // A per-patch FC chain `{prefix}0, {prefix}1, ...` from `x0`: hidden layers (LReLU)
+    // ping-pong through `pp`, the last hidden one into `keep` when given (the classifier's q);
+    // the output layer (`act`) into `y`.
+    #[allow(clippy::too_many_arguments)]
+    let fc_chain = |pass: &mut wgpu::ComputePass,
+                    prefix: &str,
+                    x0: &wgpu::Buffer,
+                    width0: usize,
+                    hidden: &[usize],
+                    keep: Option<&wgpu::Buffer>,
+                    y: &wgpu::Buffer,
+                    out: usize,
+                    act: Act| {
+        let (mut x, mut width) = (x0, width0);
+        for (i, &o) in hidden.iter().enumerate() {
+            let h = match keep {
+                Some(q) if i + 1 == hidden.len() => q,
+                _ => &s.pp[i % 2],
+            };
+            lin(
+                pass,
+                &format!("{prefix}{i}"),
+                x,
+                width,
+                0,
+                width,
+                h,
+                b,
+                o,
+                Act::LRelu,
+            );
+            x = h;
+            width = o;
+        }
+        let last = format!("{prefix}{}", hidden.len());
+        lin(pass, &last, x, width, 0, width, y, b, out, act);
+    };
     // M_n.
     let fw = gc_stack(pass, "mn", &cfg.mn_gc, &s.f_mn);
     pool(pass, &s.f_mn, fw, &cfg.mn_gc);
@@ -784,38 +821,14 @@ pub fn encode_network(
     // Classifier.
     let fw = gc_stack(pass, "cls", &cfg.cls_gc, &s.f_cls);
     pool(pass, &s.f_cls, fw, &cfg.cls_gc);
-    let mut x: &wgpu::Buffer = &s.gpool;
-    let mut width = 2 * cfg.cls_gc[2];
-    for (i, &o) in cfg.cls_fc.iter().enumerate() {
-        let y = if i + 1 == cfg.cls_fc.len() {
-            &s.q
-        } else {
-            &s.pp[i % 2]
-        };
-        lin(
-            pass,
-            &format!("cls.fc{i}"),
-            x,
-            width,
-            0,
-            width,
-            y,
-            b,
-            o,
-            Act::LRelu,
-        );
-        x = y;
-        width = o;
-    }
-    lin(
+    fc_chain(
         pass,
-        &format!("cls.fc{}", cfg.cls_fc.len()),
-        &s.q,
-        width,
-        0,
-        width,
+        "cls.fc",
+        &s.gpool,
+        2 * cfg.cls_gc[2],
+        &cfg.cls_fc,
+        Some(&s.q),
         &s.logits,
-        b,
         CATEGORIES,
         Act::Linear,
     );
@@ -842,34 +855,14 @@ pub fn encode_network(
         &[&s.act[cur], &c.row_off, &s.sim],
         b * cfg.n,
     );
-    let mut x: &wgpu::Buffer = &s.sim;
-    let mut width = cfg.n;
-    for (i, &o) in cfg.sim_fc.iter().enumerate() {
-        let y = &s.pp[i % 2];
-        lin(
-            pass,
-            &format!("mg.fc{i}"),
-            x,
-            width,
-            0,
-            width,
-            y,
-            b,
-            o,
-            Act::LRelu,
-        );
-        x = y;
-        width = o;
-    }
-    lin(
+    fc_chain(
         pass,
-        &format!("mg.fc{}", cfg.sim_fc.len()),
-        x,
-        width,
-        0,
-        width,
+        "mg.fc",
+        &s.sim,
+        cfg.n,
+        &cfg.sim_fc,
+        None,
         &s.wg,
-        b,
         cfg.n,
         Act::Sigmoid,
     );
