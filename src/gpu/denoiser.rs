@@ -5,7 +5,7 @@
 use super::geometry::{self, GeometryScratch, MeshBuffers};
 use super::kernels::{params4, Kernels};
 use super::network::{self, ChunkLayout, FaceInputs, GpuWeights, NetScratch};
-use super::{read_back, storage, GpuContext};
+use super::{read_back, read_back_many, storage, GpuContext};
 use crate::cpu::DenoiseOptions;
 use crate::model::{Config, Model};
 use crate::{patch, Error, Mesh, Result, Topology};
@@ -461,11 +461,16 @@ impl GpuDenoiser {
         q.submit([enc.finish()]);
         let n = self.config.n;
         let b = batch.len();
-        let wn_rows: Vec<f32> = read_back(d, q, &net.wn, chunk.rows)?;
-        let wg: Vec<f32> = read_back(d, q, &net.wg, b * n)?;
-        let coeff: Vec<f32> = read_back(d, q, &net.coeff, b * n)?;
-        let logits: Vec<f32> = read_back(d, q, &net.logits, b * crate::model::CATEGORIES)?;
-        let f: Vec<f32> = read_back(d, q, &filtered, 3 * normals.len())?;
+        let wanted = [
+            (&net.wn, chunk.rows),
+            (&net.wg, b * n),
+            (&net.coeff, b * n),
+            (&net.logits, b * crate::model::CATEGORIES),
+            (&filtered, 3 * normals.len()),
+        ];
+        let [wn_rows, wg, coeff, logits, f]: [Vec<f32>; 5] = read_back_many(d, q, &wanted)?
+            .try_into()
+            .expect("five buffers read");
         self.check_errors()?;
         let mut wn = vec![0.0; b * n];
         let mut r = 0;
@@ -521,9 +526,14 @@ impl GpuDenoiser {
             network::encode_features(k, d, &mut pass, &chunk, &f, &net);
         }
         q.submit([enc.finish()]);
-        let normals = read_back(d, q, &g.normal, 3 * mesh.num_faces())?;
-        let angle = read_back(d, q, &g.angle, mesh.num_faces())?;
-        let x8 = read_back(d, q, &net.x8, 8 * chunk.rows)?;
+        let wanted = [
+            (&g.normal, 3 * mesh.num_faces()),
+            (&g.angle, mesh.num_faces()),
+            (&net.x8, 8 * chunk.rows),
+        ];
+        let [normals, angle, x8]: [Vec<f32>; 3] = read_back_many(d, q, &wanted)?
+            .try_into()
+            .expect("three buffers read");
         self.check_errors()?;
         Ok((normals, angle, x8))
     }

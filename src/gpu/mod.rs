@@ -154,18 +154,37 @@ pub fn read_back<T: bytemuck::Pod>(
     buffer: &wgpu::Buffer,
     words: usize,
 ) -> Result<Vec<T>> {
-    let size = (words * 4) as u64;
-    if size == 0 {
-        return Ok(Vec::new());
+    Ok(read_back_many(device, queue, &[(buffer, words)])?
+        .pop()
+        .expect("one buffer read"))
+}
+
+/// Reads several buffers back (`words` 4-byte values from each) through one staging buffer,
+/// one submit and one wait.
+pub fn read_back_many<T: bytemuck::Pod>(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    buffers: &[(&wgpu::Buffer, usize)],
+) -> Result<Vec<Vec<T>>> {
+    let total: u64 = buffers.iter().map(|&(_, w)| (w * 4) as u64).sum();
+    if total == 0 {
+        return Ok(vec![Vec::new(); buffers.len()]);
     }
     let staging = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
-        size,
+        size: total,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
     let mut enc = device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+    let mut at = 0u64;
+    for &(b, w) in buffers {
+        let size = (w * 4) as u64;
+        if size > 0 {
+            enc.copy_buffer_to_buffer(b, 0, &staging, at, size);
+        }
+        at += size;
+    }
     queue.submit([enc.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
     staging.slice(..).map_async(wgpu::MapMode::Read, move |r| {
@@ -181,7 +200,12 @@ pub fn read_back<T: bytemuck::Pod>(
         .slice(..)
         .get_mapped_range()
         .map_err(|e| Error::Gpu(format!("readback mapping failed: {e}")))?;
-    let out = bytemuck::cast_slice(&data[..]).to_vec();
+    let mut out = Vec::with_capacity(buffers.len());
+    let mut at = 0usize;
+    for &(_, w) in buffers {
+        out.push(bytemuck::cast_slice(&data[at..at + w * 4]).to_vec());
+        at += w * 4;
+    }
     drop(data);
     staging.unmap();
     Ok(out)

@@ -18,7 +18,7 @@ use super::backward::{
 };
 use super::kernels::{params4, Kernels};
 use super::network::{gemm, pack_rows, reverse_adjacency, Act, Gemm, GpuWeights, PackedLayer};
-use super::{read_back, scratch, GpuContext};
+use super::{read_back, read_back_many, scratch, GpuContext};
 use crate::model::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
 use crate::patch::{PatchBatch, FEAT};
 use crate::train::adam::{AdamConfig, AdamState};
@@ -332,15 +332,20 @@ impl GpuTrainer {
         let mut t = BTreeMap::new();
         let mut m = BTreeMap::new();
         let mut v = BTreeMap::new();
+        // Everything in one read-back: weights, then first and second moments, per layer.
+        let mut wanted = Vec::new();
         for l in self.layers.values() {
-            for (dst, wb, bb) in [
-                (&mut t, &l.w, &l.b),
-                (&mut m, &l.mw, &l.mb),
-                (&mut v, &l.vw, &l.vb),
-            ] {
-                let w = self.read(wb, l.spec.rows() * l.spec.kp)?;
-                let b = self.read(bb, l.spec.rows())?;
-                l.spec.unpack(&w, &b, dst);
+            let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
+            for (wb, bb) in [(&l.w, &l.b), (&l.mw, &l.mb), (&l.vw, &l.vb)] {
+                wanted.extend([(wb, nw), (bb, nb)]);
+            }
+        }
+        let got: Vec<Vec<f32>> = read_back_many(&self.ctx.device, &self.ctx.queue, &wanted)?;
+        let mut got = got.chunks_exact(2);
+        for l in self.layers.values() {
+            for dst in [&mut t, &mut m, &mut v] {
+                let wb = got.next().expect("two buffers per tensor pair");
+                l.spec.unpack(&wb[0], &wb[1], dst);
             }
         }
         for (k, val) in t {
@@ -377,20 +382,24 @@ impl GpuTrainer {
         stage: Stage,
     ) -> Result<(Losses, Grads)> {
         let losses = self.run(batch, t, stage, Update::GradsOnly)?;
+        // Modules the stage does not run keep zero gradients, as on the CPU.
+        let trained: Vec<&Layer> = self
+            .layers
+            .values()
+            .filter(|l| stage.trains(&l.spec.name))
+            .collect();
+        let wanted: Vec<(&wgpu::Buffer, usize)> = trained
+            .iter()
+            .flat_map(|l| [(&l.gw, l.spec.rows() * l.spec.kp), (&l.gb, l.spec.rows())])
+            .collect();
+        let got: Vec<Vec<f32>> = read_back_many(&self.ctx.device, &self.ctx.queue, &wanted)?;
         let mut g = BTreeMap::new();
         for l in self.layers.values() {
-            let (w, b) = if stage.trains(&l.spec.name) {
-                (
-                    self.read(&l.gw, l.spec.rows() * l.spec.kp)?,
-                    self.read(&l.gb, l.spec.rows())?,
-                )
-            } else {
-                (
-                    vec![0.0; l.spec.rows() * l.spec.kp],
-                    vec![0.0; l.spec.rows()],
-                )
-            };
-            l.spec.unpack(&w, &b, &mut g);
+            let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
+            l.spec.unpack(&vec![0.0; nw], &vec![0.0; nb], &mut g);
+        }
+        for (l, wb) in trained.iter().zip(got.chunks_exact(2)) {
+            l.spec.unpack(&wb[0], &wb[1], &mut g);
         }
         Ok((losses, g))
     }
