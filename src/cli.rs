@@ -498,6 +498,7 @@ fn check_outputs(loaded: &LoadedMesh, input: &Path, out: &Path, force: bool) -> 
                 p.display()
             )));
         }
+        loaded.check_not_input(&p)?;
         if p.exists() && !force {
             return Err(Error::Invalid(format!(
                 "{} already exists (use --force to overwrite)",
@@ -1111,7 +1112,12 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
     let mut last = None;
     let mut on_epoch = |l: &trainer::EpochLog| {
         pb.borrow().finish_and_clear();
-        say(quiet, &format!("stage {} epoch {}: loss {:.5} (mn {:.5}, cls {:.5}, normal {:.5}), val E_a {:.3}°, {:.0} samples/s", l.stage, l.epoch, l.losses.total, l.losses.mn, l.losses.cls, l.losses.normal, l.val_e_a, l.samples_per_s));
+        let val = if l.val_e_a.is_finite() {
+            format!(", val E_a {:.3}°", l.val_e_a)
+        } else {
+            String::new()
+        };
+        say(quiet, &format!("stage {} epoch {}: loss {:.5} (mn {:.5}, cls {:.5}, normal {:.5}){val}, {:.0} samples/s", l.stage, l.epoch, l.losses.total, l.losses.mn, l.losses.cls, l.losses.normal, l.samples_per_s));
         rows.push_str(&trainer::csv_row(l));
         rows.push('\n');
         let _ = io::write_atomic(&csv, rows.as_bytes());

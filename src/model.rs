@@ -42,6 +42,17 @@ pub struct Config {
     pub sim_fc: Vec<usize>,
 }
 
+/// Largest patch size N a config may ask for.
+pub const MAX_N: usize = 1024;
+/// Most patch rings r.
+pub const MAX_RINGS: usize = 8;
+/// Most mean-filter iterations I.
+pub const MAX_MEAN_ITERS: usize = 1000;
+/// Widest layer.
+pub const MAX_WIDTH: usize = 4096;
+/// Most widths in one layer list.
+pub const MAX_LAYERS: usize = 16;
+
 /// Input features of M_n per face: n^p (3), c^p (3), a^M/π (1).
 pub const MN_IN: usize = 7;
 /// Input features of the classifier and M_g: n^p, c^p.
@@ -122,14 +133,27 @@ impl Config {
     /// Checks that every size is usable.
     pub fn validate(&self) -> Result<()> {
         let bad = |m: &str| Err(Error::Invalid(format!("model config: {m}")));
-        if self.n < 2 || self.n > 4096 {
-            return bad("n must be within 2..=4096");
+        // Ranges generous next to every preset (paper: N 128, r 3, I 20, widths ≤ 512) yet
+        // tight enough that a crafted file cannot make a denoise run for days.
+        if !(2..=MAX_N).contains(&self.n) {
+            return bad(&format!("n must be within 2..={MAX_N}"));
         }
-        if self.r == 0 {
-            return bad("r must be at least 1");
+        if !(1..=MAX_RINGS).contains(&self.r) {
+            return bad(&format!("r must be within 1..={MAX_RINGS}"));
+        }
+        if self.mean_iters > MAX_MEAN_ITERS {
+            return bad(&format!("mean_iters must be at most {MAX_MEAN_ITERS}"));
         }
         if self.mn_mlp.is_empty() || self.cls_fc.is_empty() || self.mg_mlp.is_empty() {
             return bad("mn_mlp, cls_fc and mg_mlp need at least one width");
+        }
+        if [&self.mn_mlp, &self.cls_fc, &self.mg_mlp, &self.sim_fc]
+            .iter()
+            .any(|l| l.len() > MAX_LAYERS)
+        {
+            return bad(&format!(
+                "a layer list may hold at most {MAX_LAYERS} widths"
+            ));
         }
         let all = self
             .mn_gc
@@ -140,8 +164,11 @@ impl Config {
             .chain(&self.cls_fc)
             .chain(&self.mg_mlp)
             .chain(&self.sim_fc);
-        if all.clone().any(|&w| w == 0) {
-            return bad("every width must be positive");
+        if all.clone().any(|&w| w == 0 || w > MAX_WIDTH) {
+            return bad(&format!("every width must be within 1..={MAX_WIDTH}"));
+        }
+        if self.version == 0 {
+            return bad("format version 0 does not exist");
         }
         if !(self.slope.is_finite() && self.slope >= 0.0 && self.slope < 1.0) {
             return bad("slope must be within [0, 1)");
@@ -411,6 +438,7 @@ impl Model {
             .ok_or_else(|| Error::Format("model file has no 'fcl_config' metadata".into()))?;
         let config: Config = serde_json::from_str(cfg)
             .map_err(|e| Error::Format(format!("bad 'fcl_config' metadata: {e}")))?;
+        config.validate()?;
         let st = SafeTensors::deserialize(bytes)
             .map_err(|e| Error::Format(format!("not a safetensors model file: {e}")))?;
         let mut given = BTreeMap::new();
@@ -446,7 +474,7 @@ impl Model {
 
     /// Reads a model file.
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::io::read_file(path)?;
         Self::from_safetensors(&bytes).map_err(|e| match e {
             Error::Format(m) => Error::Format(format!("{}: {m}", path.display())),
             Error::Invalid(m) => Error::Invalid(format!("{}: {m}", path.display())),

@@ -1,10 +1,15 @@
 //! glTF 2.0 (`.glb` and `.gltf`).
 //!
 //! The `gltf` crate validates the document; positions are then read from and written back
-//! into the raw buffers in place, so every byte that is not a position (or a normal) — images,
-//! UVs, skins, animations, other attributes — and every JSON field apart from the POSITION
-//! bounds comes out exactly as it went in. Vertices weld only within one glTF mesh, since
-//! different meshes live in different node spaces.
+//! into the raw buffers in place (sparse accessors included), so every byte that is not a
+//! position (or a normal) — images, UVs, skins, animations, other attributes — comes out
+//! exactly as it went in. The JSON is spliced, not re-printed: only the POSITION (and stated
+//! NORMAL) bounds and rewritten buffer URIs change, every other byte of the text stays.
+//! Vertices weld only within one glTF mesh, since different meshes live in different node
+//! spaces.
+//!
+//! Every count is checked against the bytes behind it before anything is allocated, and
+//! external URIs must stay inside the asset's folder.
 
 use super::{split_vertex_normals, LoadedMesh, RawMesh};
 use crate::{mesh::Mesh, Error, Result};
@@ -13,25 +18,42 @@ use glam::Vec3;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
+/// Where each element of an accessor lives: (buffer, byte offset).
+type Slots = Vec<(usize, usize)>;
+
 #[derive(Clone, Debug)]
 struct PositionAccessor {
     accessor: usize,
     /// First file vertex of this accessor.
     first: usize,
-    count: usize,
-    /// (buffer, byte offset, stride).
-    loc: (usize, usize, usize),
+    slots: Slots,
 }
 
 #[derive(Clone, Debug)]
 struct NormalAccessor {
+    accessor: usize,
     /// Index into `positions` of the accessor these normals belong to.
     position: usize,
-    loc: (usize, usize, usize),
+    slots: Slots,
+    /// Whether the document states its `min`/`max` (which must then follow the new values).
+    has_bounds: bool,
+}
+
+/// A file the document references by URI (an image, or a buffer the rewrite leaves alone).
+#[derive(Clone, Debug)]
+struct External {
+    /// The buffer it is, or `None` for an image.
+    buffer: Option<usize>,
+    /// The decoded relative path, as the output's own reference will resolve it.
+    rel: PathBuf,
+    /// Where it is on disk (inside the asset's folder).
+    path: PathBuf,
 }
 
 #[derive(Clone, Debug)]
 pub struct GltfSource {
+    /// The JSON text as the file has it (a byte-order mark dropped), spliced on write.
+    json_text: Vec<u8>,
     json: Value,
     buffers: Vec<Vec<u8>>,
     /// Whether buffer 0 is the GLB binary chunk.
@@ -40,9 +62,13 @@ pub struct GltfSource {
     normals: Vec<NormalAccessor>,
     /// Old normal of every file vertex (zero where the file stores none).
     old_normals: Vec<Vec3>,
+    /// External files the document references.
+    externals: Vec<External>,
+    /// The folder those references resolve against.
+    base: Option<PathBuf>,
 }
 
-fn parse_glb_json(bytes: &[u8]) -> Result<Value> {
+fn parse_glb_json(bytes: &[u8]) -> Result<&[u8]> {
     if bytes.len() < 20 {
         return Err(Error::Format("truncated GLB header".into()));
     }
@@ -50,8 +76,25 @@ fn parse_glb_json(bytes: &[u8]) -> Result<Value> {
     if 20 + len > bytes.len() {
         return Err(Error::Format("truncated GLB JSON chunk".into()));
     }
-    serde_json::from_slice(&bytes[20..20 + len])
-        .map_err(|e| Error::Format(format!("bad glTF JSON: {e}")))
+    Ok(&bytes[20..20 + len])
+}
+
+/// Extensions whose meshes cannot be read without decoding we do not have.
+fn check_extensions(json: &Value) -> Result<()> {
+    let required = json["extensionsRequired"].as_array().into_iter().flatten();
+    for ext in required.filter_map(Value::as_str) {
+        let why = match ext {
+            "KHR_draco_mesh_compression" => "Draco-compressed meshes are not supported",
+            "EXT_meshopt_compression" => "meshopt-compressed buffers are not supported",
+            "KHR_mesh_quantization" => "quantized (integer) vertex positions are not supported",
+            _ => continue,
+        };
+        return Err(Error::Unsupported(format!(
+            "{why} ({ext}); decompress first, e.g. `npx @gltf-transform/cli copy IN OUT` after \
+             removing the compression, or re-export without it"
+        )));
+    }
+    Ok(())
 }
 
 pub fn read(
@@ -59,16 +102,27 @@ pub fn read(
     base: Option<&Path>,
     warnings: &mut Vec<String>,
 ) -> Result<(RawMesh, GltfSource)> {
-    let g =
-        gltf::Gltf::from_slice(bytes).map_err(|e| Error::Format(format!("invalid glTF: {e}")))?;
     let is_glb = bytes.starts_with(b"glTF");
-    let json: Value = if is_glb {
+    let json_text = if is_glb {
         parse_glb_json(bytes)?
     } else {
-        serde_json::from_slice(bytes).map_err(|e| Error::Format(format!("bad glTF JSON: {e}")))?
+        &bytes[super::text::bom_len(bytes)..]
     };
+    let json: Value = serde_json::from_slice(json_text)
+        .map_err(|e| Error::Format(format!("bad glTF JSON: {e}")))?;
+    check_extensions(&json)?;
+    let doc_bytes = if is_glb { bytes } else { json_text };
+    let g = gltf::Gltf::from_slice(doc_bytes).map_err(|e| {
+        let m = e.to_string();
+        Error::Format(if m.starts_with("invalid glTF") {
+            m
+        } else {
+            format!("invalid glTF: {m}")
+        })
+    })?;
     let mut has_bin_chunk = false;
     let mut buffers = Vec::new();
+    let mut externals = Vec::new();
     for b in g.document.buffers() {
         let data = match b.source() {
             gltf::buffer::Source::Bin => {
@@ -77,7 +131,19 @@ pub fn read(
                     .clone()
                     .ok_or_else(|| Error::Format("GLB has no binary chunk".into()))?
             }
-            gltf::buffer::Source::Uri(uri) => load_uri(uri, base)?,
+            gltf::buffer::Source::Uri(uri) => match data_uri(uri)? {
+                Some(data) => data,
+                None => {
+                    let (rel, path) = resolve_uri(uri, base)?;
+                    let data = super::read_file(&path)?;
+                    externals.push(External {
+                        buffer: Some(b.index()),
+                        rel,
+                        path,
+                    });
+                    data
+                }
+            },
         };
         if data.len() < b.length() {
             return Err(Error::Format(format!(
@@ -88,6 +154,18 @@ pub fn read(
             )));
         }
         buffers.push(data);
+    }
+    for img in g.document.images() {
+        if let gltf::image::Source::Uri { uri, .. } = img.source() {
+            if !uri.starts_with("data:") {
+                let (rel, path) = resolve_uri(uri, base)?;
+                externals.push(External {
+                    buffer: None,
+                    rel,
+                    path,
+                });
+            }
+        }
     }
     let mut positions: Vec<PositionAccessor> = Vec::new();
     let mut normals: Vec<NormalAccessor> = Vec::new();
@@ -104,24 +182,23 @@ pub fn read(
             let pi = match positions.iter().position(|p| p.accessor == pa.index()) {
                 Some(i) => i,
                 None => {
-                    let loc = f32x3_location(&pa, "POSITION")?;
+                    let slots = vec3_slots(&pa, &buffers, "POSITION")?;
                     let first = file_pos.len();
-                    for k in 0..pa.count() {
-                        file_pos.push(read_vec3(&buffers, loc, k)?);
+                    for &slot in &slots {
+                        file_pos.push(read_vec3(&buffers, slot));
                         groups.push(mesh.index() as u32);
                         old_normals.push(Vec3::ZERO);
                     }
                     positions.push(PositionAccessor {
                         accessor: pa.index(),
                         first,
-                        count: pa.count(),
-                        loc,
+                        slots,
                     });
                     positions.len() - 1
                 }
             };
             let first = positions[pi].first;
-            let count = positions[pi].count;
+            let count = positions[pi].slots.len();
             let indices: Vec<u32> = match prim.indices() {
                 Some(ia) => read_indices(&buffers, &ia)?,
                 None => (0..count as u32).collect(),
@@ -156,13 +233,19 @@ pub fn read(
             }
             if faces.len() > before {
                 if let Some(na) = prim.get(&gltf::Semantic::Normals) {
-                    match f32x3_location(&na, "NORMAL") {
-                        Ok(loc) if na.count() == count => {
-                            for k in 0..count {
-                                old_normals[first + k] = read_vec3(&buffers, loc, k)?;
+                    match vec3_slots(&na, &buffers, "NORMAL") {
+                        Ok(slots) if slots.len() == count => {
+                            for (k, &slot) in slots.iter().enumerate() {
+                                old_normals[first + k] = read_vec3(&buffers, slot);
                             }
-                            if !normals.iter().any(|n| n.loc == loc) {
-                                normals.push(NormalAccessor { position: pi, loc });
+                            if !normals.iter().any(|n| n.accessor == na.index()) {
+                                let has_bounds = na.min().is_some() || na.max().is_some();
+                                normals.push(NormalAccessor {
+                                    accessor: na.index(),
+                                    position: pi,
+                                    slots,
+                                    has_bounds,
+                                });
                             }
                         }
                         _ => warnings.push(format!(
@@ -186,36 +269,193 @@ pub fn read(
             groups: Some(groups),
         },
         GltfSource {
+            json_text: json_text.to_vec(),
             json,
             buffers,
             has_bin_chunk,
             positions,
             normals,
             old_normals,
+            externals,
+            base: base.map(Path::to_path_buf),
         },
     ))
 }
 
-fn load_uri(uri: &str, base: Option<&Path>) -> Result<Vec<u8>> {
-    if let Some(rest) = uri.strip_prefix("data:") {
-        let (_, data) = rest
-            .split_once(";base64,")
-            .ok_or_else(|| Error::Unsupported("a data: URI that is not base64".into()))?;
-        return base64::engine::general_purpose::STANDARD
-            .decode(data)
-            .map_err(|e| Error::Format(format!("bad base64 buffer: {e}")));
-    }
-    let path = base.unwrap_or(Path::new(".")).join(uri);
-    std::fs::read(&path).map_err(|e| Error::io(&path, e))
+/// The bytes of a `data:` URI, or `None` for any other URI.
+fn data_uri(uri: &str) -> Result<Option<Vec<u8>>> {
+    let Some(rest) = uri.strip_prefix("data:") else {
+        return Ok(None);
+    };
+    let (_, data) = rest
+        .split_once(";base64,")
+        .ok_or_else(|| Error::Unsupported("a data: URI that is not base64".into()))?;
+    base64::engine::general_purpose::STANDARD
+        .decode(data)
+        .map(Some)
+        .map_err(|e| Error::Format(format!("bad base64 buffer: {e}")))
 }
 
-fn f32x3_location(a: &gltf::Accessor, what: &str) -> Result<(usize, usize, usize)> {
-    if a.sparse().is_some() {
-        return Err(Error::Unsupported(format!(
-            "sparse {what} accessor {}",
-            a.index()
-        )));
+/// Decodes `%XX` escapes of a URI reference.
+fn percent_decode(uri: &str) -> Option<String> {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
     }
+    String::from_utf8(out).ok()
+}
+
+/// Percent-encodes a file name for use as a relative URI.
+fn percent_encode(name: &str) -> String {
+    let mut s = String::with_capacity(name.len());
+    for &c in name.as_bytes() {
+        if c.is_ascii_alphanumeric() || b"-._~".contains(&c) {
+            s.push(c as char);
+        } else {
+            s.push_str(&format!("%{c:02X}"));
+        }
+    }
+    s
+}
+
+/// Resolves a relative URI against the asset's folder: (relative path, path on disk).
+///
+/// Only paths that stay inside the folder are allowed — no scheme, no absolute path, no `..`,
+/// no symbolic link leading out — so a crafted document cannot make us read (and copy into
+/// our output) any other file on the machine.
+fn resolve_uri(uri: &str, base: Option<&Path>) -> Result<(PathBuf, PathBuf)> {
+    let refuse = |why: &str| {
+        Err(Error::Invalid(format!(
+            "refusing the URI '{uri}': {why}; a glTF may only reference files inside its own folder, or data: URIs"
+        )))
+    };
+    let Some(decoded) = percent_decode(uri) else {
+        return refuse("it is not a valid percent-encoded URI");
+    };
+    let scheme = decoded
+        .split_once(':')
+        .is_some_and(|(s, _)| !s.is_empty() && !s.contains(['/', '\\']));
+    if scheme {
+        return refuse("it names a scheme or a drive");
+    }
+    if decoded.starts_with(['/', '\\']) || decoded.contains('\0') {
+        return refuse("it is an absolute path");
+    }
+    let parts: Vec<&str> = decoded.split(['/', '\\']).collect();
+    if parts.iter().any(|p| *p == "..") {
+        return refuse("it climbs out of the folder with '..'");
+    }
+    let rel: PathBuf = parts
+        .iter()
+        .filter(|p| !p.is_empty() && **p != ".")
+        .collect();
+    let base = base.unwrap_or(Path::new("."));
+    let path = base.join(&rel);
+    if let (Ok(real), Ok(real_base)) = (path.canonicalize(), base.canonicalize()) {
+        if !real.starts_with(&real_base) {
+            return refuse("it is a link leading out of the folder");
+        }
+    }
+    Ok((rel, path))
+}
+
+/// Checked span of `count` elements of `elem` bytes, `stride` apart, from byte `first`,
+/// inside `end`: an error before anything that size is allocated.
+fn check_span(first: usize, count: usize, stride: usize, elem: usize, end: usize) -> Result<()> {
+    let last = if count == 0 {
+        Some(first)
+    } else {
+        (count as u64 - 1)
+            .checked_mul(stride as u64)
+            .and_then(|x| x.checked_add(first as u64 + elem as u64))
+            .and_then(|x| usize::try_from(x).ok())
+    };
+    match last {
+        Some(l) if l <= end => Ok(()),
+        _ => Err(Error::Format(format!(
+            "truncated: an accessor claims {count} elements, more than its buffer view holds"
+        ))),
+    }
+}
+
+/// (buffer, first byte, end byte) of a view, checked against the loaded buffer.
+fn view_span(view: &gltf::buffer::View, buffers: &[Vec<u8>]) -> Result<(usize, usize, usize)> {
+    let b = view.buffer().index();
+    let start = view.offset();
+    let end = start.checked_add(view.length());
+    match (buffers.get(b), end) {
+        (Some(buf), Some(end)) if end <= buf.len() => Ok((b, start, end)),
+        _ => Err(Error::Format(format!(
+            "truncated: buffer view {} reaches past its buffer",
+            view.index()
+        ))),
+    }
+}
+
+/// Where each of an accessor's `elem`-byte elements lives, sparse substitutions applied;
+/// every count is checked against the bytes behind it first.
+fn element_slots(a: &gltf::Accessor, buffers: &[Vec<u8>], elem: usize) -> Result<Slots> {
+    let count = a.count();
+    let mut sparse_slots = Vec::new();
+    if let Some(sp) = a.sparse() {
+        let n = sp.count();
+        let (ib, istart, iend) = view_span(&sp.indices().view(), buffers)?;
+        let isize = sp.indices().index_type().size();
+        let ifirst = istart.saturating_add(sp.indices().offset());
+        check_span(ifirst, n, isize, isize, iend)?;
+        let (vb, vstart, vend) = view_span(&sp.values().view(), buffers)?;
+        let vfirst = vstart.saturating_add(sp.values().offset());
+        check_span(vfirst, n, elem, elem, vend)?;
+        for j in 0..n {
+            let at = ifirst + j * isize;
+            let k = read_uint(&buffers[ib][at..at + isize]) as usize;
+            if k >= count {
+                return Err(Error::Format(format!(
+                    "sparse index {k} of accessor {} is past its {count} elements",
+                    a.index()
+                )));
+            }
+            sparse_slots.push((k, (vb, vfirst + j * elem)));
+        }
+    }
+    let mut slots = match a.view() {
+        Some(view) => {
+            let (b, start, end) = view_span(&view, buffers)?;
+            let stride = view.stride().unwrap_or(elem);
+            if stride < elem {
+                return Err(Error::Format(format!(
+                    "buffer view {} has a stride of {stride} bytes, less than its {elem}-byte elements",
+                    view.index()
+                )));
+            }
+            let first = start.saturating_add(a.offset());
+            check_span(first, count, stride, elem, end)?;
+            (0..count).map(|k| (b, first + k * stride)).collect()
+        }
+        None if sparse_slots.len() == count => vec![(0, 0); count],
+        None => {
+            return Err(Error::Unsupported(format!(
+                "accessor {} has no buffer view and sparse values for only some elements",
+                a.index()
+            )))
+        }
+    };
+    for (k, slot) in sparse_slots {
+        slots[k] = slot;
+    }
+    Ok(slots)
+}
+
+fn vec3_slots(a: &gltf::Accessor, buffers: &[Vec<u8>], what: &str) -> Result<Slots> {
     if a.data_type() != gltf::accessor::DataType::F32
         || a.dimensions() != gltf::accessor::Dimensions::Vec3
     {
@@ -224,65 +464,70 @@ fn f32x3_location(a: &gltf::Accessor, what: &str) -> Result<(usize, usize, usize
             a.index()
         )));
     }
-    let view = a.view().ok_or_else(|| {
-        Error::Unsupported(format!("{what} accessor {} has no buffer view", a.index()))
-    })?;
-    let stride = view.stride().unwrap_or(12);
-    Ok((view.buffer().index(), view.offset() + a.offset(), stride))
+    element_slots(a, buffers, 12)
 }
 
-fn read_vec3(buffers: &[Vec<u8>], (b, o, s): (usize, usize, usize), k: usize) -> Result<Vec3> {
-    let at = o + k * s;
-    let bytes = buffers[b]
-        .get(at..at + 12)
-        .ok_or_else(|| Error::Format("truncated: accessor reads past its buffer".into()))?;
+fn read_uint(b: &[u8]) -> u32 {
+    match b.len() {
+        1 => b[0] as u32,
+        2 => u16::from_le_bytes([b[0], b[1]]) as u32,
+        _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+    }
+}
+
+fn read_vec3(buffers: &[Vec<u8>], (b, at): (usize, usize)) -> Vec3 {
+    let bytes = &buffers[b][at..at + 12];
     let f = |i: usize| f32::from_le_bytes(bytes[i..i + 4].try_into().unwrap());
-    Ok(Vec3::new(f(0), f(4), f(8)))
+    Vec3::new(f(0), f(4), f(8))
 }
 
 fn read_indices(buffers: &[Vec<u8>], a: &gltf::Accessor) -> Result<Vec<u32>> {
     use gltf::accessor::DataType;
-    let view = a
-        .view()
-        .ok_or_else(|| Error::Unsupported("index accessor without a buffer view".into()))?;
-    if a.sparse().is_some() {
-        return Err(Error::Unsupported("sparse index accessor".into()));
-    }
-    let size = a.data_type().size();
-    let stride = view.stride().unwrap_or(size);
-    let base = view.offset() + a.offset();
-    let buf = &buffers[view.buffer().index()];
-    let mut out = Vec::with_capacity(a.count());
-    for k in 0..a.count() {
-        let at = base + k * stride;
-        let b = buf.get(at..at + size).ok_or_else(|| {
-            Error::Format("truncated: index accessor reads past its buffer".into())
-        })?;
-        out.push(match a.data_type() {
-            DataType::U8 => b[0] as u32,
-            DataType::U16 => u16::from_le_bytes([b[0], b[1]]) as u32,
-            DataType::U32 => u32::from_le_bytes(b.try_into().unwrap()),
-            t => return Err(Error::Format(format!("index accessor of type {t:?}"))),
-        });
-    }
-    Ok(out)
+    let size = match a.data_type() {
+        DataType::U8 => 1,
+        DataType::U16 => 2,
+        DataType::U32 => 4,
+        t => return Err(Error::Format(format!("index accessor of type {t:?}"))),
+    };
+    let slots = element_slots(a, buffers, size)?;
+    Ok(slots
+        .into_iter()
+        .map(|(b, at)| read_uint(&buffers[b][at..at + size]))
+        .collect())
 }
 
-fn write_vec3(buffers: &mut [Vec<u8>], (b, o, s): (usize, usize, usize), k: usize, v: Vec3) {
-    let at = o + k * s;
+fn write_vec3(buffers: &mut [Vec<u8>], (b, at): (usize, usize), v: Vec3) {
     for (i, x) in v.to_array().into_iter().enumerate() {
         buffers[b][at + 4 * i..at + 4 * i + 4].copy_from_slice(&x.to_le_bytes());
     }
 }
 
+/// `[x,y,z]` as JSON: each f32 printed as the double it widens to, so a reader comparing in
+/// double precision (the Khronos validator) and one rounding to f32 both see the exact value.
+fn json_vec3(v: Vec3) -> String {
+    format!("[{},{},{}]", v.x as f64, v.y as f64, v.z as f64)
+}
+
 impl GltfSource {
-    /// Side files a `.gltf` output at `path` would create (one `.bin` per rewritten binary buffer).
-    pub fn side_files(&self, path: &Path) -> Vec<PathBuf> {
-        self.written_buffers(false)
-            .into_iter()
-            .filter(|&b| !self.is_data_uri(b))
-            .map(|b| self.side_file(path, b))
-            .collect()
+    /// Side files a `.gltf` output at `path` would create: one `.bin` per rewritten binary
+    /// buffer, and copies of referenced files when the output goes to another folder.
+    pub fn side_files(&self, path: &Path, glb: bool) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = if glb {
+            Vec::new()
+        } else {
+            self.written_buffers(false)
+                .into_iter()
+                .filter(|&b| !self.is_data_uri(b))
+                .map(|b| self.side_file(path, b))
+                .collect()
+        };
+        v.extend(self.copies(path, glb).into_iter().map(|(to, _)| to));
+        v
+    }
+
+    /// The files the document references (for the check that an output never replaces one).
+    pub fn referenced_files(&self) -> impl Iterator<Item = &Path> {
+        self.externals.iter().map(|e| e.path.as_path())
     }
 
     /// Buffers the output must carry anew: those holding positions or normals, and for a
@@ -291,8 +536,12 @@ impl GltfSource {
         let mut v: Vec<usize> = self
             .positions
             .iter()
-            .map(|p| p.loc.0)
-            .chain(self.normals.iter().map(|n| n.loc.0))
+            .flat_map(|p| p.slots.iter().map(|s| s.0))
+            .chain(
+                self.normals
+                    .iter()
+                    .flat_map(|n| n.slots.iter().map(|s| s.0)),
+            )
             .collect();
         if self.has_bin_chunk && !glb {
             v.push(0);
@@ -300,6 +549,30 @@ impl GltfSource {
         v.sort_unstable();
         v.dedup();
         v
+    }
+
+    /// External files the output keeps referencing, to copy when it goes to another folder:
+    /// (destination, source).
+    fn copies(&self, path: &Path, glb: bool) -> Vec<(PathBuf, PathBuf)> {
+        let out_dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+        let out_dir = out_dir.unwrap_or(Path::new("."));
+        let in_dir = self.base.as_deref().unwrap_or(Path::new("."));
+        let same = match (out_dir.canonicalize(), in_dir.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => out_dir == in_dir,
+        };
+        if same {
+            return Vec::new();
+        }
+        let written = self.written_buffers(glb);
+        self.externals
+            .iter()
+            .filter(|e| {
+                e.buffer
+                    .is_none_or(|b| !written.contains(&b) && !(glb && b == 0))
+            })
+            .map(|e| (out_dir.join(&e.rel), e.path.clone()))
+            .collect()
     }
 
     fn is_data_uri(&self, b: usize) -> bool {
@@ -325,28 +598,44 @@ impl GltfSource {
         path: &Path,
         glb: bool,
     ) -> Result<Vec<(PathBuf, Vec<u8>)>> {
+        use super::json_splice::{Edit, Seg};
         let mut buffers = self.buffers.clone();
-        let mut json = self.json.clone();
+        let mut edits = Vec::new();
         let file_pos = loaded.scatter(&new_mesh.positions);
-        for pa in &self.positions {
-            let mut lo = Vec3::splat(f32::MAX);
-            let mut hi = Vec3::splat(f32::MIN);
-            for k in 0..pa.count {
-                let p = file_pos[pa.first + k];
+        let bounds = |vals: &mut dyn Iterator<Item = Vec3>| {
+            let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+            for p in vals {
                 lo = lo.min(p);
                 hi = hi.max(p);
-                write_vec3(&mut buffers, pa.loc, k, p);
             }
-            let acc = &mut json["accessors"][pa.accessor];
-            acc["min"] = json!(lo.to_array());
-            acc["max"] = json!(hi.to_array());
+            (lo, hi)
+        };
+        let mut set_bounds = |accessor: usize, (lo, hi): (Vec3, Vec3)| {
+            let at = vec![Seg::Key("accessors"), Seg::Index(accessor)];
+            edits.push(Edit::Set(at.clone(), "min", json_vec3(lo)));
+            edits.push(Edit::Set(at, "max", json_vec3(hi)));
+        };
+        for pa in &self.positions {
+            for (k, &slot) in pa.slots.iter().enumerate() {
+                write_vec3(&mut buffers, slot, file_pos[pa.first + k]);
+            }
+            set_bounds(
+                pa.accessor,
+                bounds(&mut (0..pa.slots.len()).map(|k| file_pos[pa.first + k])),
+            );
         }
         if !self.normals.is_empty() {
             let n = split_vertex_normals(loaded, new_mesh, &self.old_normals);
             for na in &self.normals {
-                let pa = &self.positions[na.position];
-                for k in 0..pa.count {
-                    write_vec3(&mut buffers, na.loc, k, n[pa.first + k]);
+                let first = self.positions[na.position].first;
+                for (k, &slot) in na.slots.iter().enumerate() {
+                    write_vec3(&mut buffers, slot, n[first + k]);
+                }
+                if na.has_bounds {
+                    set_bounds(
+                        na.accessor,
+                        bounds(&mut (0..na.slots.len()).map(|k| n[first + k])),
+                    );
                 }
             }
         }
@@ -355,27 +644,35 @@ impl GltfSource {
             if glb && b == 0 {
                 continue; // goes into the GLB binary chunk
             }
-            if self.is_data_uri(b) || glb {
+            let at = vec![Seg::Key("buffers"), Seg::Index(b)];
+            let uri = if self.is_data_uri(b) || glb {
                 let data = base64::engine::general_purpose::STANDARD.encode(&buffers[b]);
-                json["buffers"][b]["uri"] =
-                    json!(format!("data:application/octet-stream;base64,{data}"));
+                format!("data:application/octet-stream;base64,{data}")
             } else {
                 let side = self.side_file(path, b);
-                json["buffers"][b]["uri"] = json!(side.file_name().unwrap().to_string_lossy());
+                let name = side.file_name().unwrap().to_string_lossy().into_owned();
                 files.push((side, buffers[b].clone()));
-            }
+                percent_encode(&name)
+            };
+            edits.push(Edit::Set(at, "uri", serde_json::to_string(&uri).unwrap()));
         }
+        if glb && !buffers.is_empty() && !self.has_bin_chunk {
+            // Buffer 0 becomes the binary chunk.
+            edits.push(Edit::Remove(
+                vec![Seg::Key("buffers"), Seg::Index(0)],
+                "uri",
+            ));
+        }
+        for (to, from) in self.copies(path, glb) {
+            files.push((to, super::read_file(&from)?));
+        }
+        let json = super::json_splice::apply(&self.json_text, &edits)
+            .ok_or_else(|| Error::Format("could not locate the glTF fields to rewrite".into()))?;
         let main = if glb {
-            if !buffers.is_empty() && !self.has_bin_chunk {
-                // Buffer 0 becomes the binary chunk.
-                if let Some(obj) = json["buffers"][0].as_object_mut() {
-                    obj.remove("uri");
-                }
-            }
             let bin = buffers.first().cloned().unwrap_or_default();
-            glb_bytes(&json, if buffers.is_empty() { None } else { Some(&bin) })
+            glb_bytes(json, if buffers.is_empty() { None } else { Some(&bin) })
         } else {
-            serde_json::to_vec_pretty(&json).expect("JSON values serialize")
+            json
         };
         files.insert(0, (path.to_path_buf(), main));
         Ok(files)
@@ -383,8 +680,7 @@ impl GltfSource {
 }
 
 /// A GLB container around a JSON document and an optional binary chunk.
-fn glb_bytes(json: &Value, bin: Option<&[u8]>) -> Vec<u8> {
-    let mut j = serde_json::to_vec(json).expect("JSON values serialize");
+fn glb_bytes(mut j: Vec<u8>, bin: Option<&[u8]>) -> Vec<u8> {
     while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
@@ -439,7 +735,10 @@ pub fn write_plain(mesh: &Mesh, glb: bool) -> Vec<u8> {
         ]
     });
     if glb {
-        glb_bytes(&doc, Some(&bin))
+        glb_bytes(
+            serde_json::to_vec(&doc).expect("JSON values serialize"),
+            Some(&bin),
+        )
     } else {
         serde_json::to_vec_pretty(&doc).expect("JSON values serialize")
     }

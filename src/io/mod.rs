@@ -8,6 +8,7 @@
 //! plain geometry.
 
 mod gltf;
+mod json_splice;
 mod obj;
 mod off;
 mod ply;
@@ -73,6 +74,9 @@ pub struct LoadedMesh {
     pub format: Format,
     /// Things the user should know (non-triangle primitives kept as they were, ...).
     pub warnings: Vec<String>,
+    /// Every file reading it touched or references (the file itself, a glTF's buffers and
+    /// images): an output may never replace one of them.
+    pub inputs: Vec<PathBuf>,
     source: Source,
 }
 
@@ -96,22 +100,48 @@ pub(crate) struct RawMesh {
 /// Reads a mesh file, format chosen by extension.
 pub fn read(path: &Path) -> Result<LoadedMesh> {
     let format = Format::from_path(path)?;
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = read_file(path)?;
     if bytes.is_empty() {
         return Err(Error::Format(format!(
             "{}: the file is empty",
             path.display()
         )));
     }
-    read_bytes(&bytes, format, path.parent()).map_err(|e| prefix(path, e))
+    let base = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let mut loaded = read_bytes(&bytes, format, Some(base.unwrap_or(Path::new("."))))
+        .map_err(|e| prefix(path, e))?;
+    loaded.inputs.insert(0, path.to_path_buf());
+    Ok(loaded)
+}
+
+/// Reads a whole regular file, refusing devices, pipes and folders (which could be endless)
+/// and files larger than the memory available; reads at most the size known up front.
+pub fn read_file(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !meta.is_file() {
+        return Err(Error::Invalid(format!(
+            "{}: not a regular file (a device, pipe or folder cannot be read as a mesh)",
+            path.display()
+        )));
+    }
+    check_alloc(meta.len(), 1, "bytes of file").map_err(|e| prefix(path, e))?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(meta.len())
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(bytes)
 }
 
 /// Reads mesh bytes of a known format; `base` is the folder external glTF buffers live in.
 pub fn read_bytes(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<LoadedMesh> {
     let mut warnings = Vec::new();
+    let mut inputs = Vec::new();
     let (raw, source) = match format {
         Format::Glb | Format::Gltf => {
             let (raw, src) = gltf::read(bytes, base, &mut warnings)?;
+            inputs.extend(src.referenced_files().map(Path::to_path_buf));
             (raw, Source::Gltf(Box::new(src)))
         }
         Format::Obj => {
@@ -119,7 +149,7 @@ pub fn read_bytes(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<L
             (raw, Source::Obj(src))
         }
         Format::Ply => {
-            let (raw, src) = ply::read(bytes)?;
+            let (raw, src) = ply::read(bytes, &mut warnings)?;
             (raw, Source::Ply(src))
         }
         Format::Off => {
@@ -127,7 +157,7 @@ pub fn read_bytes(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<L
             (raw, Source::Off(src))
         }
         Format::Stl => {
-            let (raw, src) = stl::read(bytes)?;
+            let (raw, src) = stl::read(bytes, &mut warnings)?;
             (raw, Source::Stl(src))
         }
     };
@@ -138,6 +168,7 @@ pub fn read_bytes(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<L
         file_to_mesh,
         format,
         warnings,
+        inputs,
         source,
     })
 }
@@ -225,13 +256,19 @@ impl LoadedMesh {
     /// Writes `positions` (one per welded vertex) to `path`, atomically.
     ///
     /// The same format as the input gets a faithful rewrite; another format gets the plain
-    /// geometry. Returns the paths written (a `.gltf` may bring a `.bin` beside it).
+    /// geometry. Returns the paths written (a `.gltf` may bring a `.bin` beside it, and
+    /// copies of the files it references when written to another folder). All of them are
+    /// written to temporary files first and renamed only when every one is complete, the
+    /// main file last; none may be a file the input was read from.
     pub fn write(&self, positions: &[Vec3], path: &Path) -> Result<Vec<PathBuf>> {
         assert_eq!(positions.len(), self.mesh.num_vertices());
         if let Some((i, _)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
             return Err(Error::Invalid(format!(
                 "refusing to write: vertex {i} became non-finite"
             )));
+        }
+        for p in self.outputs_for(path) {
+            self.check_not_input(&p)?;
         }
         let format = Format::from_path(path)?;
         let new_mesh = Mesh {
@@ -243,9 +280,7 @@ impl LoadedMesh {
                 src.write(self, &new_mesh, path, format == Format::Glb)?
             }
             (Source::Obj(src), Format::Obj) => vec![(path.into(), src.write(self, &new_mesh))],
-            (Source::Ply(src), Format::Ply) => {
-                vec![(path.into(), src.write(&self.scatter(positions)))]
-            }
+            (Source::Ply(src), Format::Ply) => vec![(path.into(), src.write(self, &new_mesh))],
             (Source::Off(src), Format::Off) => {
                 vec![(path.into(), src.write(&self.scatter(positions)))]
             }
@@ -254,19 +289,49 @@ impl LoadedMesh {
             }
             (_, f) => vec![(path.into(), write_plain(&new_mesh, f)?)],
         };
-        for (p, bytes) in &files {
-            write_atomic(p, bytes)?;
-        }
+        write_all_atomic(&files)?;
         Ok(files.into_iter().map(|(p, _)| p).collect())
     }
 
     /// Every file that writing to `path` would create (for overwrite checks before work starts).
     pub fn outputs_for(&self, path: &Path) -> Vec<PathBuf> {
         let mut v = vec![path.to_path_buf()];
-        if let (Source::Gltf(src), Ok(Format::Gltf)) = (&self.source, Format::from_path(path)) {
-            v.extend(src.side_files(path));
+        if let (Source::Gltf(src), Ok(f @ (Format::Gltf | Format::Glb))) =
+            (&self.source, Format::from_path(path))
+        {
+            v.extend(src.side_files(path, f == Format::Glb));
         }
         v
+    }
+
+    /// An error when `out` is one of the files the input was read from (or references).
+    pub fn check_not_input(&self, out: &Path) -> Result<()> {
+        let out_real = real_path(out);
+        match self.inputs.iter().find(|i| real_path(i) == out_real) {
+            Some(i) => Err(Error::Invalid(format!(
+                "{} is {}: choose another output",
+                out.display(),
+                if Some(i) == self.inputs.first() {
+                    "the input file".to_string()
+                } else {
+                    format!("a file the input reads ({})", i.display())
+                }
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A path with its folder resolved (the file itself need not exist).
+fn real_path(p: &Path) -> PathBuf {
+    if let Ok(r) = p.canonicalize() {
+        return r;
+    }
+    let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+    let dir = dir.unwrap_or(Path::new("."));
+    match (dir.canonicalize(), p.file_name()) {
+        (Ok(d), Some(n)) => d.join(n),
+        _ => p.to_path_buf(),
     }
 }
 
@@ -290,16 +355,82 @@ pub fn write_mesh(mesh: &Mesh, path: &Path) -> Result<()> {
 
 /// Writes to a temporary file beside `path`, then renames it: a crash never leaves half a file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    write_all_atomic(&[(path.to_path_buf(), bytes.to_vec())])
+}
+
+/// Marks our temporary files: `.NAME.fcl-PID.tmp`.
+const TMP_TAG: &str = ".fcl-";
+
+fn tmp_path(path: &Path) -> PathBuf {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let res = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
-    if let Err(e) = res {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(path, e));
+    path.with_file_name(format!(".{name}{TMP_TAG}{}.tmp", std::process::id()))
+}
+
+/// Removes temporary files of ours beside `path` that a killed run left behind (their
+/// process is gone), so a crash costs nothing visible after the next run.
+fn clean_stale_tmp(path: &Path) {
+    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+        return;
+    };
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    let Ok(entries) = std::fs::read_dir(dir.unwrap_or(Path::new("."))) else {
+        return;
+    };
+    let prefix = format!(".{name}{TMP_TAG}");
+    for e in entries.flatten() {
+        let f = e.file_name();
+        let Some(pid) = f
+            .to_str()
+            .and_then(|f| f.strip_prefix(&prefix))
+            .and_then(|r| r.strip_suffix(".tmp"))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if pid != std::process::id() && !process_alive(pid) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+fn process_alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new(&format!("/proc/{pid}")).exists()
+    } else {
+        true // without /proc, never remove another run's file
+    }
+}
+
+/// Writes several files as one commit: every one to a temporary file, then the renames,
+/// the first file (the one that references the others) last. A failed write removes every
+/// temporary file and leaves no output changed.
+pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    let mut tmps: Vec<PathBuf> = Vec::new();
+    let cleanup = |tmps: &[PathBuf]| {
+        for t in tmps {
+            let _ = std::fs::remove_file(t);
+        }
+    };
+    for (path, bytes) in files {
+        clean_stale_tmp(path);
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Err(e) = std::fs::create_dir_all(dir) {
+                cleanup(&tmps);
+                return Err(Error::io(dir, e));
+            }
+        }
+        let tmp = tmp_path(path);
+        tmps.push(tmp.clone());
+        if let Err(e) = std::fs::write(&tmp, bytes) {
+            cleanup(&tmps);
+            return Err(Error::io(path, e));
+        }
+    }
+    for (i, (path, _)) in files.iter().enumerate().rev() {
+        if let Err(e) = std::fs::rename(&tmps[i], path) {
+            cleanup(&tmps[..=i]);
+            return Err(Error::io(path, e));
+        }
     }
     Ok(())
 }

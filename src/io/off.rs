@@ -1,44 +1,52 @@
-//! Object File Format (OFF, with optional colour columns, one record a line).
-//! Writing rewrites the coordinates of each vertex line; faces, colours and comments stay.
+//! Object File Format (OFF, COFF, NOFF, CNOFF).
+//!
+//! Usually one record a line (extra colour or normal columns ignored); a file whose records
+//! do not each sit on their own line (all tokens on one line, say) is read as a token stream.
+//! Writing splices the new coordinates into their spans; faces, colours and comments stay.
 
 use super::{check_alloc, text, RawMesh};
 use crate::{mesh::Mesh, Error, Result};
 use glam::Vec3;
+use std::ops::Range;
 
 #[derive(Clone, Debug)]
 pub struct OffSource {
-    lines: Vec<String>,
-    v_lines: Vec<usize>,
+    bytes: Vec<u8>,
+    spans: Vec<[Range<usize>; 3]>,
 }
 
+/// Tokens of one non-empty (comment-stripped) line.
+type Record<'a> = (usize, Vec<text::Token<'a>>);
+
 pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
-    let text = text::as_text(bytes, "OFF")?;
-    let lines: Vec<String> = text.lines().map(str::to_owned).collect();
-    // Records: (line index, tokens) of non-empty, comment-stripped lines.
-    let mut records = lines.iter().enumerate().filter_map(|(i, l)| {
-        let l = l.split('#').next().unwrap_or("").trim();
-        (!l.is_empty()).then(|| (i, l.split_whitespace().collect::<Vec<_>>()))
-    });
+    let records: Vec<Record> = text::lines(bytes, text::bom_len(bytes))
+        .map(|l| (l.no, l.tokens(true).collect::<Vec<_>>()))
+        .filter(|(_, t)| !t.is_empty())
+        .collect();
     let (_, head) = records
-        .next()
+        .first()
         .ok_or_else(|| Error::Format("no OFF header".into()))?;
-    let mut counts: Vec<&str> = Vec::new();
-    if head[0].ends_with("OFF") {
-        if head[0] != "OFF" && head[0] != "COFF" && head[0] != "NOFF" && head[0] != "CNOFF" {
-            return Err(Error::Unsupported(format!("OFF variant '{}'", head[0])));
-        }
-        counts.extend(&head[1..]);
-    } else {
+    let variant = text::str_of(head[0].text);
+    if !variant.ends_with("OFF") {
         return Err(Error::Format("missing the 'OFF' header line".into()));
     }
-    if counts.is_empty() {
+    let per_vertex = match variant {
+        "OFF" => Some(3),
+        "NOFF" => Some(6),
+        "COFF" | "CNOFF" => None, // colours take 3 or 4 tokens: one record a line only
+        _ => return Err(Error::Unsupported(format!("OFF variant '{variant}'"))),
+    };
+    // Counts follow on the header line or on the next record.
+    let (counts, data) = if head.len() > 1 {
+        (&head[1..], 1)
+    } else {
         let (_, c) = records
-            .next()
+            .get(1)
             .ok_or_else(|| Error::Format("missing vertex/face counts".into()))?;
-        counts = c;
-    }
-    let nv = text::count(counts.first().copied(), "vertex count")?;
-    let nf = text::count(counts.get(1).copied(), "face count")?;
+        (&c[..], 2)
+    };
+    let nv = text::count(counts.first().map(|t| t.text), "vertex count")?;
+    let nf = text::count(counts.get(1).map(|t| t.text), "face count")?;
     check_alloc(nv, 12, "vertices")?;
     check_alloc(nf, 12, "faces")?;
     // Each record needs at least 6 bytes ("0 0 0\n"): more than the file can hold is truncation.
@@ -48,39 +56,73 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
             bytes.len()
         )));
     }
+    let line_mode = counts.len() <= 3 && (records.len() - data) as u64 >= nv + nf;
+    let mut stream: Box<dyn Iterator<Item = Record>> = if line_mode {
+        Box::new(records[data..].iter().cloned())
+    } else {
+        let Some(pv) = per_vertex else {
+            return Err(Error::Unsupported(format!(
+                "{variant} with several records on one line (write one vertex or face a line)"
+            )));
+        };
+        // Token stream: the counts are nv nf ne, then pv tokens a vertex, 1 + n a face.
+        let skip = if head.len() > 1 { 4 } else { 1 };
+        let mut toks = records
+            .iter()
+            .flat_map(|(no, t)| t.iter().map(move |t| (*no, t.clone())))
+            .skip(skip)
+            .peekable();
+        if head.len() <= 1 {
+            // Counts were a record of their own: drop its tokens too.
+            let n = records[1].1.len();
+            for _ in 0..n {
+                toks.next();
+            }
+        }
+        let mut left = nv;
+        Box::new(std::iter::from_fn(move || {
+            let (no, _) = *toks.peek()?;
+            let take = if left > 0 {
+                left -= 1;
+                pv
+            } else {
+                let n = text::count(Some(toks.peek()?.1.text), "face size").ok()?;
+                1 + usize::try_from(n).ok()?.min(bytes.len())
+            };
+            Some((no, toks.by_ref().take(take).map(|(_, t)| t).collect()))
+        }))
+    };
     let mut positions = Vec::with_capacity(nv as usize);
-    let mut v_lines = Vec::with_capacity(nv as usize);
+    let mut spans = Vec::with_capacity(nv as usize);
     for k in 0..nv {
-        let (li, t) = records.next().ok_or_else(|| {
+        let (li, t) = stream.next().ok_or_else(|| {
             Error::Format(format!("truncated: only {k} of {nv} vertices present"))
         })?;
-        let mut it = t.into_iter();
-        let x = text::float(it.next(), li + 1)?;
-        let y = text::float(it.next(), li + 1)?;
-        let z = text::float(it.next(), li + 1)?;
-        positions.push(Vec3::new(x, y, z));
-        v_lines.push(li);
+        let mut v = [0f32; 3];
+        for c in 0..3 {
+            v[c] = text::float(t.get(c).map(|t| t.text), li)?;
+        }
+        positions.push(Vec3::from_array(v));
+        spans.push([0, 1, 2].map(|c| t[c].span.clone()));
     }
     let mut faces = Vec::new();
     let mut poly = Vec::new();
     for k in 0..nf {
-        let (li, t) = records
+        let (li, t) = stream
             .next()
             .ok_or_else(|| Error::Format(format!("truncated: only {k} of {nf} faces present")))?;
-        let n = text::count(t.first().copied(), "face size")? as usize;
-        if t.len() < n + 1 {
+        let n = text::count(t.first().map(|t| t.text), "face size")?;
+        if n >= t.len() as u64 {
             return Err(Error::Format(format!(
-                "line {}: face lists fewer than {n} indices",
-                li + 1
+                "line {li}: face lists fewer than {n} indices"
             )));
         }
         poly.clear();
-        for tok in &t[1..=n] {
-            let i = text::count(Some(tok), "vertex index")?;
+        for tok in &t[1..=n as usize] {
+            let i = text::count(Some(tok.text), "vertex index")?;
             if i >= nv {
                 return Err(Error::Invalid(format!(
-                    "line {}: vertex index {i} is out of range ({nv} vertices)",
-                    li + 1
+                    "line {li}: vertex index {i} is out of range ({nv} vertices)"
                 )));
             }
             poly.push(i as u32);
@@ -93,25 +135,26 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
             faces,
             groups: None,
         },
-        OffSource { lines, v_lines },
+        OffSource {
+            bytes: bytes.to_vec(),
+            spans,
+        },
     ))
 }
 
 impl OffSource {
     pub fn write(&self, file_positions: &[Vec3]) -> Vec<u8> {
-        let mut lines = self.lines.clone();
-        for (&li, p) in self.v_lines.iter().zip(file_positions) {
-            let rest: Vec<&str> = lines[li].split_whitespace().skip(3).collect();
-            let mut s = format!("{} {} {}", p.x, p.y, p.z);
-            for r in rest {
-                s.push(' ');
-                s.push_str(r);
-            }
-            lines[li] = s;
-        }
-        let mut out = lines.join("\n");
-        out.push('\n');
-        out.into_bytes()
+        let edits = self
+            .spans
+            .iter()
+            .zip(file_positions)
+            .flat_map(|(s, p)| {
+                s.iter()
+                    .zip(p.to_array())
+                    .map(|(s, x)| (s.clone(), format!("{x}")))
+            })
+            .collect();
+        text::splice(&self.bytes, edits)
     }
 }
 

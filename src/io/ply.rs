@@ -1,8 +1,9 @@
 //! Stanford PLY, ASCII and binary little-endian, any extra properties and elements.
-//! Writing overwrites only x, y, z of each vertex record, so colours, normals, custom
-//! properties and other elements come out byte-for-byte (binary) or token-for-token (ASCII).
+//! Writing overwrites only x, y, z (and nx, ny, nz where the file stores float normals) of
+//! each vertex record, so colours, custom properties and other elements come out
+//! byte-for-byte, in the binary and the ASCII form alike.
 
-use super::{check_alloc, text, RawMesh};
+use super::{check_alloc, split_vertex_normals, text, LoadedMesh, RawMesh};
 use crate::{mesh::Mesh, Error, Result};
 use glam::Vec3;
 
@@ -82,19 +83,28 @@ struct Element {
     props: Vec<Property>,
 }
 
+/// Where one vertex value lives: binary, its byte offset; ASCII, its token's span.
+type Slot = std::ops::Range<usize>;
+
 #[derive(Clone, Debug)]
 pub struct PlySource {
     bytes: Vec<u8>,
     binary: bool,
-    /// Binary: byte offset of x, y, z of each vertex. ASCII: (line, token) of x, y, z.
-    slots: Vec<[(usize, usize); 3]>,
+    /// x, y, z of each vertex.
+    slots: Vec<[Slot; 3]>,
     xyz_types: [Scalar; 3],
+    /// nx, ny, nz of each vertex, where the file stores float normals.
+    normal_slots: Vec<[Slot; 3]>,
+    normal_types: [Scalar; 3],
+    /// The normals as read (for the hard-edge test of the rewrite).
+    old_normals: Vec<Vec3>,
 }
 
-pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
+pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySource)> {
+    let start = text::bom_len(bytes);
     let end = find(bytes, b"end_header")
         .ok_or_else(|| Error::Format("not a PLY file (no end_header)".into()))?;
-    let header = std::str::from_utf8(&bytes[..end])
+    let header = std::str::from_utf8(&bytes[start..end.max(start)])
         .map_err(|_| Error::Format("PLY header is not text".into()))?;
     let mut lines = header.lines();
     if lines.next().map(str::trim) != Some("ply") {
@@ -109,7 +119,7 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
         match t.first().copied() {
             Some("format") => format = t.get(1).map(|s| s.to_string()),
             Some("element") => {
-                let count = text::count(t.get(2).copied(), "PLY element count")?;
+                let count = text::count(t.get(2).map(|s| s.as_bytes()), "PLY element count")?;
                 elements.push(Element {
                     name: t.get(1).unwrap_or(&"").to_string(),
                     count,
@@ -176,6 +186,25 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
     }
     let xyz = xyz.map(Option::unwrap);
     let xyz_types = xyz.map(|i| elements[vi].props[i].ty);
+    let nxyz = ["nx", "ny", "nz"].map(|n| {
+        elements[vi]
+            .props
+            .iter()
+            .position(|p| p.name == n && p.list.is_none())
+    });
+    let nxyz = match nxyz {
+        [Some(a), Some(b), Some(c)] => {
+            let float = |i: usize| matches!(elements[vi].props[i].ty, Scalar::F32 | Scalar::F64);
+            if float(a) && float(b) && float(c) {
+                Some([a, b, c])
+            } else {
+                warnings.push("PLY normals are not floats: left unchanged".into());
+                None
+            }
+        }
+        _ => None,
+    };
+    let normal_types = nxyz.map_or([Scalar::F32; 3], |n| n.map(|i| elements[vi].props[i].ty));
     let nv = elements[vi].count;
     check_alloc(nv, 12 + 24, "vertices")?;
     if let Some(f) = elements.iter().find(|e| e.name == "face") {
@@ -203,21 +232,28 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
     let mut positions = Vec::with_capacity(nv as usize);
     let mut faces = Vec::new();
     let mut slots = Vec::with_capacity(nv as usize);
+    let mut normal_slots = Vec::new();
+    let mut old_normals = Vec::new();
     let mut poly = Vec::new();
     let mut face_records = 0u64;
     if binary {
         let mut o = body;
         let need = |o: usize, n: usize| {
-            if o + n > bytes.len() {
+            if o.checked_add(n).is_none_or(|e| e > bytes.len()) {
                 Err(Error::Format("truncated PLY data".into()))
             } else {
                 Ok(())
             }
         };
         for (ei, el) in elements.iter().enumerate() {
+            if el.props.is_empty() {
+                continue; // records of no bytes: nothing to read, however many
+            }
             for _ in 0..el.count {
-                let mut rec = [(0usize, 0usize); 3];
+                let mut rec = [0..0, 0..0, 0..0];
                 let mut vals = [0f64; 3];
+                let mut nrec = [0..0, 0..0, 0..0];
+                let mut nvals = [0f64; 3];
                 poly.clear();
                 for (pi, p) in el.props.iter().enumerate() {
                     match p.list {
@@ -225,17 +261,22 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
                             need(o, p.ty.size())?;
                             if ei == vi {
                                 if let Some(k) = xyz.iter().position(|&x| x == pi) {
-                                    rec[k] = (o, 0);
+                                    rec[k] = o..o + p.ty.size();
                                     vals[k] = p.ty.read(&bytes[o..]);
+                                }
+                                if let Some(k) = nxyz.and_then(|n| n.iter().position(|&x| x == pi))
+                                {
+                                    nrec[k] = o..o + p.ty.size();
+                                    nvals[k] = p.ty.read(&bytes[o..]);
                                 }
                             }
                             o += p.ty.size();
                         }
                         Some(ct) => {
                             need(o, ct.size())?;
-                            let n = ct.read(&bytes[o..]) as usize;
+                            let n = ct.read(&bytes[o..]).max(0.0) as usize;
                             o += ct.size();
-                            need(o, n * p.ty.size())?;
+                            need(o, n.saturating_mul(p.ty.size()))?;
                             if el.name == "face" && is_index_list(&p.name) {
                                 for k in 0..n {
                                     poly.push(index(p.ty.read(&bytes[o + k * p.ty.size()..]), nv)?);
@@ -248,6 +289,14 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
                 if ei == vi {
                     positions.push(Vec3::new(vals[0] as f32, vals[1] as f32, vals[2] as f32));
                     slots.push(rec);
+                    if nxyz.is_some() {
+                        normal_slots.push(nrec);
+                        old_normals.push(Vec3::new(
+                            nvals[0] as f32,
+                            nvals[1] as f32,
+                            nvals[2] as f32,
+                        ));
+                    }
                 } else if el.name == "face" {
                     face_records += 1;
                     text::fan(&poly, &mut faces);
@@ -255,38 +304,34 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
             }
         }
     } else {
-        let text = std::str::from_utf8(&bytes[body.min(bytes.len())..])
-            .map_err(|_| Error::Format("PLY ASCII data is not text".into()))?;
-        let mut recs = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
+        let mut recs = text::lines(bytes, body.min(bytes.len()))
+            .filter(|l| !l.text.iter().all(u8::is_ascii_whitespace));
         for (ei, el) in elements.iter().enumerate() {
             for k in 0..el.count {
-                let (li, line) = recs.next().ok_or_else(|| {
+                let line = recs.next().ok_or_else(|| {
                     Error::Format(format!(
                         "truncated: only {k} of {} '{}' records",
                         el.count, el.name
                     ))
                 })?;
-                let toks: Vec<&str> = line.split_whitespace().collect();
+                let li = line.no;
+                let toks: Vec<text::Token> = line.tokens(false).collect();
                 let mut ti = 0;
                 let tok = |ti: usize| {
-                    toks.get(ti)
-                        .ok_or_else(|| {
-                            Error::Format(format!("PLY data line {}: too few values", li + 1))
-                        })
-                        .and_then(|t| {
-                            t.parse::<f64>().map_err(|_| {
-                                Error::Format(format!(
-                                    "PLY data line {}: '{t}' is not a number",
-                                    li + 1
-                                ))
-                            })
-                        })
+                    let t = toks.get(ti).ok_or_else(|| {
+                        Error::Format(format!("PLY data line {li}: too few values"))
+                    })?;
+                    text::str_of(t.text).parse::<f64>().map_err(|_| {
+                        Error::Format(format!(
+                            "PLY data line {li}: '{}' is not a number",
+                            text::str_of(t.text)
+                        ))
+                    })
                 };
-                let mut rec = [(0usize, 0usize); 3];
+                let mut rec = [0..0, 0..0, 0..0];
                 let mut vals = [0f64; 3];
+                let mut nrec = [0..0, 0..0, 0..0];
+                let mut nvals = [0f64; 3];
                 poly.clear();
                 for (pi, p) in el.props.iter().enumerate() {
                     match p.list {
@@ -294,15 +339,27 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
                             let v = tok(ti)?;
                             if ei == vi {
                                 if let Some(k) = xyz.iter().position(|&x| x == pi) {
-                                    rec[k] = (li, ti);
+                                    rec[k] = toks[ti].span.clone();
                                     vals[k] = v;
+                                }
+                                if let Some(k) = nxyz.and_then(|n| n.iter().position(|&x| x == pi))
+                                {
+                                    nrec[k] = toks[ti].span.clone();
+                                    nvals[k] = v;
                                 }
                             }
                             ti += 1;
                         }
                         Some(_) => {
-                            let n = tok(ti)? as usize;
+                            let n = tok(ti)?;
                             ti += 1;
+                            if !(n >= 0.0 && n <= (toks.len() - ti) as f64) {
+                                return Err(Error::Format(format!(
+                                    "PLY data line {li}: a list of {n} values on a line of {} values",
+                                    toks.len()
+                                )));
+                            }
+                            let n = n as usize;
                             if el.name == "face" && is_index_list(&p.name) {
                                 for k in 0..n {
                                     poly.push(index(tok(ti + k)?, nv)?);
@@ -315,6 +372,14 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
                 if ei == vi {
                     positions.push(Vec3::new(vals[0] as f32, vals[1] as f32, vals[2] as f32));
                     slots.push(rec);
+                    if nxyz.is_some() {
+                        normal_slots.push(nrec);
+                        old_normals.push(Vec3::new(
+                            nvals[0] as f32,
+                            nvals[1] as f32,
+                            nvals[2] as f32,
+                        ));
+                    }
                 } else if el.name == "face" {
                     face_records += 1;
                     text::fan(&poly, &mut faces);
@@ -334,6 +399,9 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, PlySource)> {
             binary,
             slots,
             xyz_types,
+            normal_slots,
+            normal_types,
+            old_normals,
         },
     ))
 }
@@ -343,7 +411,7 @@ fn is_index_list(name: &str) -> bool {
 }
 
 fn index(v: f64, nv: u64) -> Result<u32> {
-    if v < 0.0 || v >= nv as f64 {
+    if !(v >= 0.0 && v < nv as f64) {
         return Err(Error::Invalid(format!(
             "face uses vertex index {v} but there are only {nv} vertices"
         )));
@@ -356,43 +424,45 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
 }
 
 impl PlySource {
-    pub fn write(&self, file_positions: &[Vec3]) -> Vec<u8> {
+    pub fn write(&self, loaded: &LoadedMesh, new_mesh: &Mesh) -> Vec<u8> {
+        let positions = loaded.scatter(&new_mesh.positions);
+        let normals = if self.normal_slots.is_empty() {
+            Vec::new()
+        } else {
+            split_vertex_normals(loaded, new_mesh, &self.old_normals)
+        };
+        let values = self
+            .slots
+            .iter()
+            .zip(&positions)
+            .map(|(s, p)| (s, &self.xyz_types, p))
+            .chain(
+                self.normal_slots
+                    .iter()
+                    .zip(&normals)
+                    .map(|(s, n)| (s, &self.normal_types, n)),
+            );
         if self.binary {
             let mut out = self.bytes.clone();
-            for (rec, p) in self.slots.iter().zip(file_positions) {
+            for (slots, types, v) in values {
                 for k in 0..3 {
-                    self.xyz_types[k].write(p[k], &mut out[rec[k].0..]);
+                    types[k].write(v[k], &mut out[slots[k].clone()]);
                 }
             }
             return out;
         }
-        // ASCII: rebuild the data lines that hold vertices, token by token.
-        let end = find(&self.bytes, b"end_header").unwrap();
-        let mut body = end;
-        while self.bytes[body] != b'\n' {
-            body += 1;
-        }
-        body += 1;
-        let text = String::from_utf8_lossy(&self.bytes[body..]);
-        let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
-        for (rec, p) in self.slots.iter().zip(file_positions) {
-            let li = rec[0].0;
-            let mut toks: Vec<String> = lines[li].split_whitespace().map(str::to_owned).collect();
+        let mut edits = Vec::with_capacity(3 * (self.slots.len() + self.normal_slots.len()));
+        for (slots, types, v) in values {
             for k in 0..3 {
-                toks[rec[k].1] = if matches!(self.xyz_types[k], Scalar::F32 | Scalar::F64) {
-                    format!("{}", p[k])
+                let t = if matches!(types[k], Scalar::F32 | Scalar::F64) {
+                    format!("{}", v[k])
                 } else {
-                    format!("{}", p[k].round())
+                    format!("{}", v[k].round())
                 };
+                edits.push((slots[k].clone(), t));
             }
-            lines[li] = toks.join(" ");
         }
-        let mut out = self.bytes[..body].to_vec();
-        for l in lines {
-            out.extend_from_slice(l.as_bytes());
-            out.push(b'\n');
-        }
-        out
+        text::splice(&self.bytes, edits)
     }
 }
 

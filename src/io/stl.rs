@@ -11,29 +11,45 @@ pub enum StlSource {
     Binary {
         header: Vec<u8>,
         attributes: Vec<u16>,
+        /// Bytes after the last triangle record (some exporters pad), written back as they were.
+        trailing: Vec<u8>,
     },
     Ascii {
         name: String,
     },
 }
 
-pub fn read(bytes: &[u8]) -> Result<(RawMesh, StlSource)> {
+pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, StlSource)> {
     let binary_len = |n: u64| 84 + 50 * n;
-    if bytes.len() >= 84 {
-        let n = u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as u64;
+    let count =
+        (bytes.len() >= 84).then(|| u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as u64);
+    if let Some(n) = count {
         if binary_len(n) == bytes.len() as u64 {
-            return read_binary(bytes, n);
+            return read_binary(bytes, n, warnings);
         }
     }
-    let looks_ascii = bytes.starts_with(b"solid") && std::str::from_utf8(bytes).is_ok();
+    let text = &bytes[text::bom_len(bytes)..];
+    let looks_ascii = text.starts_with(b"solid") && std::str::from_utf8(text).is_ok();
     if looks_ascii {
         return read_ascii(bytes);
     }
-    if bytes.len() >= 84 {
-        let n = u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as u64;
-        check_alloc(n * 3, 12, "STL corners")?;
+    if let Some(n) = count {
+        let extra = bytes.len() as u64 - binary_len(n).min(bytes.len() as u64);
+        // Less than one record after the promised triangles is padding, not a lost triangle.
+        if binary_len(n) < bytes.len() as u64 && extra < 50 {
+            return read_binary(bytes, n, warnings);
+        }
+        if bytes[..84]
+            .iter()
+            .all(|b| b.is_ascii_graphic() || b.is_ascii_whitespace())
+        {
+            return Err(Error::Format(
+                "not an STL file: it is text but does not start with 'solid' (an ASCII STL does)"
+                    .into(),
+            ));
+        }
         return Err(Error::Format(format!(
-            "truncated binary STL: the header promises {n} triangles ({} bytes) but the file has {} bytes",
+            "binary STL of the wrong size: the header promises {n} triangles ({} bytes) but the file has {} bytes",
             binary_len(n),
             bytes.len()
         )));
@@ -41,7 +57,7 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, StlSource)> {
     Err(Error::Format("too short to be an STL file".into()))
 }
 
-fn read_binary(bytes: &[u8], n: u64) -> Result<(RawMesh, StlSource)> {
+fn read_binary(bytes: &[u8], n: u64, warnings: &mut Vec<String>) -> Result<(RawMesh, StlSource)> {
     check_alloc(n * 3, 12, "STL corners")?;
     let mut positions = Vec::with_capacity(n as usize * 3);
     let mut attributes = Vec::with_capacity(n as usize);
@@ -53,6 +69,13 @@ fn read_binary(bytes: &[u8], n: u64) -> Result<(RawMesh, StlSource)> {
             positions.push(Vec3::new(f(p), f(p + 4), f(p + 8)));
         }
         attributes.push(u16::from_le_bytes([bytes[o + 48], bytes[o + 49]]));
+    }
+    let trailing = bytes[84 + 50 * n as usize..].to_vec();
+    if !trailing.is_empty() {
+        warnings.push(format!(
+            "{} bytes after the last STL triangle: kept as they were",
+            trailing.len()
+        ));
     }
     let faces = (0..n as u32)
         .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
@@ -66,12 +89,14 @@ fn read_binary(bytes: &[u8], n: u64) -> Result<(RawMesh, StlSource)> {
         StlSource::Binary {
             header: bytes[..80].to_vec(),
             attributes,
+            trailing,
         },
     ))
 }
 
 fn read_ascii(bytes: &[u8]) -> Result<(RawMesh, StlSource)> {
-    let text = text::as_text(bytes, "STL")?;
+    let text = std::str::from_utf8(&bytes[text::bom_len(bytes)..])
+        .map_err(|e| Error::Format(format!("not a valid STL text file: {e}")))?;
     let name = text
         .lines()
         .next()
@@ -85,9 +110,9 @@ fn read_ascii(bytes: &[u8]) -> Result<(RawMesh, StlSource)> {
     for (li, line) in text.lines().enumerate() {
         let mut it = line.split_whitespace();
         if it.next() == Some("vertex") {
-            let x = text::float(it.next(), li + 1)?;
-            let y = text::float(it.next(), li + 1)?;
-            let z = text::float(it.next(), li + 1)?;
+            let x = text::float(it.next().map(str::as_bytes), li + 1)?;
+            let y = text::float(it.next().map(str::as_bytes), li + 1)?;
+            let z = text::float(it.next().map(str::as_bytes), li + 1)?;
             positions.push(Vec3::new(x, y, z));
         }
     }
@@ -113,8 +138,14 @@ fn read_ascii(bytes: &[u8]) -> Result<(RawMesh, StlSource)> {
 impl StlSource {
     pub fn write(&self, file_positions: &[Vec3]) -> Vec<u8> {
         match self {
-            StlSource::Binary { header, attributes } => {
-                binary(header, file_positions, |t| attributes[t])
+            StlSource::Binary {
+                header,
+                attributes,
+                trailing,
+            } => {
+                let mut out = binary(header, file_positions, |t| attributes[t]);
+                out.extend_from_slice(trailing);
+                out
             }
             StlSource::Ascii { name } => ascii(name, file_positions),
         }
