@@ -1139,9 +1139,13 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
         Some(l) => say(
             quiet,
             &format!(
-                "done in {secs:.0} s: final loss {:.5}, validation E_a {:.3}° -> {}",
+                "done in {secs:.0} s: final loss {:.5}{} -> {}",
                 l.losses.total,
-                l.val_e_a,
+                if l.val_e_a.is_finite() {
+                    format!(", validation E_a {:.3}°", l.val_e_a)
+                } else {
+                    String::new()
+                },
                 a.out.display()
             ),
         ),

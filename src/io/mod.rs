@@ -118,14 +118,24 @@ pub fn read(path: &Path) -> Result<LoadedMesh> {
 /// and files larger than the memory available; reads at most the size known up front.
 pub fn read_file(path: &Path) -> Result<Vec<u8>> {
     use std::io::Read;
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
-    if !meta.is_file() {
+    let not_regular = |meta: &std::fs::Metadata| !meta.is_file();
+    // Checked before opening too: opening a named pipe would block until a writer comes.
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    let file = if not_regular(&meta) {
+        None
+    } else {
+        Some(std::fs::File::open(path).map_err(|e| Error::io(path, e))?)
+    };
+    let meta = match &file {
+        Some(f) => f.metadata().map_err(|e| Error::io(path, e))?,
+        None => meta,
+    };
+    let (Some(file), false) = (file, not_regular(&meta)) else {
         return Err(Error::Invalid(format!(
             "{}: not a regular file (a device, pipe or folder cannot be read as a mesh)",
             path.display()
         )));
-    }
+    };
     check_alloc(meta.len(), 1, "bytes of file").map_err(|e| prefix(path, e))?;
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(meta.len())

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod gltf_doc;
+
 use std::path::PathBuf;
 
 /// `../shared` beside the repository, or `None` with a loud message (a user's fresh clone has none).
