@@ -211,12 +211,10 @@ fn rewritten_normals_get_matching_bounds() {
     let p = dir.path().join("n.glb");
     write(&p, &doc.glb());
     let loaded = io::read(&p).unwrap();
-    let moved: Vec<Vec3> = loaded
-        .mesh
-        .positions
-        .iter()
-        .map(|v| *v * Vec3::new(1.0, 0.3, 2.0))
-        .collect();
+    // A turn of 30° about z: the normals' bounds move off ±1 (the octahedron's vertices lie
+    // every 45° around z).
+    let turn = glam::Quat::from_rotation_z(30f32.to_radians());
+    let moved: Vec<Vec3> = loaded.mesh.positions.iter().map(|v| turn * *v).collect();
     let out = dir.path().join("out.glb");
     loaded.write(&moved, &out).unwrap();
     let (j, bin) = glb_chunks(&std::fs::read(&out).unwrap());

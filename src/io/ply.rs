@@ -222,7 +222,7 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
                 2
             })
         })
-        .sum();
+        .fold(0u64, u64::saturating_add);
     if min_bytes > (bytes.len() - body.min(bytes.len())) as u64 {
         return Err(Error::Format(format!(
             "truncated: the header promises {min_bytes} or more bytes of data but the file has {}",
