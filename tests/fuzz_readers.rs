@@ -204,6 +204,25 @@ fn fuzz(name: &str, reader: Reader, seeds: Vec<Vec<u8>>) {
             panic!("{name}: a seed is not accepted: {e}");
         }
     }
+    // Inputs that failed before (saved below) are replayed first, when there are any.
+    let saved = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("../fuzz-failures");
+    let mut replayed = 0;
+    for e in std::fs::read_dir(&saved).into_iter().flatten().flatten() {
+        let fname = e.file_name().to_string_lossy().into_owned();
+        if fname.rsplit_once('-').is_some_and(|(n, _)| n == name) {
+            let input = std::fs::read(e.path()).unwrap();
+            let r = std::panic::catch_unwind(|| reader.run(&input, dir.path()));
+            assert!(
+                r.is_ok(),
+                "{name}: saved input {} still panics",
+                e.path().display()
+            );
+            replayed += 1;
+        }
+    }
+    if replayed > 0 {
+        eprintln!("fuzz {name}: {replayed} saved inputs replayed without a panic");
+    }
     let t0 = Instant::now();
     let (mut runs, mut accepted, mut worst_ratio, mut slowest) =
         (0usize, 0usize, 0f64, Duration::ZERO);

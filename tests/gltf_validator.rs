@@ -210,7 +210,14 @@ fn scene() -> Doc {
     }
     let nv = sphere.positions.len();
     let view = d.view(bytemuck::cast_slice(&inter), Some(32), Some(ARRAY_BUFFER));
-    let pos = d.accessor(Some(view), 0, FLOAT, nv, "VEC3", Some(bounds(&sphere.positions)));
+    let pos = d.accessor(
+        Some(view),
+        0,
+        FLOAT,
+        nv,
+        "VEC3",
+        Some(bounds(&sphere.positions)),
+    );
     let nrm = d.accessor(Some(view), 12, FLOAT, nv, "VEC3", Some(bounds(&normals)));
     let uv = d.accessor(Some(view), 24, FLOAT, nv, "VEC2", None);
     let joints: Vec<u16> = (0..nv).flat_map(|i| [(i % 2) as u16, 0, 0, 0]).collect();
@@ -219,7 +226,9 @@ fn scene() -> Doc {
     let weights: Vec<f32> = (0..nv).flat_map(|_| [1.0f32, 0.0, 0.0, 0.0]).collect();
     let wv = d.view(bytemuck::cast_slice(&weights), None, Some(ARRAY_BUFFER));
     let wa = d.accessor(Some(wv), 0, FLOAT, nv, "VEC4", None);
-    let ibm: Vec<f32> = (0..2).flat_map(|_| glam::Mat4::IDENTITY.to_cols_array()).collect();
+    let ibm: Vec<f32> = (0..2)
+        .flat_map(|_| glam::Mat4::IDENTITY.to_cols_array())
+        .collect();
     let iv = d.view(bytemuck::cast_slice(&ibm), None, None);
     let ia = d.accessor(Some(iv), 0, FLOAT, 2, "MAT4", None);
     // Morph target: a sparse accessor without a buffer view (zeros but for two vertices).
@@ -243,10 +252,10 @@ fn scene() -> Doc {
     let skinned = d.json["nodes"].as_array().unwrap().len() - 1;
     d.json["nodes"][skinned]["skin"] = json!(0);
     let root = d.json["nodes"].as_array().unwrap().len();
-    d.json["nodes"]
-        .as_array_mut()
-        .unwrap()
-        .extend([json!({ "children": [root + 1] }), json!({ "translation": [0.0, 1.0, 0.0] })]);
+    d.json["nodes"].as_array_mut().unwrap().extend([
+        json!({ "children": [root + 1] }),
+        json!({ "translation": [0.0, 1.0, 0.0] }),
+    ]);
     d.json["scenes"][0]["nodes"]
         .as_array_mut()
         .unwrap()
@@ -263,7 +272,14 @@ fn scene() -> Doc {
     let ov = d.view(bytemuck::cast_slice(&base), None, Some(ARRAY_BUFFER));
     let si = d.view(bytemuck::cast_slice(&[2u32]), None, None);
     let sv = d.view(bytemuck::cast_slice(&[oct.positions[2]]), None, None);
-    let op = d.accessor(Some(ov), 0, FLOAT, oct.positions.len(), "VEC3", Some(bounds(&oct.positions)));
+    let op = d.accessor(
+        Some(ov),
+        0,
+        FLOAT,
+        oct.positions.len(),
+        "VEC3",
+        Some(bounds(&oct.positions)),
+    );
     d.json["accessors"][op]["sparse"] = json!({
         "count": 1, "indices": { "bufferView": si, "componentType": U32 }, "values": { "bufferView": sv }
     });
@@ -291,15 +307,19 @@ fn scene() -> Doc {
 }
 
 /// A number the printer would not produce itself, to catch a re-printed document.
-const MATRIX: &str = "[1.0, 0, 0, 0, 0, 1E0, 0, 0, 0, 0, 1.00000000000000000, 0, 0.1, -0.42520490288734436, 0, 1]";
+const MATRIX: &str =
+    "[1.0, 0, 0, 0, 0, 1E0, 0, 0, 0, 0, 1.00000000000000000, 0, 0.1, -0.42520490288734436, 0, 1]";
 
 /// Noisy positions for a loaded scene.
 fn noisy(loaded: &io::LoadedMesh) -> Vec<Vec3> {
-    noise::add_noise(&loaded.mesh, &noise::NoiseSpec {
-        gaussian: 0.3,
-        seed: 5,
-        ..Default::default()
-    })
+    noise::add_noise(
+        &loaded.mesh,
+        &noise::NoiseSpec {
+            gaussian: 0.3,
+            seed: 5,
+            ..Default::default()
+        },
+    )
     .positions
 }
 
@@ -338,7 +358,10 @@ fn denoised_gltf_stays_valid_and_keeps_untouched_json() {
     let mut checked = 0;
     for input in &inputs {
         let before = errors(&validator, input);
-        assert!(before.is_empty(), "the test scene itself is invalid: {before:?}");
+        assert!(
+            before.is_empty(),
+            "the test scene itself is invalid: {before:?}"
+        );
         let loaded = io::read(input).unwrap();
         assert!(loaded.mesh.num_faces() > 200, "{}", loaded.mesh.num_faces());
         let positions = noisy(&loaded);

@@ -670,3 +670,31 @@ fn lying_headers_fail_within_a_second() {
     assert!(fcl_gpu::model::Model::from_safetensors(&model).is_err());
     assert!(t.elapsed() < Duration::from_secs(1));
 }
+
+/// Crashes the fuzzer found in the gltf crate, guarded before it is called.
+#[test]
+fn gltf_crate_panics_found_by_fuzzing_are_errors() {
+    let dir = common::tempdir();
+    // A GLB header whose total length is below the header's own size.
+    let mut glb = octa_doc().0.glb();
+    glb[8..12].copy_from_slice(&3u32.to_le_bytes());
+    // A primitive naming a POSITION accessor that does not exist.
+    let mut d = octa_doc().0;
+    d.json["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    let mut e = octa_doc().0;
+    e.json["meshes"][0]["primitives"][0]["targets"] = json!([{ "POSITION": 77 }]);
+    for (name, bytes) in [
+        ("len.glb", glb),
+        ("pos.glb", d.glb()),
+        ("pos.gltf", d.gltf_embedded()),
+        ("target.glb", e.glb()),
+    ] {
+        let p = dir.path().join(name);
+        write(&p, &bytes);
+        let e = err_text(read_within(&p, Duration::from_secs(1)));
+        assert!(
+            e.contains("GLB header") || e.contains("names accessor"),
+            "{name}: {e}"
+        );
+    }
+}

@@ -72,6 +72,13 @@ fn parse_glb_json(bytes: &[u8]) -> Result<&[u8]> {
     if bytes.len() < 20 {
         return Err(Error::Format("truncated GLB header".into()));
     }
+    let total = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    if total < 20 {
+        // (The gltf crate would subtract its header size from this and overflow.)
+        return Err(Error::Format(format!(
+            "GLB header states a length of {total} bytes"
+        )));
+    }
     let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     if 20 + len > bytes.len() {
         return Err(Error::Format("truncated GLB JSON chunk".into()));
@@ -97,6 +104,29 @@ fn check_extensions(json: &Value) -> Result<()> {
     Ok(())
 }
 
+/// Every accessor a mesh primitive names must exist (the gltf crate's validation indexes
+/// the POSITION accessor before checking it, and panics).
+fn check_mesh_references(json: &Value) -> Result<()> {
+    let n = json["accessors"].as_array().map_or(0, Vec::len) as u64;
+    let meshes = json["meshes"].as_array().into_iter().flatten();
+    for (mi, m) in meshes.enumerate() {
+        for p in m["primitives"].as_array().into_iter().flatten() {
+            let attrs = p["attributes"].as_object().into_iter().flatten();
+            let targets = p["targets"].as_array().into_iter().flatten();
+            let targets = targets.flat_map(|t| t.as_object().into_iter().flatten());
+            let refs = attrs.chain(targets).map(|(_, v)| v).chain(p.get("indices"));
+            for r in refs {
+                if r.as_u64().is_none_or(|i| i >= n) {
+                    return Err(Error::Format(format!(
+                        "invalid glTF: mesh {mi} names accessor {r}, but there are {n}"
+                    )));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn read(
     bytes: &[u8],
     base: Option<&Path>,
@@ -111,8 +141,13 @@ pub fn read(
     let json: Value = serde_json::from_slice(json_text)
         .map_err(|e| Error::Format(format!("bad glTF JSON: {e}")))?;
     check_extensions(&json)?;
+    check_mesh_references(&json)?;
     let doc_bytes = if is_glb { bytes } else { json_text };
-    let g = gltf::Gltf::from_slice(doc_bytes).map_err(|e| {
+    // The gltf crate has panicked on crafted documents (found by tests/fuzz_readers.rs, and
+    // checked for above); should another slip through, it is a format error, not a crash.
+    let parsed = std::panic::catch_unwind(|| gltf::Gltf::from_slice(doc_bytes))
+        .map_err(|_| Error::Format("invalid glTF: the document could not be parsed".into()))?;
+    let g = parsed.map_err(|e| {
         let m = e.to_string();
         Error::Format(if m.starts_with("invalid glTF") {
             m
