@@ -1,10 +1,11 @@
 //! The `fcl-gpu` command line: denoise, noise, eval, info.
 
 use crate::cpu::{self, DenoiseOptions};
-use crate::filter::{self, BnfParams};
+use crate::eval::{self, EvalMethod};
+use crate::filter::{self, BnfParams, TaubinParams};
 use crate::gpu::GpuDenoiser;
 use crate::io::{self, LoadedMesh};
-use crate::metrics::{self, Scores};
+use crate::metrics;
 use crate::model::{Config, Model, Precision};
 use crate::noise::{self, NoiseSpec};
 use crate::{gpu, Error, Result};
@@ -29,6 +30,8 @@ pub struct Cli {
 pub enum Method {
     /// Bilateral normal filtering (Zheng et al. 2011), the classic baseline.
     Bnf,
+    /// Taubin λ|μ smoothing (uniform weights), what MeshLab users reach for.
+    Taubin,
     /// FCL filtering coefficients (needs a model; arrives with the FCL pipeline).
     Fcl,
 }
@@ -116,9 +119,10 @@ pub struct TrainArgs {
     /// Centre faces sampled per noisy mesh per epoch (category-balanced).
     #[arg(long, default_value_t = 256)]
     pub samples: usize,
-    /// Gaussian noise levels (× mean edge length), one noisy copy of each mesh per level.
-    #[arg(long, value_delimiter = ',', default_values_t = [0.1f32, 0.2, 0.3])]
-    pub levels: Vec<f32>,
+    /// Noise kinds, one noisy copy of each mesh per entry: spec strings (normal:0.2, iso:0.3,
+    /// imp:0.5, normal:0.2+imp:0.2, ...; a bare number is normal:σ).
+    #[arg(long, value_delimiter = ',', default_values = ["0.1", "0.2", "0.3"])]
+    pub levels: Vec<NoiseSpec>,
     /// Impulsive noise fractions, one more noisy copy per value.
     #[arg(long, value_delimiter = ',')]
     pub impulsive: Vec<f32>,
@@ -183,8 +187,17 @@ pub enum Command {
         #[arg(long)]
         force: bool,
         /// BNF: normal filtering iterations.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = BnfParams::default().normal_iters)]
         normal_iters: usize,
+        /// Taubin: shrinking factor λ.
+        #[arg(long, default_value_t = TaubinParams::default().lambda)]
+        lambda: f32,
+        /// Taubin: inflating factor μ (below −λ).
+        #[arg(long, default_value_t = TaubinParams::default().mu, allow_negative_numbers = true)]
+        mu: f32,
+        /// Taubin: steps (one λ and one μ pass each).
+        #[arg(long, default_value_t = TaubinParams::default().steps)]
+        steps: usize,
         /// Vertex update iterations [default: 10 for BNF, 10 per FCL pass].
         #[arg(long)]
         vertex_iters: Option<usize>,
@@ -196,6 +209,10 @@ pub enum Command {
         /// Output path.
         #[arg(short, long)]
         output: PathBuf,
+        /// The noise as a spec string (normal:0.3, iso:0.3, imp:0.5@0.5, normal:0.2+imp:0.2);
+        /// replaces --gaussian, --impulsive and --isotropic.
+        #[arg(long)]
+        noise: Option<NoiseSpec>,
         /// Gaussian σ in units of the mean edge length.
         #[arg(long, default_value_t = 0.2)]
         gaussian: f32,
@@ -224,9 +241,13 @@ pub enum Command {
         /// Clean mesh or folder.
         #[arg(long)]
         clean: PathBuf,
-        /// Gaussian noise levels to synthesise (synthesis mode), comma separated.
+        /// Noise to synthesise (synthesis mode): spec strings, comma separated (normal:0.3,
+        /// iso:0.2, imp:0.5, normal:0.2+imp:0.2; a bare number is normal:σ).
         #[arg(long, value_delimiter = ',')]
-        noise: Vec<f32>,
+        noise: Vec<NoiseSpec>,
+        /// Methods to compare (synthesis mode).
+        #[arg(long, value_enum, value_delimiter = ',', default_values = ["noisy", "bnf", "taubin", "fcl"])]
+        methods: Vec<EvalMethod>,
         /// Also an impulsive-noise level with this fraction of vertices (synthesis mode).
         #[arg(long)]
         impulsive: Option<f32>,
@@ -239,7 +260,7 @@ pub enum Command {
         /// FCL model for the FCL rows (synthesis mode; CPU reference) [default: the built-in model].
         #[arg(long)]
         model: Option<PathBuf>,
-        /// Leave out the FCL rows (noisy and BNF only).
+        /// Leave out the FCL column (the same as leaving fcl out of --methods).
         #[arg(long)]
         no_fcl: bool,
         /// FCL passes (with --model).
@@ -279,15 +300,26 @@ pub fn run(cli: Cli) -> Result<()> {
             passes,
             force,
             normal_iters,
+            lambda,
+            mu,
+            steps,
             vertex_iters,
         } => {
             let out = output.unwrap_or_else(|| default_output(&input, "denoised"));
             let job = match method {
                 Method::Bnf => Job::Bnf(BnfParams {
                     normal_iters,
-                    vertex_iters: vertex_iters.unwrap_or(10),
+                    vertex_iters: vertex_iters.unwrap_or(BnfParams::default().vertex_iters),
                     ..Default::default()
                 }),
+                Method::Taubin => {
+                    if !(lambda > 0.0 && mu < -lambda) {
+                        return Err(Error::Invalid(format!(
+                            "Taubin needs λ > 0 and μ < −λ (got λ {lambda}, μ {mu})"
+                        )));
+                    }
+                    Job::Taubin(TaubinParams { lambda, mu, steps })
+                }
                 Method::Fcl => {
                     if passes == 0 {
                         return Err(Error::Invalid("--passes must be at least 1".into()));
@@ -312,17 +344,22 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Noise {
             input,
             output,
+            noise,
             gaussian,
             impulsive,
             isotropic,
             seed,
             force,
         } => {
-            let spec = NoiseSpec {
-                gaussian,
-                impulsive,
-                isotropic,
-                seed,
+            let spec = match noise {
+                Some(n) => n.with_seed(seed),
+                None => NoiseSpec {
+                    gaussian,
+                    impulsive,
+                    isotropic,
+                    seed,
+                    ..Default::default()
+                },
             };
             add_noise(&input, &output, &spec, force, quiet)
         }
@@ -335,6 +372,7 @@ pub fn run(cli: Cli) -> Result<()> {
             denoised: None,
             clean,
             noise,
+            methods,
             impulsive,
             only,
             seed,
@@ -343,6 +381,7 @@ pub fn run(cli: Cli) -> Result<()> {
             passes,
             vertex_iters,
         } => {
+            let no_fcl = no_fcl || !methods.contains(&EvalMethod::Fcl);
             let fcl = match (no_fcl, model) {
                 (true, _) => None,
                 (false, None) => Some((
@@ -362,7 +401,16 @@ pub fn run(cli: Cli) -> Result<()> {
                     },
                 )),
             };
-            eval_synth(&clean, &noise, impulsive, &only, seed, fcl.as_ref(), quiet)
+            let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();
+            if let Some(p) = impulsive {
+                specs.push(NoiseSpec {
+                    gaussian: 0.0,
+                    impulsive: p,
+                    seed,
+                    ..Default::default()
+                });
+            }
+            eval_synth(&clean, &specs, &methods, &only, fcl.as_ref(), quiet)
         }
         Command::Train(args) => train(args, quiet),
         Command::Plot { csv, output } => {
@@ -519,6 +567,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// What `denoise` runs.
 enum Job {
     Bnf(BnfParams),
+    Taubin(TaubinParams),
     Fcl {
         model: Box<Model>,
         opts: DenoiseOptions,
@@ -552,6 +601,15 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
             let s = format!(
                 "BNF: {nf} faces in {secs:.2} s ({:.1} M face·iterations/s)",
                 (nf * params.normal_iters) as f64 / secs / 1e6
+            );
+            (r, s)
+        }
+        Job::Taubin(params) => {
+            let r = filter::taubin(&loaded.mesh, params);
+            let secs = t.elapsed().as_secs_f64();
+            let s = format!(
+                "Taubin (λ {}, μ {}, {} steps): {nf} faces in {secs:.2} s",
+                params.lambda, params.mu, params.steps
             );
             (r, s)
         }
@@ -733,106 +791,58 @@ fn bar(quiet: bool, n: usize) -> ProgressBar {
     pb
 }
 
-/// One synthesised noise level of `eval`.
-#[derive(Clone, Debug)]
-struct Level {
-    name: String,
-    spec: NoiseSpec,
-}
-
-#[allow(clippy::too_many_arguments)]
 fn eval_synth(
     clean: &Path,
-    gaussian: &[f32],
-    impulsive: Option<f32>,
+    specs: &[NoiseSpec],
+    methods: &[EvalMethod],
     only: &[String],
-    seed: u64,
     fcl: Option<&(Model, DenoiseOptions)>,
     quiet: bool,
 ) -> Result<()> {
-    let mut meshes = if clean.is_dir() {
+    let mut files = if clean.is_dir() {
         list_meshes(clean)?
     } else {
         vec![clean.to_path_buf()]
     };
     if !only.is_empty() {
         for o in only {
-            if !meshes.iter().any(|m| &stem(m) == o) {
+            if !files.iter().any(|m| &stem(m) == o) {
                 return Err(Error::Invalid(format!(
                     "no mesh named '{o}' in {}",
                     clean.display()
                 )));
             }
         }
-        meshes.retain(|m| only.contains(&stem(m)));
+        files.retain(|m| only.contains(&stem(m)));
     }
-    let mut levels: Vec<Level> = gaussian
+    if specs.is_empty() {
+        return Err(Error::Invalid("synthesis mode needs --noise SPECS or --impulsive P (or give --denoised for pairs mode)".into()));
+    }
+    let meshes = files
         .iter()
-        .map(|&g| Level {
-            name: format!("gaussian {g}"),
-            spec: NoiseSpec {
-                gaussian: g,
-                impulsive: 0.0,
-                isotropic: false,
-                seed,
-            },
-        })
-        .collect();
-    if let Some(p) = impulsive {
-        levels.push(Level {
-            name: format!("impulsive {p}"),
-            spec: NoiseSpec {
-                gaussian: 0.0,
-                impulsive: p,
-                isotropic: false,
-                seed,
-            },
-        });
-    }
-    if levels.is_empty() {
-        return Err(Error::Invalid("synthesis mode needs --noise LEVELS or --impulsive P (or give --denoised for pairs mode)".into()));
-    }
-    let pb = bar(quiet, meshes.len() * levels.len());
-    // rows: (mesh, level, method, scores)
-    let mut rows: Vec<(String, String, &'static str, Scores)> = Vec::new();
-    for m in &meshes {
-        let clean_mesh = io::read(m)?.mesh;
-        let topo = crate::Topology::new(&clean_mesh);
-        for l in &levels {
-            pb.set_message(format!("{} {}", stem(m), l.name));
-            let noisy = noise::add_noise(&clean_mesh, &l.spec);
-            rows.push((
-                stem(m),
-                l.name.clone(),
-                "noisy",
-                metrics::evaluate(&noisy, &clean_mesh)?,
-            ));
-            let den = filter::bnf_with(&noisy, &topo, &BnfParams::default());
-            rows.push((
-                stem(m),
-                l.name.clone(),
-                "BNF",
-                metrics::evaluate(&den, &clean_mesh)?,
-            ));
-            if let Some((model, opts)) = fcl {
-                let (den, _) = cpu::denoise(&noisy, &topo, model, opts, &|_, _| {});
-                rows.push((
-                    stem(m),
-                    l.name.clone(),
-                    "FCL",
-                    metrics::evaluate(&den, &clean_mesh)?,
-                ));
-            }
+        .map(|f| Ok((stem(f), io::read(f)?.mesh)))
+        .collect::<Result<Vec<_>>>()?;
+    let pb = bar(quiet, meshes.len() * specs.len());
+    let rows = eval::synthetic(
+        &meshes,
+        specs,
+        methods,
+        fcl.map(|(m, o)| (m, o)),
+        &|mesh, noise| {
+            pb.set_message(format!("{mesh} {noise}"));
             pb.inc(1);
-        }
-    }
+        },
+    )?;
     pb.finish_and_clear();
     let kinds = if clean.is_dir() {
         mesh_kinds(clean)
     } else {
         Default::default()
     };
-    print_table(&rows, &kinds);
+    println!("{}", eval::per_mesh_table(&rows));
+    if meshes.len() > 1 || specs.len() > 1 {
+        println!("{}", eval::summary_table(&rows, &kinds));
+    }
     Ok(())
 }
 
@@ -880,67 +890,6 @@ fn mesh_kinds(dir: &Path) -> std::collections::HashMap<String, String> {
         }
     }
     out
-}
-
-fn print_table(
-    rows: &[(String, String, &'static str, Scores)],
-    kinds: &std::collections::HashMap<String, String>,
-) {
-    println!("| mesh | noise | method | E_a (°) | E_v (×1e-3) | E_s (×1e-3) |");
-    println!("|---|---|---|---|---|---|");
-    for (m, l, method, s) in rows {
-        println!(
-            "| {m} | {l} | {method} | {:.2} | {:.4} | {:.4} |",
-            s.e_a,
-            s.e_v * 1e3,
-            s.e_s * 1e3
-        );
-    }
-    // Means per (group, level, method), in first-seen order: all meshes, then each kind.
-    let mut groups: Vec<String> = vec!["all".into()];
-    for (m, ..) in rows {
-        if let Some(k) = kinds.get(m) {
-            if !groups.contains(k) {
-                groups.push(k.clone());
-            }
-        }
-    }
-    let mut keys: Vec<(String, &'static str)> = Vec::new();
-    for (_, l, method, _) in rows {
-        if !keys.iter().any(|(a, b)| a == l && b == method) {
-            keys.push((l.clone(), method));
-        }
-    }
-    if rows.len() <= keys.len() {
-        return;
-    }
-    for g in &groups {
-        for (l, method) in &keys {
-            let sel: Vec<&Scores> = rows
-                .iter()
-                .filter(|r| {
-                    &r.1 == l && r.2 == *method && (g == "all" || kinds.get(&r.0) == Some(g))
-                })
-                .map(|r| &r.3)
-                .collect();
-            if sel.is_empty() {
-                continue;
-            }
-            let mean =
-                |f: fn(&Scores) -> f64| sel.iter().map(|s| f(s)).sum::<f64>() / sel.len() as f64;
-            let label = if g == "all" {
-                "**mean**".to_string()
-            } else {
-                format!("**mean {g}** ({})", sel.len())
-            };
-            println!(
-                "| {label} | {l} | {method} | {:.2} | {:.4} | {:.4} |",
-                mean(|s| s.e_a),
-                mean(|s| s.e_v) * 1e3,
-                mean(|s| s.e_s) * 1e3
-            );
-        }
-    }
 }
 
 fn info() {
@@ -1006,14 +955,7 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
         return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
     }
     files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
-    let mut levels: Vec<NoiseSpec> = a
-        .levels
-        .iter()
-        .map(|&g| NoiseSpec {
-            gaussian: g,
-            ..Default::default()
-        })
-        .collect();
+    let mut levels: Vec<NoiseSpec> = a.levels.clone();
     levels.extend(a.impulsive.iter().map(|&p| NoiseSpec {
         gaussian: 0.0,
         impulsive: p,

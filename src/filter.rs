@@ -1,6 +1,6 @@
 //! Normal filtering and vertex updating on the CPU: the vertex update every method shares
-//! (spec §5) and bilateral normal filtering (Zheng et al. 2011, local scheme), the classic
-//! baseline FCL is measured against.
+//! (spec §5), and the two classic baselines FCL is measured against — bilateral normal
+//! filtering (Zheng et al. 2011, local scheme) and Taubin λ|μ smoothing (Taubin 1995).
 
 use crate::mesh::{face_centroids, Mesh};
 use crate::topology::Topology;
@@ -152,6 +152,76 @@ pub fn bnf_with(mesh: &Mesh, topo: &Topology, params: &BnfParams) -> Mesh {
     out
 }
 
+/// Parameters of Taubin λ|μ smoothing with uniform ("umbrella") weights.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaubinParams {
+    /// Shrinking step factor λ > 0.
+    pub lambda: f32,
+    /// Inflating step factor μ < −λ.
+    pub mu: f32,
+    /// Steps; each is one λ pass and one μ pass.
+    pub steps: usize,
+}
+
+impl Default for TaubinParams {
+    /// MeshLab's defaults: λ = 0.5, μ = −0.53, 10 steps.
+    fn default() -> Self {
+        Self {
+            lambda: 0.5,
+            mu: -0.53,
+            steps: 10,
+        }
+    }
+}
+
+/// Each vertex's distinct edge neighbours.
+pub fn vertex_neighbors(mesh: &Mesh) -> Vec<Vec<u32>> {
+    let mut nb = vec![Vec::new(); mesh.num_vertices()];
+    for &[a, b, c] in &mesh.faces {
+        for (u, v) in [(a, b), (b, c), (c, a)] {
+            if u != v {
+                nb[u as usize].push(v);
+                nb[v as usize].push(u);
+            }
+        }
+    }
+    for row in &mut nb {
+        row.sort_unstable();
+        row.dedup();
+    }
+    nb
+}
+
+/// Taubin smoothing: `steps` times, `p += λ·L(p)` then `p += μ·L(p)`, where `L(p)_i` is the
+/// mean of the edge neighbours minus `p_i`. Every vertex moves in every direction — which is
+/// what undoes noise that slid vertices along the surface, where normal filters cannot see it.
+/// Isolated vertices stay.
+pub fn taubin(mesh: &Mesh, params: &TaubinParams) -> Mesh {
+    let nb = vertex_neighbors(mesh);
+    let mut p = mesh.positions.clone();
+    let mut next = p.clone();
+    for _ in 0..params.steps {
+        for f in [params.lambda, params.mu] {
+            let cur = &p;
+            next.par_iter_mut().enumerate().for_each(|(v, out)| {
+                let row = &nb[v];
+                *out = if row.is_empty() {
+                    cur[v]
+                } else {
+                    let mean =
+                        row.iter().map(|&u| cur[u as usize]).sum::<Vec3>() / row.len() as f32;
+                    cur[v] + f * (mean - cur[v])
+                };
+            });
+            std::mem::swap(&mut p, &mut next);
+        }
+    }
+    Mesh {
+        positions: p,
+        faces: mesh.faces.clone(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,6 +255,56 @@ mod tests {
             .map(|(p, _)| p.z.abs())
             .sum();
         assert!(interior < 0.1 * before, "{interior} vs {before}");
+    }
+
+    #[test]
+    fn taubin_matches_two_steps_by_hand() {
+        // A tetrahedron: every vertex neighbours the other three, so L(p)_i = c − p_i·4/3 + ...
+        // computed here by hand from the mean of the other three.
+        let m = Mesh {
+            positions: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(3.0, 0.0, 0.0),
+                Vec3::new(0.0, 3.0, 0.0),
+                Vec3::new(0.0, 0.0, 3.0),
+            ],
+            faces: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+        };
+        let params = TaubinParams {
+            lambda: 0.5,
+            mu: -0.5,
+            steps: 2,
+        };
+        // With centroid c = (0.75, 0.75, 0.75), the mean of the others is (4c − p)/3, so
+        // L(p) = 4(c − p)/3 and each pass scales p − c by (1 − 4f/3): λ 0.5 → 1/3, μ −0.5 → 5/3.
+        // Two steps: (1/3 · 5/3)² = 25/81.
+        let c = Vec3::splat(0.75);
+        let want: Vec<Vec3> = m
+            .positions
+            .iter()
+            .map(|&p| c + (p - c) * (25.0 / 81.0))
+            .collect();
+        let got = taubin(&m, &params).positions;
+        for (g, w) in got.iter().zip(&want) {
+            assert!((*g - *w).length() < 1e-5, "{g} vs {w}");
+        }
+        // And by plain loops for one λ pass on a path-shaped open strip, vertex 0 by hand:
+        let strip = Mesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 1.0)],
+            faces: vec![[0, 1, 2], [1, 3, 2]],
+        };
+        let one = taubin(
+            &strip,
+            &TaubinParams {
+                lambda: 0.5,
+                mu: 0.0,
+                steps: 1,
+            },
+        );
+        // Vertex 0's neighbours are 1 and 2: mean (0.5, 0.5, 0), half way there.
+        assert_eq!(one.positions[0], Vec3::new(0.25, 0.25, 0.0));
+        // Vertex 3's neighbours are 1 and 2: mean (0.5, 0.5, 0); from (1, 1, 1) half way.
+        assert_eq!(one.positions[3], Vec3::new(0.75, 0.75, 0.5));
     }
 
     #[test]

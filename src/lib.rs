@@ -10,6 +10,7 @@
 
 pub mod cli;
 pub mod cpu;
+pub mod eval;
 pub mod features;
 pub mod filter;
 pub mod gpu;

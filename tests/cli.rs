@@ -434,3 +434,74 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     eprintln!("largest GPU/CPU weight difference after training: {diff:e}");
     assert!(diff < 5e-3, "GPU and CPU runs differ by {diff}");
 }
+
+#[test]
+fn taubin_denoise_and_eval_with_noise_kinds() {
+    let dir = common::tempdir();
+    let clean = dir.path().join("ball.obj");
+    io::write_mesh(&procedural::sphere(4), &clean).unwrap();
+    let noisy = dir.path().join("ball-noisy.obj");
+    let r = common::bin()
+        .args(["noise", "--noise", "iso:0.3", "--seed", "2", "-q"])
+        .arg(&clean)
+        .arg("-o")
+        .arg(&noisy)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = dir.path().join("ball-taubin.obj");
+    let r = common::bin()
+        .args(["denoise", "--method", "taubin", "--mu", "-0.53"])
+        .arg(&noisy)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("Taubin"), "{err}");
+    let score = |p: &std::path::Path| {
+        fcl_gpu::metrics::evaluate(&io::read(p).unwrap().mesh, &io::read(&clean).unwrap().mesh)
+            .unwrap()
+            .e_a
+    };
+    assert!(
+        score(&out) < 0.7 * score(&noisy),
+        "{} vs {}",
+        score(&out),
+        score(&noisy)
+    );
+    // A μ that does not undo the shrinking is refused.
+    let r = common::bin()
+        .args(["denoise", "--method", "taubin", "--mu", "-0.2", "--force"])
+        .arg(&noisy)
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    // eval: two noise kinds, three methods side by side.
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    io::write_mesh(&procedural::sphere(3), &data.join("ball.obj")).unwrap();
+    io::write_mesh(&procedural::cube(5), &data.join("box.obj")).unwrap();
+    let r = common::bin()
+        .args([
+            "eval",
+            "--noise",
+            "normal:0.2,iso:0.2+imp:0.1",
+            "--methods",
+            "noisy,bnf,taubin",
+            "-q",
+            "--clean",
+        ])
+        .arg(&data)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        text.contains("| noise | group | noisy E_a | BNF E_a | Taubin E_a | noisy E_v |"),
+        "{text}"
+    );
+    assert!(text.contains("| iso:0.2+imp:0.1 | all 2 |"), "{text}");
+    assert!(!text.contains("FCL"), "{text}");
+}

@@ -50,10 +50,7 @@ impl Instance {
             by_category[l as usize].push(f as u32);
         }
         Self {
-            name: format!(
-                "{name} (gaussian {}, impulsive {}, seed {})",
-                spec.gaussian, spec.impulsive, spec.seed
-            ),
+            name: format!("{name} ({spec}, seed {})", spec.seed),
             spec,
             layout_centroids: noisy.face_centroids(),
             noisy,

@@ -1,0 +1,228 @@
+//! Accuracy evaluation on synthetic noise: every method on every (mesh, noise) pair, and the
+//! tables `fcl-gpu eval` prints — per mesh, and a summary per noise kind and mesh group with
+//! the methods side by side and the best of each row in bold.
+
+use crate::cpu::{self, DenoiseOptions};
+use crate::filter::{self, BnfParams, TaubinParams};
+use crate::metrics::{self, Scores};
+use crate::model::Model;
+use crate::noise::{self, NoiseSpec};
+use crate::{Mesh, Result, Topology};
+use std::collections::HashMap;
+use std::fmt::Write;
+
+/// A column of the evaluation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum)]
+pub enum EvalMethod {
+    /// The noisy input itself.
+    Noisy,
+    /// Bilateral normal filtering, default parameters.
+    Bnf,
+    /// Taubin λ|μ smoothing, MeshLab's defaults.
+    Taubin,
+    /// FCL with the given model and options.
+    Fcl,
+}
+
+impl EvalMethod {
+    /// Every method, in column order.
+    pub const ALL: [EvalMethod; 4] = [Self::Noisy, Self::Bnf, Self::Taubin, Self::Fcl];
+
+    /// Its column name.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Noisy => "noisy",
+            Self::Bnf => "BNF",
+            Self::Taubin => "Taubin",
+            Self::Fcl => "FCL",
+        }
+    }
+}
+
+/// One scored result.
+#[derive(Clone, Debug)]
+pub struct EvalRow {
+    /// Mesh name.
+    pub mesh: String,
+    /// The noise, as its spec string.
+    pub noise: String,
+    /// The method.
+    pub method: EvalMethod,
+    /// Its scores against the clean mesh.
+    pub scores: Scores,
+}
+
+/// Noises each clean mesh with each spec (the spec's seed is used as given) and scores each
+/// method; `progress` is told (mesh, noise) before each pair.
+pub fn synthetic(
+    meshes: &[(String, Mesh)],
+    specs: &[NoiseSpec],
+    methods: &[EvalMethod],
+    fcl: Option<(&Model, &DenoiseOptions)>,
+    progress: &dyn Fn(&str, &str),
+) -> Result<Vec<EvalRow>> {
+    let mut rows = Vec::new();
+    for (name, clean) in meshes {
+        let topo = Topology::new(clean);
+        for spec in specs {
+            let label = spec.to_string();
+            progress(name, &label);
+            let noisy = noise::add_noise(clean, spec);
+            for &m in methods {
+                let out = match m {
+                    EvalMethod::Noisy => noisy.clone(),
+                    EvalMethod::Bnf => filter::bnf_with(&noisy, &topo, &BnfParams::default()),
+                    EvalMethod::Taubin => filter::taubin(&noisy, &TaubinParams::default()),
+                    EvalMethod::Fcl => match fcl {
+                        Some((model, opts)) => {
+                            cpu::denoise(&noisy, &topo, model, opts, &|_, _| {}).0
+                        }
+                        None => continue,
+                    },
+                };
+                rows.push(EvalRow {
+                    mesh: name.clone(),
+                    noise: label.clone(),
+                    method: m,
+                    scores: metrics::evaluate(&out, clean)?,
+                });
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// One row per (mesh, noise, method), as markdown.
+pub fn per_mesh_table(rows: &[EvalRow]) -> String {
+    let mut s = String::from(
+        "| mesh | noise | method | E_a (°) | E_v (×1e-3) | E_s (×1e-3) |\n|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.2} | {:.4} | {:.4} |",
+            r.mesh,
+            r.noise,
+            r.method.label(),
+            r.scores.e_a,
+            r.scores.e_v * 1e3,
+            r.scores.e_s * 1e3
+        );
+    }
+    s
+}
+
+/// Means per (noise, group) with the methods side by side (E_a, then E_v), the smallest of
+/// each metric in bold. Groups: all meshes, then each kind in `kinds` (mesh → kind).
+pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> String {
+    let mut methods: Vec<EvalMethod> = rows.iter().map(|r| r.method).collect();
+    methods.sort();
+    methods.dedup();
+    let mut noises: Vec<&str> = Vec::new();
+    let mut meshes: Vec<&str> = Vec::new();
+    for r in rows {
+        if !noises.contains(&r.noise.as_str()) {
+            noises.push(&r.noise);
+        }
+        if !meshes.contains(&r.mesh.as_str()) {
+            meshes.push(&r.mesh);
+        }
+    }
+    let mut groups: Vec<(String, Vec<&str>)> =
+        vec![(format!("all {}", meshes.len()), meshes.clone())];
+    let mut kind_names: Vec<&String> = meshes.iter().filter_map(|m| kinds.get(*m)).collect();
+    kind_names.sort();
+    kind_names.dedup();
+    for k in kind_names {
+        let sel: Vec<&str> = meshes
+            .iter()
+            .copied()
+            .filter(|m| kinds.get(*m) == Some(k))
+            .collect();
+        groups.push((format!("{k} ({})", sel.join(", ")), sel));
+    }
+    let mut s = String::from("| noise | group |");
+    for metric in ["E_a", "E_v"] {
+        for m in &methods {
+            let _ = write!(s, " {} {metric} |", m.label());
+        }
+    }
+    s.push_str("\n|---|---|");
+    s.push_str(&"---|".repeat(2 * methods.len()));
+    s.push('\n');
+    for noise in &noises {
+        for (gname, sel) in &groups {
+            let mean = |m: EvalMethod, f: fn(&Scores) -> f64| {
+                let v: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| {
+                        r.method == m && r.noise == *noise && sel.contains(&r.mesh.as_str())
+                    })
+                    .map(|r| f(&r.scores))
+                    .collect();
+                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            };
+            let _ = write!(s, "| {noise} | {gname} |");
+            let metrics: [(fn(&Scores) -> f64, f64, usize); 2] =
+                [(|x| x.e_a, 1.0, 2), (|x| x.e_v, 1e3, 4)];
+            for (f, scale, digits) in metrics {
+                let vals: Vec<Option<f64>> = methods.iter().map(|&m| mean(m, f)).collect();
+                let best = vals.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+                for v in vals {
+                    match v {
+                        Some(x) if x == best => {
+                            let _ = write!(s, " **{:.*}** |", digits, x * scale);
+                        }
+                        Some(x) => {
+                            let _ = write!(s, " {:.*} |", digits, x * scale);
+                        }
+                        None => s.push_str(" – |"),
+                    }
+                }
+            }
+            s.push('\n');
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::procedural;
+
+    #[test]
+    fn summary_bolds_the_best_and_groups_by_kind() {
+        let meshes = vec![
+            ("box".to_string(), procedural::cube(6)),
+            ("ball".to_string(), procedural::sphere(3)),
+        ];
+        let specs = ["normal:0.3".parse().unwrap(), "iso:0.3".parse().unwrap()];
+        let methods = [EvalMethod::Noisy, EvalMethod::Bnf, EvalMethod::Taubin];
+        let rows = synthetic(&meshes, &specs, &methods, None, &|_, _| {}).unwrap();
+        assert_eq!(rows.len(), 2 * 2 * 3);
+        let kinds: HashMap<String, String> = [("box", "CAD"), ("ball", "organic")]
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect();
+        let t = summary_table(&rows, &kinds);
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 2 + 2 * 3, "{t}");
+        assert!(lines[0].contains("Taubin E_a") && lines[0].contains("noisy E_v"));
+        assert!(lines[2].starts_with("| normal:0.3 | all 2 |"), "{t}");
+        assert!(t.contains("CAD (box)") && t.contains("organic (ball)"));
+        // Two bold cells per row (one per metric), and never the noisy E_a on a cube.
+        for l in &lines[2..] {
+            assert_eq!(l.matches("**").count(), 4, "{l}");
+        }
+        let cad = lines
+            .iter()
+            .find(|l| l.contains("normal:0.3 | CAD"))
+            .unwrap();
+        let cells: Vec<&str> = cad.split('|').map(str::trim).collect();
+        assert!(
+            !cells[3].starts_with("**"),
+            "noisy is not the best on a noisy cube: {cad}"
+        );
+    }
+}
