@@ -3,6 +3,8 @@
 //! `cargo bench --bench bnf` — needs ../shared (or FCL_SHARED); falls back to a procedural
 //! 97k-face cube, loudly, without it.
 
+#![allow(missing_docs)] // criterion's macros generate undocumented items
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use fcl_gpu::filter::{bilateral_normals, bnf_with, BnfParams};
 use fcl_gpu::{io, noise, procedural, Mesh, Topology};

@@ -4,6 +4,8 @@
 //! `cargo bench --bench forward` — needs ../shared (or FCL_SHARED); falls back to a procedural
 //! cube, loudly, without it.
 
+#![allow(missing_docs)] // criterion's macros generate undocumented items
+
 use fcl_gpu::cpu::{self, PassFeatures};
 use fcl_gpu::model::{Config, Model};
 use fcl_gpu::patch;

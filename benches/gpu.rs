@@ -6,6 +6,8 @@
 //! (`small` on a ~6k-face mesh); `FCL_BENCH_FULL=1` runs `small` and `paper` on ~25k- and
 //! ~100k-face meshes (training meshes from ../shared when present), which is what a real GPU gets.
 
+#![allow(missing_docs)] // criterion's macros generate undocumented items
+
 use fcl_gpu::cpu::{self, DenoiseOptions};
 use fcl_gpu::gpu::kernels::Kernels;
 use fcl_gpu::gpu::network::{gemm, gemm_flops, Act, Gemm};

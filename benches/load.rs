@@ -2,6 +2,8 @@
 //!
 //! `cargo bench --bench load`.
 
+#![allow(missing_docs)] // criterion's macros generate undocumented items
+
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use fcl_gpu::{io, procedural};
 

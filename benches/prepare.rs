@@ -5,6 +5,8 @@
 //! chunk count, the largest per-row buffer against the binding limit, the time, and the
 //! process's peak memory. It does not run the network: on lavapipe that takes most of an hour.
 
+#![allow(missing_docs)] // criterion's macros generate undocumented items
+
 use fcl_gpu::gpu::network::widest_row;
 use fcl_gpu::gpu::GpuDenoiser;
 use fcl_gpu::model::{Config, Model};

@@ -7,6 +7,8 @@
 //! of every dense layer is two products of the forward's size: dX and dW); the GPU's explicit
 //! per-row input of the split layer does more work than that count, which it does not credit.
 
+#![allow(missing_docs)] // criterion's macros generate undocumented items
+
 use fcl_gpu::gpu::trainer::GpuTrainer;
 use fcl_gpu::gpu::GpuContext;
 use fcl_gpu::model::Config;

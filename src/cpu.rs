@@ -553,6 +553,10 @@ pub struct DenoiseOptions {
     pub vertex_iters: usize,
     /// Patches per network chunk (bounds memory on any mesh size).
     pub chunk: usize,
+    /// Tangential relaxation rounds after each pass's vertex update: each moves vertices
+    /// half-way to their neighbours' mean within the tangent plane, then re-runs the vertex
+    /// update onto the filtered normals' planes (0: off; the CPU backend only so far).
+    pub relax: usize,
 }
 
 /// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
@@ -564,6 +568,7 @@ impl Default for DenoiseOptions {
             passes: 1,
             vertex_iters: DEFAULT_VERTEX_ITERS,
             chunk: 2048,
+            relax: 0,
         }
     }
 }
@@ -652,6 +657,7 @@ pub fn denoise(
     // stays bounded by the chunk size.
     let layout_centroids = mesh.face_centroids();
     let chunk = opts.chunk.max(1);
+    let mut neighbors = Vec::new();
     for pass in 0..opts.passes {
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
         let src = pf.source(&cur, topo);
@@ -680,6 +686,28 @@ pub fn denoise(
             opts.vertex_iters,
             None,
         );
+        if opts.relax > 0 && pass == 0 {
+            neighbors = crate::filter::vertex_neighbors(&cur);
+        }
+        for _ in 0..opts.relax {
+            let fixed = Some(&topo.boundary_vertex[..]);
+            crate::filter::relax_tangential(
+                &mut cur.positions,
+                &cur.faces,
+                &neighbors,
+                1,
+                0.5,
+                fixed,
+            );
+            update_vertices(
+                &mut cur.positions,
+                &cur.faces,
+                topo,
+                &filtered,
+                opts.vertex_iters,
+                None,
+            );
+        }
     }
     stats.seconds = t0.elapsed().as_secs_f64();
     (cur, stats)

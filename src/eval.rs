@@ -112,6 +112,9 @@ pub fn per_mesh_table(rows: &[EvalRow]) -> String {
     s
 }
 
+/// A summary metric: its accessor, display scale and decimals.
+type Column = (fn(&Scores) -> f64, f64, usize);
+
 /// Means per (noise, group) with the methods side by side (E_a, then E_v), the smallest of
 /// each metric in bold. Groups: all meshes, then each kind in `kinds` (mesh → kind).
 pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> String {
@@ -163,8 +166,7 @@ pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> Strin
                 (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
             };
             let _ = write!(s, "| {noise} | {gname} |");
-            let metrics: [(fn(&Scores) -> f64, f64, usize); 2] =
-                [(|x| x.e_a, 1.0, 2), (|x| x.e_v, 1e3, 4)];
+            let metrics: [Column; 2] = [(|x| x.e_a, 1.0, 2), (|x| x.e_v, 1e3, 4)];
             for (f, scale, digits) in metrics {
                 let vals: Vec<Option<f64>> = methods.iter().map(|&m| mean(m, f)).collect();
                 let best = vals.iter().flatten().copied().fold(f64::INFINITY, f64::min);

@@ -222,6 +222,37 @@ pub fn taubin(mesh: &Mesh, params: &TaubinParams) -> Mesh {
     }
 }
 
+/// Tangential relaxation: `iters` times, each vertex moves by `alpha` towards the mean of
+/// its edge neighbours with the component along its vertex normal removed, so the surface
+/// keeps its shape while vertices that noise slid along it spread out again. Boundary
+/// vertices (flagged in `fixed`) stay.
+pub fn relax_tangential(
+    positions: &mut [Vec3],
+    faces: &[[u32; 3]],
+    neighbors: &[Vec<u32>],
+    iters: usize,
+    alpha: f32,
+    fixed: Option<&[bool]>,
+) {
+    let mut next = positions.to_vec();
+    for _ in 0..iters {
+        let normals = crate::mesh::vertex_normals(positions, faces);
+        let cur = &*positions;
+        next.par_iter_mut().enumerate().for_each(|(v, out)| {
+            let row = &neighbors[v];
+            if row.is_empty() || fixed.is_some_and(|f| f[v]) {
+                *out = cur[v];
+                return;
+            }
+            let mean = row.iter().map(|&u| cur[u as usize]).sum::<Vec3>() / row.len() as f32;
+            let d = mean - cur[v];
+            let n = normals[v];
+            *out = cur[v] + alpha * (d - n * n.dot(d));
+        });
+        positions.copy_from_slice(&next);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

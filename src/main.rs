@@ -1,3 +1,5 @@
+//! The `fcl-gpu` command-line tool; everything it does is in [`fcl_gpu::cli`].
+
 use clap::Parser;
 
 fn main() {

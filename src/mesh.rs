@@ -99,18 +99,23 @@ impl Mesh {
 
     /// Area-weighted vertex normals (unit, or zero where no face with area touches the vertex).
     pub fn vertex_normals(&self) -> Vec<Vec3> {
-        let mut acc = vec![DVec3::ZERO; self.positions.len()];
-        for &f in &self.faces {
-            // The cross product's length is twice the area: this is the area weighting.
-            let n = cross(&self.positions, f).as_dvec3();
-            for v in f {
-                acc[v as usize] += n;
-            }
-        }
-        acc.into_iter()
-            .map(|n| n.normalize_or_zero().as_vec3())
-            .collect()
+        vertex_normals(&self.positions, &self.faces)
     }
+}
+
+/// Area-weighted vertex normals of `positions` under `faces` (see [`Mesh::vertex_normals`]).
+pub fn vertex_normals(positions: &[Vec3], faces: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut acc = vec![DVec3::ZERO; positions.len()];
+    for &f in faces {
+        // The cross product's length is twice the area: this is the area weighting.
+        let n = cross(positions, f).as_dvec3();
+        for v in f {
+            acc[v as usize] += n;
+        }
+    }
+    acc.into_iter()
+        .map(|n| n.normalize_or_zero().as_vec3())
+        .collect()
 }
 
 #[inline]

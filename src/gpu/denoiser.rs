@@ -280,6 +280,11 @@ impl GpuDenoiser {
         layout: VertexLayout,
         opts: &DenoiseOptions,
     ) -> Result<()> {
+        if opts.relax > 0 {
+            return Err(Error::Invalid(
+                "tangential relaxation (DenoiseOptions::relax) runs on the CPU backend only".into(),
+            ));
+        }
         if !layout.offset.is_multiple_of(4)
             || !layout.stride.is_multiple_of(4)
             || layout.stride < 12

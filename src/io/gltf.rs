@@ -386,7 +386,7 @@ fn resolve_uri(uri: &str, base: Option<&Path>) -> Result<(PathBuf, PathBuf)> {
         return refuse("it is an absolute path");
     }
     let parts: Vec<&str> = decoded.split(['/', '\\']).collect();
-    if parts.iter().any(|p| *p == "..") {
+    if parts.contains(&"..") {
         return refuse("it climbs out of the folder with '..'");
     }
     let rel: PathBuf = parts
@@ -604,7 +604,7 @@ impl GltfSource {
             .iter()
             .filter(|e| {
                 e.buffer
-                    .is_none_or(|b| !written.contains(&b) && !(glb && b == 0))
+                    .is_none_or(|b| !(written.contains(&b) || glb && b == 0))
             })
             .map(|e| (out_dir.join(&e.rel), e.path.clone()))
             .collect()

@@ -27,6 +27,9 @@ pub enum Edit<'a> {
     Remove(Vec<Seg<'a>>, &'a str),
 }
 
+/// An object member: (span from key to value end, key, value span).
+type Member = (Range<usize>, String, Range<usize>);
+
 struct Scanner<'a> {
     s: &'a [u8],
     i: usize,
@@ -118,7 +121,7 @@ impl Scanner<'_> {
     }
 
     /// The members of the object at the cursor: (span from key to value end, key, value span).
-    fn members(&mut self) -> Option<Vec<(Range<usize>, String, Range<usize>)>> {
+    fn members(&mut self) -> Option<Vec<Member>> {
         self.eat(b'{')?;
         let mut out = Vec::new();
         if self.eat(b'}').is_some() {

@@ -99,8 +99,8 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
             Error::Format(format!("truncated: only {k} of {nv} vertices present"))
         })?;
         let mut v = [0f32; 3];
-        for c in 0..3 {
-            v[c] = text::float(t.get(c).map(|t| t.text), li)?;
+        for (c, x) in v.iter_mut().enumerate() {
+            *x = text::float(t.get(c).map(|t| t.text), li)?;
         }
         positions.push(Vec3::from_array(v));
         spans.push([0, 1, 2].map(|c| t[c].span.clone()));
