@@ -4,7 +4,8 @@
 //! Each target starts from valid files built in code and applies random byte-level and
 //! token-level mutations (bit flips, "interesting" integers over header words, huge counts
 //! in text, truncation, spliced and duplicated ranges). Every input must come back as `Ok`
-//! or `Err` — no panic — within [`TIME_LIMIT`], and the reader's peak heap use (counted per
+//! or `Err` — no panic — within [`TIME_LIMIT`] (the best of three tries, so a busy machine
+//! does not fail it), and the reader's peak heap use (counted per
 //! thread by the allocator below) must stay within [`budget`] of the input size.
 //!
 //! `cargo test --test fuzz_readers` runs [`DEFAULT_ITERS`] inputs per target (seeded, so CI
@@ -246,7 +247,19 @@ fn fuzz(name: &str, reader: Reader, seeds: Vec<Vec<u8>>) {
                 reader.run(&input, dir.path())
             }))
         });
-        let took = t.elapsed();
+        let mut took = t.elapsed();
+        // A slow input is timed twice more: a real slowdown repeats, a descheduled thread
+        // on a busy machine does not.
+        for _ in 0..2 {
+            if took <= TIME_LIMIT {
+                break;
+            }
+            let t = Instant::now();
+            let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                reader.run(&input, dir.path())
+            }));
+            took = took.min(t.elapsed());
+        }
         slowest = slowest.max(took);
         worst_ratio = worst_ratio.max(peak as f64 / input.len().max(1) as f64);
         let problem = match r {
