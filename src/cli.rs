@@ -1,6 +1,6 @@
 //! The `fcl-gpu` command line: denoise, noise, eval, info.
 
-use crate::cpu::{self, DenoiseOptions};
+use crate::cpu::{self, DenoiseOptions, PassCount};
 use crate::eval::{self, EvalMethod};
 use crate::filter::{self, BnfParams, TaubinParams};
 use crate::gpu::GpuDenoiser;
@@ -181,9 +181,10 @@ pub enum Command {
         /// FCL model file (.safetensors) [default: the built-in model].
         #[arg(long)]
         model: Option<PathBuf>,
-        /// FCL passes P.
-        #[arg(long, default_value_t = 1)]
-        passes: usize,
+        /// FCL passes P: a count, or `auto` (more passes on heavier noise, by the network's own
+        /// noise estimate; at most 3).
+        #[arg(long, default_value = "1")]
+        passes: PassCount,
         /// Overwrite an existing output file.
         #[arg(long)]
         force: bool,
@@ -264,9 +265,9 @@ pub enum Command {
         /// Leave out the FCL column (the same as leaving fcl out of --methods).
         #[arg(long)]
         no_fcl: bool,
-        /// FCL passes (with --model).
-        #[arg(long, default_value_t = 1)]
-        passes: usize,
+        /// FCL passes: a count or `auto`.
+        #[arg(long, default_value = "1")]
+        passes: PassCount,
         /// FCL vertex iterations per pass (with --model).
         #[arg(long, default_value_t = cpu::DEFAULT_VERTEX_ITERS)]
         vertex_iters: usize,
@@ -322,14 +323,10 @@ pub fn run(cli: Cli) -> Result<()> {
                     Job::Taubin(TaubinParams { lambda, mu, steps })
                 }
                 Method::Fcl => {
-                    if passes == 0 {
-                        return Err(Error::Invalid("--passes must be at least 1".into()));
-                    }
-                    let opts = DenoiseOptions {
-                        passes,
+                    let opts = passes.apply(DenoiseOptions {
                         vertex_iters: vertex_iters.unwrap_or(cpu::DEFAULT_VERTEX_ITERS),
                         ..Default::default()
-                    };
+                    });
                     Job::Fcl {
                         model: Box::new(match &model {
                             Some(p) => Model::load(p)?,
@@ -387,19 +384,17 @@ pub fn run(cli: Cli) -> Result<()> {
                 (true, _) => None,
                 (false, None) => Some((
                     Model::builtin(),
-                    DenoiseOptions {
-                        passes: passes.max(1),
+                    passes.apply(DenoiseOptions {
                         vertex_iters,
                         ..Default::default()
-                    },
+                    }),
                 )),
                 (false, Some(p)) => Some((
                     Model::load(&p)?,
-                    DenoiseOptions {
-                        passes: passes.max(1),
+                    passes.apply(DenoiseOptions {
                         vertex_iters,
                         ..Default::default()
-                    },
+                    }),
                 )),
             };
             let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();
@@ -649,12 +644,18 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
                     pb.finish_and_clear();
                     let r = r?;
                     let gpu_s = t1.elapsed().as_secs_f64();
-                    let flops = prepared.flops_per_pass * opts.passes as f64;
+                    let ran = if opts.auto_passes {
+                        g.last_pass_noise_deg().len()
+                    } else {
+                        opts.passes
+                    };
+                    let flops = prepared.flops_per_pass * ran as f64;
                     let s = format!(
-                        "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es), {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
+                        "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
                         model.config.name,
-                        prepared.patches * opts.passes,
-                        opts.passes,
+                        prepared.patches * ran,
+                        ran,
+                        auto_note(opts, g.last_pass_noise_deg()),
                         prepared.chunks(),
                         t.elapsed().as_secs_f64(),
                         gpu_s,
@@ -670,11 +671,12 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
                     });
                     pb.finish_and_clear();
                     let s = format!(
-                        "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es), {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
+                        "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
                         model.config.name,
                         st.faces,
                         st.patches,
-                        opts.passes,
+                        st.pass_noise_deg.len(),
+                        auto_note(opts, &st.pass_noise_deg),
                         st.seconds,
                         st.network_seconds,
                         st.gflops()
@@ -688,6 +690,15 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     say(quiet, &format!("{summary} -> {}", names.join(", ")));
     Ok(())
+}
+
+/// With `--passes auto`, the noise estimates that decided the pass count.
+fn auto_note(opts: &DenoiseOptions, noise_deg: &[f64]) -> String {
+    if !opts.auto_passes {
+        return String::new();
+    }
+    let est: Vec<String> = noise_deg.iter().map(|d| format!("{d:.1}°")).collect();
+    format!(" (auto: predicted noise {})", est.join(" → "))
 }
 
 fn add_noise(input: &Path, out: &Path, spec: &NoiseSpec, force: bool, quiet: bool) -> Result<()> {

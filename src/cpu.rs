@@ -546,8 +546,13 @@ pub fn filter_normals(batch: &PatchBatch, coeff: &[f32], normals: &[Vec3]) -> Ve
 /// Options of the FCL denoise pipeline.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DenoiseOptions {
-    /// FCL passes P (each: features, network, filtering, vertex update).
+    /// FCL passes P (each: features, network, filtering, vertex update); with
+    /// [`Self::auto_passes`], the most passes.
     pub passes: usize,
+    /// Noise-adaptive passes: after a pass whose input the network judged noisier than
+    /// [`AUTO_THRESHOLD_DEG`] (mean predicted noise angle π(1 − W^n) of the centre faces),
+    /// run another, up to [`Self::passes`].
+    pub auto_passes: bool,
     /// Vertex update iterations K after each pass (default 10: chosen on the validation
     /// split, see docs/training.md; the spec's default is 20).
     pub vertex_iters: usize,
@@ -562,6 +567,78 @@ pub struct DenoiseOptions {
 /// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
 pub const DEFAULT_VERTEX_ITERS: usize = 10;
 
+/// How many FCL passes to run: a fixed count, or noise-adaptive (`auto`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PassCount {
+    /// Exactly this many (at least 1).
+    Fixed(usize),
+    /// 1 to [`AUTO_MAX_PASSES`], by the network's own noise estimate.
+    Auto,
+}
+
+impl std::str::FromStr for PassCount {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            _ => match s.parse::<usize>() {
+                Ok(n) if n >= 1 => Ok(Self::Fixed(n)),
+                _ => Err(format!("passes '{s}': a count of at least 1, or 'auto'")),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for PassCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Self::Fixed(n) => write!(f, "{n}"),
+            Self::Auto => write!(f, "auto"),
+        }
+    }
+}
+
+impl PassCount {
+    /// `opts` with this pass count.
+    pub fn apply(self, opts: DenoiseOptions) -> DenoiseOptions {
+        match self {
+            Self::Fixed(passes) => DenoiseOptions {
+                passes,
+                auto_passes: false,
+                ..opts
+            },
+            Self::Auto => DenoiseOptions {
+                passes: AUTO_MAX_PASSES,
+                auto_passes: true,
+                ..opts
+            },
+        }
+    }
+}
+
+/// `--passes auto`: another pass follows one whose input had a predicted mean noise angle of
+/// at least this many degrees (chosen on the validation split, docs/method.md).
+pub const AUTO_THRESHOLD_DEG: f64 = 8.0;
+
+/// `--passes auto`: the most passes.
+pub const AUTO_MAX_PASSES: usize = 3;
+
+/// Predicted mean noise angle, in degrees, from the sum over centre faces of 1 − W^n
+/// (W^n's target is 1 − angle/π, spec §6).
+pub fn predicted_noise_deg(sum_one_minus_wn: f64, faces: usize) -> f64 {
+    if faces == 0 {
+        0.0
+    } else {
+        sum_one_minus_wn / faces as f64 * 180.0
+    }
+}
+
+/// Whether `--passes auto` runs a pass after `done` passes whose last input was judged
+/// `noise_deg` noisy (the one rule both backends follow).
+pub fn auto_continue(done: usize, max: usize, noise_deg: f64) -> bool {
+    done < max && noise_deg >= AUTO_THRESHOLD_DEG
+}
+
 impl Default for DenoiseOptions {
     fn default() -> Self {
         Self {
@@ -569,6 +646,7 @@ impl Default for DenoiseOptions {
             vertex_iters: DEFAULT_VERTEX_ITERS,
             chunk: 2048,
             relax: 0,
+            auto_passes: false,
         }
     }
 }
@@ -586,6 +664,8 @@ pub struct DenoiseStats {
     pub network_seconds: f64,
     /// Seconds overall.
     pub seconds: f64,
+    /// Predicted mean noise angle (degrees) of each pass's input, one per pass run.
+    pub pass_noise_deg: Vec<f64>,
 }
 
 impl DenoiseStats {
@@ -662,6 +742,7 @@ pub fn denoise(
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
         let src = pf.source(&cur, topo);
         let mut filtered = Vec::with_capacity(nf);
+        let mut one_minus_wn = 0.0f64;
         for start in (0..nf).step_by(chunk) {
             let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
             let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
@@ -675,6 +756,10 @@ pub fn denoise(
                 .map(|&v| cfg.flops_per_patch(v as usize))
                 .sum::<f64>();
             filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
+            // Slot 0 of each patch is its centre face.
+            one_minus_wn += (0..batch.len())
+                .map(|p| 1.0 - out.wn[p * batch.n] as f64)
+                .sum::<f64>();
             stats.patches += batch.len();
             progress(pass * nf + start + centers.len(), total);
         }
@@ -707,6 +792,12 @@ pub fn denoise(
                 opts.vertex_iters,
                 None,
             );
+        }
+        stats
+            .pass_noise_deg
+            .push(predicted_noise_deg(one_minus_wn, nf));
+        if opts.auto_passes && !auto_continue(pass + 1, opts.passes, stats.pass_noise_deg[pass]) {
+            break;
         }
     }
     stats.seconds = t0.elapsed().as_secs_f64();

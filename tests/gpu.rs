@@ -331,3 +331,51 @@ fn shipped_model_gives_the_same_result_on_gpu_and_cpu() {
         &DenoiseOptions::default(),
     );
 }
+
+/// `--passes auto`: the GPU reads the network's noise estimate back after each pass and takes
+/// the same decision as the CPU, from estimates that agree to within f32 rounding.
+#[test]
+fn auto_passes_decide_alike_on_both_backends() {
+    let model = Model::builtin();
+    let Some(mut g) = gpu(&model) else { return };
+    g.set_max_chunk_patches(Some(500)); // several chunks: the per-chunk sums add up
+    let opts = cpu::PassCount::Auto.apply(DenoiseOptions::default());
+    let light = noise::add_noise(
+        &procedural::sphere(4),
+        &"normal:0.05"
+            .parse::<noise::NoiseSpec>()
+            .unwrap()
+            .with_seed(1),
+    );
+    let heavy = noise::add_noise(
+        &procedural::sphere(4),
+        &"normal:0.7"
+            .parse::<noise::NoiseSpec>()
+            .unwrap()
+            .with_seed(1),
+    );
+    let mut passes = Vec::new();
+    for m in [&light, &heavy] {
+        let topo = Topology::new(m);
+        let (want, stats) = cpu::denoise(m, &topo, &model, &opts, &|_, _| {});
+        let got = g.denoise(m, &opts).unwrap();
+        let est = g.last_pass_noise_deg().to_vec();
+        assert_eq!(
+            est.len(),
+            stats.pass_noise_deg.len(),
+            "{est:?} vs {:?}",
+            stats.pass_noise_deg
+        );
+        for (a, b) in est.iter().zip(&stats.pass_noise_deg) {
+            // Σ(1 − W^n) in f32 per chunk on the GPU against f64 on the CPU, W^n within 2e-5.
+            assert!((a - b).abs() < 0.01, "{a} vs {b}");
+        }
+        let d = common::max_distance(&want.positions, &got.positions);
+        assert!(d < 1e-4 * m.bbox_diagonal(), "positions differ by {d}");
+        passes.push(est.len());
+    }
+    assert!(
+        passes[1] > passes[0],
+        "heavy noise gets more passes: {passes:?}"
+    );
+}

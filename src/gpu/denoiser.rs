@@ -36,6 +36,8 @@ pub struct Prepared {
     geo: GeometryScratch,
     net: NetScratch,
     pos: wgpu::Buffer,
+    /// Per chunk, Σ (1 − W^n) over its centre faces in the last pass (for `--passes auto`).
+    noise_sum: wgpu::Buffer,
     /// Patches (one per face).
     pub patches: usize,
     /// Nominal network FLOPs of one pass (spec §8).
@@ -96,6 +98,7 @@ pub struct GpuDenoiser {
     max_chunk_patches: Option<usize>,
     timer: Option<Timer>,
     last_gpu_seconds: Option<f64>,
+    last_pass_noise_deg: Vec<f64>,
 }
 
 /// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
@@ -118,6 +121,7 @@ impl GpuDenoiser {
             max_chunk_patches: None,
             timer: None,
             last_gpu_seconds: None,
+            last_pass_noise_deg: Vec::new(),
         })
     }
 
@@ -183,6 +187,12 @@ impl GpuDenoiser {
     /// GPU seconds of the last profiled [`Self::denoise_prepared`] (pass begin to end).
     pub fn last_gpu_seconds(&self) -> Option<f64> {
         self.last_gpu_seconds
+    }
+
+    /// The network's predicted mean noise angle (degrees) of each submitted round's last pass
+    /// input in the last [`Self::denoise_prepared`]: one per pass with `auto_passes`.
+    pub fn last_pass_noise_deg(&self) -> &[f64] {
+        &self.last_pass_noise_deg
     }
 
     /// Caps the patches per network chunk (the default follows the device's buffer limits).
@@ -262,6 +272,7 @@ impl GpuDenoiser {
             geo: GeometryScratch::new(&self.device, mesh.num_vertices(), nf),
             net: NetScratch::new(&self.device, cfg, max_rows.max(1), max_pat.max(1)),
             pos: super::scratch(&self.device, "pos", 3 * mesh.num_vertices()),
+            noise_sum: super::scratch(&self.device, "noise_sum", chunks.len().max(1)),
             mesh: mb,
             chunks,
             patches: nf,
@@ -345,7 +356,7 @@ impl GpuDenoiser {
                 centroid: &g.centroid,
                 angle: &g.angle,
             };
-            for c in &prepared.chunks {
+            for (ci, c) in prepared.chunks.iter().enumerate() {
                 network::encode_features(k, d, &mut pass, c, &f, s);
                 network::encode_network(
                     k,
@@ -357,6 +368,14 @@ impl GpuDenoiser {
                     s,
                     &g.normal,
                     &g.filtered,
+                );
+                k.dispatch(
+                    d,
+                    &mut pass,
+                    "centre_noise",
+                    &params4(c.patches as u32, ci as u32, 0, 0),
+                    &[&s.wn, &c.row_off, &prepared.noise_sum],
+                    (1, 1, 1),
                 );
             }
             let end = geometry::update_vertices(
@@ -403,19 +422,50 @@ impl GpuDenoiser {
         opts: &DenoiseOptions,
     ) -> Result<Mesh> {
         let host = storage(&self.device, "positions", &mesh.positions);
-        let mut enc = self.device.create_command_encoder(&Default::default());
-        self.encode(&mut enc, prepared, &host, VertexLayout::PACKED, opts)?;
-        self.queue.submit([enc.finish()]);
+        // Auto: one pass per submit, with the network's noise estimate read back between
+        // them (one float per chunk); the same rule as the CPU's decides.
+        let (rounds, per_round) = if opts.auto_passes {
+            (opts.passes, 1)
+        } else {
+            (1, opts.passes)
+        };
+        let round_opts = DenoiseOptions {
+            passes: per_round,
+            ..opts.clone()
+        };
+        let mut gpu_seconds = 0.0;
+        self.last_pass_noise_deg.clear();
+        for round in 0..rounds {
+            let mut enc = self.device.create_command_encoder(&Default::default());
+            self.encode(&mut enc, prepared, &host, VertexLayout::PACKED, &round_opts)?;
+            self.queue.submit([enc.finish()]);
+            let sums: Vec<f32> = read_back(
+                &self.device,
+                &self.queue,
+                &prepared.noise_sum,
+                prepared.chunks.len(),
+            )?;
+            self.check_errors()?;
+            let sum: f64 = sums.iter().map(|&x| x as f64).sum();
+            let noise = crate::cpu::predicted_noise_deg(sum, prepared.patches);
+            self.last_pass_noise_deg.push(noise);
+            if let Some(t) = &self.timer {
+                let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
+                    .chunks_exact(2)
+                    .map(|c| c[0] as u64 | ((c[1] as u64) << 32))
+                    .collect();
+                let period = self.queue.get_timestamp_period() as f64;
+                gpu_seconds += ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9;
+            }
+            if opts.auto_passes && !crate::cpu::auto_continue(round + 1, opts.passes, noise) {
+                break;
+            }
+        }
+        if self.timer.is_some() {
+            self.last_gpu_seconds = Some(gpu_seconds);
+        }
         let flat: Vec<f32> = read_back(&self.device, &self.queue, &host, 3 * mesh.num_vertices())?;
         self.check_errors()?;
-        if let Some(t) = &self.timer {
-            let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
-                .chunks_exact(2)
-                .map(|c| c[0] as u64 | ((c[1] as u64) << 32))
-                .collect();
-            let period = self.queue.get_timestamp_period() as f64;
-            self.last_gpu_seconds = Some(ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9);
-        }
         let positions = flat
             .chunks_exact(3)
             .map(|c| Vec3::new(c[0], c[1], c[2]))

@@ -61,6 +61,10 @@ pub const SOURCES: &[(&str, &str)] = &[
     ),
     ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
     ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
+    (
+        "centre_noise",
+        include_str!("../../shaders/centre_noise.wgsl"),
+    ),
 ];
 
 /// (pipeline name, file, entry point).
@@ -90,6 +94,7 @@ const PIPELINES: &[(&str, &str, &str)] = &[
     ("similarity_backward", "similarity_backward", "main"),
     ("loss_grads", "loss_grads", "main"),
     ("copy_block", "copy_block", "main"),
+    ("centre_noise", "centre_noise", "main"),
 ];
 
 /// The full source of kernel file `name`.
