@@ -12,7 +12,8 @@ use std::collections::HashMap;
 use std::fmt::Write;
 
 /// A column of the evaluation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum EvalMethod {
     /// The noisy input itself.
     Noisy,

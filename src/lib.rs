@@ -8,6 +8,7 @@
 //! weights), [`cpu`] (the reference network and pipeline) and [`gpu`] (the same pipeline as
 //! WGSL kernels, with [`gpu::GpuDenoiser`] for embedding in a renderer).
 
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod cpu;
 pub mod eval;

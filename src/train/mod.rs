@@ -4,5 +4,6 @@
 pub mod adam;
 pub mod backward;
 pub mod data;
+#[cfg(feature = "cli")]
 pub mod plot;
 pub mod trainer;
