@@ -618,7 +618,7 @@ impl PassCount {
 
 /// `--passes auto`: another pass follows one whose input had a predicted mean noise angle of
 /// at least this many degrees (chosen on the validation split, docs/method.md).
-pub const AUTO_THRESHOLD_DEG: f64 = 8.0;
+pub const AUTO_THRESHOLD_DEG: f64 = 96.0;
 
 /// `--passes auto`: the most passes.
 pub const AUTO_MAX_PASSES: usize = 3;
