@@ -714,8 +714,8 @@ impl GltfSource {
     }
 }
 
-/// A GLB container around a JSON document and an optional binary chunk.
-fn glb_bytes(mut j: Vec<u8>, bin: Option<&[u8]>) -> Vec<u8> {
+/// A GLB container around JSON text and an optional binary chunk (each padded to 4 bytes).
+pub fn glb_bytes(mut j: Vec<u8>, bin: Option<&[u8]>) -> Vec<u8> {
     while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }

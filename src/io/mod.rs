@@ -9,6 +9,8 @@
 
 mod gltf;
 mod json_splice;
+
+pub use gltf::glb_bytes;
 mod obj;
 mod off;
 mod ply;

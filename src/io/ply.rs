@@ -229,11 +229,8 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
             bytes.len().saturating_sub(body)
         )));
     }
-    let mut positions = Vec::with_capacity(nv as usize);
+    let mut verts = Vertices::with_capacity(nv as usize);
     let mut faces = Vec::new();
-    let mut slots = Vec::with_capacity(nv as usize);
-    let mut normal_slots = Vec::new();
-    let mut old_normals = Vec::new();
     let mut poly = Vec::new();
     let mut face_records = 0u64;
     if binary {
@@ -287,16 +284,8 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
                     }
                 }
                 if ei == vi {
-                    positions.push(Vec3::new(vals[0] as f32, vals[1] as f32, vals[2] as f32));
-                    slots.push(rec);
-                    if nxyz.is_some() {
-                        normal_slots.push(nrec);
-                        old_normals.push(Vec3::new(
-                            nvals[0] as f32,
-                            nvals[1] as f32,
-                            nvals[2] as f32,
-                        ));
-                    }
+                    let normal = nxyz.is_some().then_some((nrec, nvals));
+                    verts.push((rec, vals), normal);
                 } else if el.name == "face" {
                     face_records += 1;
                     text::fan(&poly, &mut faces);
@@ -370,16 +359,8 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
                     }
                 }
                 if ei == vi {
-                    positions.push(Vec3::new(vals[0] as f32, vals[1] as f32, vals[2] as f32));
-                    slots.push(rec);
-                    if nxyz.is_some() {
-                        normal_slots.push(nrec);
-                        old_normals.push(Vec3::new(
-                            nvals[0] as f32,
-                            nvals[1] as f32,
-                            nvals[2] as f32,
-                        ));
-                    }
+                    let normal = nxyz.is_some().then_some((nrec, nvals));
+                    verts.push((rec, vals), normal);
                 } else if el.name == "face" {
                     face_records += 1;
                     text::fan(&poly, &mut faces);
@@ -390,20 +371,50 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
     let _ = face_records;
     Ok((
         RawMesh {
-            positions,
+            positions: verts.positions,
             faces,
             groups: None,
         },
         PlySource {
             bytes: bytes.to_vec(),
             binary,
-            slots,
+            slots: verts.slots,
             xyz_types,
-            normal_slots,
+            normal_slots: verts.normal_slots,
             normal_types,
-            old_normals,
+            old_normals: verts.old_normals,
         },
     ))
+}
+
+/// The vertex records read so far: positions and normals with where each value lives.
+struct Vertices {
+    positions: Vec<Vec3>,
+    slots: Vec<[Slot; 3]>,
+    normal_slots: Vec<[Slot; 3]>,
+    old_normals: Vec<Vec3>,
+}
+
+impl Vertices {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            positions: Vec::with_capacity(n),
+            slots: Vec::with_capacity(n),
+            normal_slots: Vec::new(),
+            old_normals: Vec::new(),
+        }
+    }
+
+    /// One vertex: x, y, z (where, values), and its normal when the file stores one.
+    fn push(&mut self, (rec, v): ([Slot; 3], [f64; 3]), normal: Option<([Slot; 3], [f64; 3])>) {
+        let f = |v: [f64; 3]| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32);
+        self.positions.push(f(v));
+        self.slots.push(rec);
+        if let Some((nrec, n)) = normal {
+            self.normal_slots.push(nrec);
+            self.old_normals.push(f(n));
+        }
+    }
 }
 
 fn is_index_list(name: &str) -> bool {

@@ -139,32 +139,9 @@ pub fn bounds(v: &[Vec3]) -> (Vec3, Vec3) {
     )
 }
 
-/// A GLB container around JSON text and an optional binary chunk.
+/// A GLB container around JSON text and an optional binary chunk (the library's own).
 pub fn glb_bytes(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
-    let mut j = json.to_vec();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    let mut b = bin.map(<[u8]>::to_vec);
-    if let Some(b) = &mut b {
-        while !b.len().is_multiple_of(4) {
-            b.push(0);
-        }
-    }
-    let total = 12 + 8 + j.len() + b.as_ref().map_or(0, |b| 8 + b.len());
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    if let Some(b) = b {
-        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&b);
-    }
-    out
+    fcl_gpu::io::glb_bytes(json.to_vec(), bin)
 }
 
 /// The JSON chunk and binary chunk of GLB bytes.
