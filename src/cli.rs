@@ -957,22 +957,37 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
                 warmup: a.warmup,
                 samples_per_mesh: a.samples.max(1),
                 seed: a.seed,
+                levels: Vec::new(),
             };
             trainer::start(Config::from_name_or_file(&a.config)?, tc)?
         }
     };
-    let cfg = state.model.config.clone();
-    let mut files = list_meshes(&a.data)?;
-    if files.is_empty() {
-        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
-    }
-    files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
     let mut levels: Vec<NoiseSpec> = a.levels.clone();
     levels.extend(a.impulsive.iter().map(|&p| NoiseSpec {
         gaussian: 0.0,
         impulsive: p,
         ..Default::default()
     }));
+    if state.train.levels.is_empty() {
+        if a.resume.is_some() {
+            say(quiet, "note: this checkpoint does not record its noise levels (written before they were stored): training on --levels/--impulsive as given");
+        }
+        state.train.levels = levels.iter().map(|l| l.to_string()).collect();
+    } else {
+        // A resume trains on the noise the run started with, whatever the flags say.
+        levels = state
+            .train
+            .levels
+            .iter()
+            .map(|l| l.parse::<NoiseSpec>().map_err(Error::Invalid))
+            .collect::<Result<_>>()?;
+    }
+    let cfg = state.model.config.clone();
+    let mut files = list_meshes(&a.data)?;
+    if files.is_empty() {
+        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
+    }
+    files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
     if levels.is_empty() {
         return Err(Error::Invalid(
             "no noise levels (--levels / --impulsive)".into(),

@@ -400,6 +400,12 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     assert!(fcl_gpu::model::Model::load(&out).is_ok());
     let ckpt = dir.path().join("m.ckpt.safetensors");
     assert!(ckpt.exists());
+    // The checkpoint records the noise it trained on, so a resume keeps it whatever the flags.
+    let state = fcl_gpu::train::trainer::load_checkpoint(&ckpt).unwrap();
+    assert_eq!(
+        state.train.levels,
+        ["normal:0.1", "normal:0.2", "normal:0.3"]
+    );
     // Refuses to overwrite; resuming a finished run has nothing left to do.
     let r = common::bin().args(args(&[])).output().unwrap();
     assert_eq!(r.status.code(), Some(1));

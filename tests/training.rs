@@ -50,6 +50,7 @@ fn every_stage_lowers_its_loss(make: &MakeEngine) -> Vec<EpochLog> {
         samples_per_mesh: 64,
         seed: 3,
         warmup: 0,
+        ..Default::default()
     };
     let state = trainer::start(cfg, tc).unwrap();
     let Some(mut engine) = make(&state) else {
@@ -90,6 +91,7 @@ fn resume_setup() -> (Vec<Instance>, TrainState) {
         samples_per_mesh: 32,
         seed: 5,
         warmup: 20,
+        ..Default::default()
     };
     (d, trainer::start(cfg, tc).unwrap())
 }

@@ -34,6 +34,11 @@ pub struct TrainConfig {
     /// written before it existed).
     #[serde(default)]
     pub warmup: usize,
+    /// The noise of the training copies, as spec strings (one noisy copy of each mesh per
+    /// entry), so a resume trains on the same data; empty in checkpoints written before it
+    /// was recorded.
+    #[serde(default)]
+    pub levels: Vec<String>,
 }
 
 impl Default for TrainConfig {
@@ -46,6 +51,7 @@ impl Default for TrainConfig {
             samples_per_mesh: 256,
             seed: 0,
             warmup: DEFAULT_WARMUP,
+            levels: Vec::new(),
         }
     }
 }
