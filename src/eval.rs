@@ -51,6 +51,8 @@ pub struct EvalRow {
     pub method: EvalMethod,
     /// Its scores against the clean mesh.
     pub scores: Scores,
+    /// FCL passes run (it varies with `--passes auto`); `None` for the other methods.
+    pub passes: Option<usize>,
 }
 
 /// Noises each clean mesh with each spec (the spec's seed is used as given) and scores each
@@ -70,13 +72,16 @@ pub fn synthetic(
             progress(name, &label);
             let noisy = noise::add_noise(clean, spec);
             for &m in methods {
+                let mut passes = None;
                 let out = match m {
                     EvalMethod::Noisy => noisy.clone(),
                     EvalMethod::Bnf => filter::bnf_with(&noisy, &topo, &BnfParams::default()),
                     EvalMethod::Taubin => filter::taubin(&noisy, &TaubinParams::default()),
                     EvalMethod::Fcl => match fcl {
                         Some((model, opts)) => {
-                            cpu::denoise(&noisy, &topo, model, opts, &|_, _| {}).0
+                            let (out, stats) = cpu::denoise(&noisy, &topo, model, opts, &|_, _| {});
+                            passes = Some(stats.pass_noise_deg.len());
+                            out
                         }
                         None => continue,
                     },
@@ -86,6 +91,7 @@ pub fn synthetic(
                     noise: label.clone(),
                     method: m,
                     scores: metrics::evaluate(&out, clean)?,
+                    passes,
                 });
             }
         }
@@ -117,7 +123,8 @@ pub fn per_mesh_table(rows: &[EvalRow]) -> String {
 type Column = (fn(&Scores) -> f64, f64, usize);
 
 /// Means per (noise, group) with the methods side by side (E_a, then E_v), the smallest of
-/// each metric in bold. Groups: all meshes, then each kind in `kinds` (mesh → kind).
+/// each metric in bold, and FCL's mean pass count when it varied (`--passes auto`). Groups:
+/// all meshes, then each kind in `kinds` (mesh → kind).
 pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> String {
     let mut methods: Vec<EvalMethod> = rows.iter().map(|r| r.method).collect();
     methods.sort();
@@ -151,8 +158,13 @@ pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> Strin
             let _ = write!(s, " {} {metric} |", m.label());
         }
     }
+    let passes: Vec<usize> = rows.iter().filter_map(|r| r.passes).collect();
+    let show_passes = passes.iter().any(|&p| Some(&p) != passes.first());
+    if show_passes {
+        s.push_str(" FCL mean P |");
+    }
     s.push_str("\n|---|---|");
-    s.push_str(&"---|".repeat(2 * methods.len()));
+    s.push_str(&"---|".repeat(2 * methods.len() + show_passes as usize));
     s.push('\n');
     for noise in &noises {
         for (gname, sel) in &groups {
@@ -182,6 +194,14 @@ pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> Strin
                         None => s.push_str(" – |"),
                     }
                 }
+            }
+            if show_passes {
+                let p: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| r.noise == *noise && sel.contains(&r.mesh.as_str()))
+                    .filter_map(|r| r.passes.map(|p| p as f64))
+                    .collect();
+                let _ = write!(s, " {:.2} |", p.iter().sum::<f64>() / p.len().max(1) as f64);
             }
             s.push('\n');
         }
@@ -227,5 +247,29 @@ mod tests {
             !cells[3].starts_with("**"),
             "noisy is not the best on a noisy cube: {cad}"
         );
+    }
+
+    #[test]
+    fn summary_shows_the_mean_pass_count_when_it_varies() {
+        let row = |mesh: &str, passes| EvalRow {
+            mesh: mesh.into(),
+            noise: "normal:0.7".into(),
+            method: EvalMethod::Fcl,
+            scores: Scores {
+                e_a: 1.0,
+                e_v: 0.0,
+                e_s: 0.0,
+                skipped_faces: 0,
+            },
+            passes: Some(passes),
+        };
+        let t = summary_table(&[row("a", 1), row("b", 2)], &HashMap::new());
+        assert!(t.lines().next().unwrap().ends_with(" FCL mean P |"), "{t}");
+        assert!(
+            t.contains("| normal:0.7 | all 2 | **1.00** | **0.0000** | 1.50 |"),
+            "{t}"
+        );
+        let t = summary_table(&[row("a", 1), row("b", 1)], &HashMap::new());
+        assert!(!t.contains("mean P"), "{t}");
     }
 }

@@ -26,13 +26,13 @@ pub mod rng;
 pub mod topology;
 pub mod train;
 
+/// The vector types of the public API.
+pub use glam;
 pub use mesh::Mesh;
+pub use topology::Topology;
 /// The wgpu this crate is built against: a host renderer embedding [`gpu::GpuDenoiser`] uses
 /// these types, so it can take them from here and never mismatch versions.
 pub use wgpu;
-/// The vector types of the public API.
-pub use glam;
-pub use topology::Topology;
 
 /// Everything that can go wrong, phrased for the person who ran the command.
 #[derive(Debug, thiserror::Error)]
