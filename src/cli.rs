@@ -380,22 +380,18 @@ pub fn run(cli: Cli) -> Result<()> {
             vertex_iters,
         } => {
             let no_fcl = no_fcl || !methods.contains(&EvalMethod::Fcl);
-            let fcl = match (no_fcl, model) {
-                (true, _) => None,
-                (false, None) => Some((
-                    Model::builtin(),
-                    passes.apply(DenoiseOptions {
-                        vertex_iters,
-                        ..Default::default()
-                    }),
-                )),
-                (false, Some(p)) => Some((
-                    Model::load(&p)?,
-                    passes.apply(DenoiseOptions {
-                        vertex_iters,
-                        ..Default::default()
-                    }),
-                )),
+            let fcl = if no_fcl {
+                None
+            } else {
+                let model = match model {
+                    Some(p) => Model::load(&p)?,
+                    None => Model::builtin(),
+                };
+                let opts = passes.apply(DenoiseOptions {
+                    vertex_iters,
+                    ..Default::default()
+                });
+                Some((model, opts))
             };
             let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();
             if let Some(p) = impulsive {
@@ -533,15 +529,10 @@ fn load(path: &Path, quiet: bool) -> Result<LoadedMesh> {
     Ok(loaded)
 }
 
-fn check_outputs(loaded: &LoadedMesh, input: &Path, out: &Path, force: bool) -> Result<()> {
+fn check_outputs(loaded: &LoadedMesh, out: &Path, force: bool) -> Result<()> {
     io::Format::from_path(out)?;
     for p in loaded.outputs_for(out) {
-        if same_file(&p, input) {
-            return Err(Error::Invalid(format!(
-                "{} is the input file: choose another output",
-                p.display()
-            )));
-        }
+        // Covers the input file itself and every file it references.
         loaded.check_not_input(&p)?;
         if p.exists() && !force {
             return Err(Error::Invalid(format!(
@@ -551,13 +542,6 @@ fn check_outputs(loaded: &LoadedMesh, input: &Path, out: &Path, force: bool) -> 
         }
     }
     Ok(())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }
 
 /// What `denoise` runs.
@@ -581,7 +565,7 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
         )));
     }
     let loaded = load(input, quiet)?;
-    check_outputs(&loaded, input, out, force)?;
+    check_outputs(&loaded, out, force)?;
     let topo = crate::Topology::new(&loaded.mesh);
     if let Some(w) = topo.warning() {
         say(quiet, &format!("warning: {w}"));
@@ -709,7 +693,7 @@ fn add_noise(input: &Path, out: &Path, spec: &NoiseSpec, force: bool, quiet: boo
     }
     io::Format::from_path(out)?;
     let loaded = load(input, quiet)?;
-    check_outputs(&loaded, input, out, force)?;
+    check_outputs(&loaded, out, force)?;
     let noisy = noise::add_noise(&loaded.mesh, spec);
     loaded.write(&noisy.positions, out)?;
     say(quiet, &format!("wrote {} ({:?})", out.display(), spec));

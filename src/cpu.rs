@@ -737,7 +737,12 @@ pub fn denoise(
     // stays bounded by the chunk size.
     let layout_centroids = mesh.face_centroids();
     let chunk = opts.chunk.max(1);
-    let mut neighbors = Vec::new();
+    // Tangential relaxation (off by default) needs the edge neighbours; the faces never change.
+    let neighbors = if opts.relax > 0 {
+        crate::filter::vertex_neighbors(mesh)
+    } else {
+        Vec::new()
+    };
     for pass in 0..opts.passes {
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
         let src = pf.source(&cur, topo);
@@ -763,27 +768,19 @@ pub fn denoise(
             stats.patches += batch.len();
             progress(pass * nf + start + centers.len(), total);
         }
-        update_vertices(
-            &mut cur.positions,
-            &cur.faces,
-            topo,
-            &filtered,
-            opts.vertex_iters,
-            None,
-        );
-        if opts.relax > 0 && pass == 0 {
-            neighbors = crate::filter::vertex_neighbors(&cur);
-        }
-        for _ in 0..opts.relax {
-            let fixed = Some(&topo.boundary_vertex[..]);
-            crate::filter::relax_tangential(
-                &mut cur.positions,
-                &cur.faces,
-                &neighbors,
-                1,
-                0.5,
-                fixed,
-            );
+        // The vertex update, then `relax` rounds of one relaxation step and the update again.
+        for round in 0..=opts.relax {
+            if round > 0 {
+                let fixed = Some(&topo.boundary_vertex[..]);
+                crate::filter::relax_tangential(
+                    &mut cur.positions,
+                    &cur.faces,
+                    &neighbors,
+                    1,
+                    0.5,
+                    fixed,
+                );
+            }
             update_vertices(
                 &mut cur.positions,
                 &cur.faces,

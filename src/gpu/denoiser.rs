@@ -189,8 +189,8 @@ impl GpuDenoiser {
         self.last_gpu_seconds
     }
 
-    /// The network's predicted mean noise angle (degrees) of each submitted round's last pass
-    /// input in the last [`Self::denoise_prepared`]: one per pass with `auto_passes`.
+    /// The network's predicted mean noise angle (degrees) of each pass's input in the last
+    /// [`Self::denoise_prepared`] with `auto_passes` (one per pass run; empty without it).
     pub fn last_pass_noise_deg(&self) -> &[f64] {
         &self.last_pass_noise_deg
     }
@@ -439,16 +439,6 @@ impl GpuDenoiser {
             let mut enc = self.device.create_command_encoder(&Default::default());
             self.encode(&mut enc, prepared, &host, VertexLayout::PACKED, &round_opts)?;
             self.queue.submit([enc.finish()]);
-            let sums: Vec<f32> = read_back(
-                &self.device,
-                &self.queue,
-                &prepared.noise_sum,
-                prepared.chunks.len(),
-            )?;
-            self.check_errors()?;
-            let sum: f64 = sums.iter().map(|&x| x as f64).sum();
-            let noise = crate::cpu::predicted_noise_deg(sum, prepared.patches);
-            self.last_pass_noise_deg.push(noise);
             if let Some(t) = &self.timer {
                 let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
                     .chunks_exact(2)
@@ -457,8 +447,21 @@ impl GpuDenoiser {
                 let period = self.queue.get_timestamp_period() as f64;
                 gpu_seconds += ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9;
             }
-            if opts.auto_passes && !crate::cpu::auto_continue(round + 1, opts.passes, noise) {
-                break;
+            if opts.auto_passes {
+                // Only auto needs the estimate: a fixed count costs no extra round trip.
+                let sums: Vec<f32> = read_back(
+                    &self.device,
+                    &self.queue,
+                    &prepared.noise_sum,
+                    prepared.chunks.len(),
+                )?;
+                self.check_errors()?;
+                let sum: f64 = sums.iter().map(|&x| x as f64).sum();
+                let noise = crate::cpu::predicted_noise_deg(sum, prepared.patches);
+                self.last_pass_noise_deg.push(noise);
+                if !crate::cpu::auto_continue(round + 1, opts.passes, noise) {
+                    break;
+                }
             }
         }
         if self.timer.is_some() {

@@ -62,6 +62,8 @@ pub struct GltfSource {
     normals: Vec<NormalAccessor>,
     /// Old normal of every file vertex (zero where the file stores none).
     old_normals: Vec<Vec3>,
+    /// The buffers holding positions or normals (sorted): the ones a rewrite changes.
+    data_buffers: Vec<usize>,
     /// External files the document references.
     externals: Vec<External>,
     /// The folder those references resolve against.
@@ -297,6 +299,15 @@ pub fn read(
             "{skipped} point/line primitives are not triangles: kept in the output, not denoised"
         ));
     }
+    // Every slot's buffer, once: the set a rewrite changes.
+    let mut data_buffers: Vec<usize> = positions
+        .iter()
+        .flat_map(|p| &p.slots)
+        .chain(normals.iter().flat_map(|n| &n.slots))
+        .map(|s| s.0)
+        .collect();
+    data_buffers.sort_unstable();
+    data_buffers.dedup();
     Ok((
         RawMesh {
             positions: file_pos,
@@ -311,6 +322,7 @@ pub fn read(
             positions,
             normals,
             old_normals,
+            data_buffers,
             externals,
             base: base.map(Path::to_path_buf),
         },
@@ -568,21 +580,10 @@ impl GltfSource {
     /// Buffers the output must carry anew: those holding positions or normals, and for a
     /// `.gltf` written from a `.glb` the binary chunk, which needs a file of its own.
     fn written_buffers(&self, glb: bool) -> Vec<usize> {
-        let mut v: Vec<usize> = self
-            .positions
-            .iter()
-            .flat_map(|p| p.slots.iter().map(|s| s.0))
-            .chain(
-                self.normals
-                    .iter()
-                    .flat_map(|n| n.slots.iter().map(|s| s.0)),
-            )
-            .collect();
-        if self.has_bin_chunk && !glb {
-            v.push(0);
+        let mut v = self.data_buffers.clone();
+        if self.has_bin_chunk && !glb && !v.contains(&0) {
+            v.insert(0, 0);
         }
-        v.sort_unstable();
-        v.dedup();
         v
     }
 
