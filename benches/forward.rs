@@ -7,7 +7,7 @@
 #![allow(missing_docs)] // criterion's macros generate undocumented items
 
 use fcl_gpu::cpu::{self, PassFeatures};
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch;
 use fcl_gpu::{io, noise, procedural, Topology};
 use std::path::PathBuf;

@@ -8,11 +8,12 @@
 
 #![allow(missing_docs)] // criterion's macros generate undocumented items
 
-use fcl_gpu::cpu::{self, DenoiseOptions};
+use fcl_gpu::cpu;
+use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::gpu::kernels::Kernels;
 use fcl_gpu::gpu::network::{gemm, gemm_flops, Act, Gemm};
 use fcl_gpu::gpu::{read_back, GpuContext, GpuDenoiser};
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::{io, noise, procedural, Mesh, Topology};
 use rayon::prelude::*;
 use std::path::PathBuf;

@@ -9,7 +9,7 @@
 
 use fcl_gpu::gpu::network::widest_row;
 use fcl_gpu::gpu::GpuDenoiser;
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::procedural;
 use std::time::Instant;
 

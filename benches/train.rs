@@ -11,10 +11,10 @@
 
 use fcl_gpu::gpu::trainer::GpuTrainer;
 use fcl_gpu::gpu::GpuContext;
-use fcl_gpu::model::Config;
+use fcl_gpu::net::Config;
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
-use fcl_gpu::train::backward::Stage;
+use fcl_gpu::net::Stage;
 use fcl_gpu::train::data::{epoch_samples, instances, make_batch};
 use fcl_gpu::train::trainer::batch_grads;
 use fcl_gpu::{io, procedural, Mesh};
@@ -36,7 +36,7 @@ fn mesh(name: &str) -> Mesh {
 
 fn main() {
     let cfg = Config::small();
-    let model = fcl_gpu::model::Model::init(cfg.clone(), 1).unwrap();
+    let model = fcl_gpu::net::Model::init(cfg.clone(), 1).unwrap();
     let levels = [NoiseSpec {
         gaussian: 0.2,
         ..Default::default()

@@ -6,8 +6,9 @@
 //! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4
 //! ```
 
-use fcl_gpu::cpu::{self, DenoiseOptions};
-use fcl_gpu::{io, metrics, model::Model, noise::NoiseSpec, Topology};
+use fcl_gpu::cpu;
+use fcl_gpu::net::DenoiseOptions;
+use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Topology};
 
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().collect();

@@ -6,9 +6,10 @@
 //! cargo run --release --example vertex_update_study -- ../shared/data/train cow,star iso:0.3,normal:0.3
 //! ```
 
-use fcl_gpu::cpu::{self, DenoiseOptions};
+use fcl_gpu::cpu;
+use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::filter::{self, TaubinParams};
-use fcl_gpu::{io, metrics, model::Model, noise::NoiseSpec, Topology};
+use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Topology};
 
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().collect();

@@ -1,12 +1,13 @@
 //! The `fcl-gpu` command line: denoise, noise, eval, info.
 
-use crate::cpu::{self, DenoiseOptions, PassCount};
+use crate::cpu;
+use crate::net::{DenoiseOptions, PassCount};
 use crate::eval::{self, EvalMethod};
 use crate::filter::{self, BnfParams, TaubinParams};
 use crate::gpu::GpuDenoiser;
 use crate::io::{self, LoadedMesh};
 use crate::metrics;
-use crate::model::{Config, Model, Precision};
+use crate::net::{Config, Model, Precision};
 use crate::noise::{self, NoiseSpec};
 use crate::{gpu, Error, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -269,7 +270,7 @@ pub enum Command {
         #[arg(long, default_value = "1")]
         passes: PassCount,
         /// FCL vertex iterations per pass (with --model).
-        #[arg(long, default_value_t = cpu::DEFAULT_VERTEX_ITERS)]
+        #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS)]
         vertex_iters: usize,
     },
     /// Train an FCL model on clean meshes (spec §6's three stages).
@@ -324,7 +325,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 }
                 Method::Fcl => {
                     let opts = passes.apply(DenoiseOptions {
-                        vertex_iters: vertex_iters.unwrap_or(cpu::DEFAULT_VERTEX_ITERS),
+                        vertex_iters: vertex_iters.unwrap_or(crate::net::DEFAULT_VERTEX_ITERS),
                         ..Default::default()
                     });
                     Job::Fcl {
@@ -1044,7 +1045,7 @@ fn train(a: TrainArgs, quiet: bool) -> Result<()> {
     let pb = std::cell::RefCell::new(ProgressBar::hidden());
     let mut rows = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
     let bsz = state.train.batch.max(1);
-    let on_batch = |stage: usize, i: usize, n: usize, l: &crate::train::backward::Losses| {
+    let on_batch = |stage: usize, i: usize, n: usize, l: &crate::net::Losses| {
         let p = pb.borrow();
         if i == 1 {
             drop(p);

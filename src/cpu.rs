@@ -8,7 +8,10 @@
 
 use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
-use crate::model::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
+use crate::net::{
+    auto_continue, predicted_noise_deg, Config, DenoiseOptions, DenoiseStats, Model, CATEGORIES,
+    GEO_IN, MN_IN,
+};
 use crate::patch::{self, PatchBatch, PatchSource, ADJ, EMPTY, FEAT};
 use crate::{Mesh, Topology};
 use glam::Vec3;
@@ -541,142 +544,6 @@ pub fn filter_normals(batch: &PatchBatch, coeff: &[f32], normals: &[Vec3]) -> Ve
             }
         })
         .collect()
-}
-
-/// Options of the FCL denoise pipeline.
-#[derive(Clone, Debug, PartialEq)]
-pub struct DenoiseOptions {
-    /// FCL passes P (each: features, network, filtering, vertex update); with
-    /// [`Self::auto_passes`], the most passes.
-    pub passes: usize,
-    /// Noise-adaptive passes: after a pass whose input the network judged noisier than
-    /// [`AUTO_THRESHOLD_DEG`] (mean predicted noise angle π(1 − W^n) of the centre faces),
-    /// run another, up to [`Self::passes`].
-    pub auto_passes: bool,
-    /// Vertex update iterations K after each pass (default 10: chosen on the validation
-    /// split, see docs/training.md; the spec's default is 20).
-    pub vertex_iters: usize,
-    /// Patches per network chunk (bounds memory on any mesh size).
-    pub chunk: usize,
-    /// Tangential relaxation rounds after each pass's vertex update: each moves vertices
-    /// half-way to their neighbours' mean within the tangent plane, then re-runs the vertex
-    /// update onto the filtered normals' planes (0: off; the CPU backend only so far).
-    pub relax: usize,
-}
-
-/// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
-pub const DEFAULT_VERTEX_ITERS: usize = 10;
-
-/// How many FCL passes to run: a fixed count, or noise-adaptive (`auto`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PassCount {
-    /// Exactly this many (at least 1).
-    Fixed(usize),
-    /// 1 to [`AUTO_MAX_PASSES`], by the network's own noise estimate.
-    Auto,
-}
-
-impl std::str::FromStr for PassCount {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "auto" => Ok(Self::Auto),
-            _ => match s.parse::<usize>() {
-                Ok(n) if n >= 1 => Ok(Self::Fixed(n)),
-                _ => Err(format!("passes '{s}': a count of at least 1, or 'auto'")),
-            },
-        }
-    }
-}
-
-impl std::fmt::Display for PassCount {
-    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        match self {
-            Self::Fixed(n) => write!(f, "{n}"),
-            Self::Auto => write!(f, "auto"),
-        }
-    }
-}
-
-impl PassCount {
-    /// `opts` with this pass count.
-    pub fn apply(self, opts: DenoiseOptions) -> DenoiseOptions {
-        match self {
-            Self::Fixed(passes) => DenoiseOptions {
-                passes,
-                auto_passes: false,
-                ..opts
-            },
-            Self::Auto => DenoiseOptions {
-                passes: AUTO_MAX_PASSES,
-                auto_passes: true,
-                ..opts
-            },
-        }
-    }
-}
-
-/// `--passes auto`: another pass follows one whose input had a predicted mean noise angle of
-/// at least this many degrees (chosen on the validation split, docs/method.md).
-pub const AUTO_THRESHOLD_DEG: f64 = 96.0;
-
-/// `--passes auto`: the most passes.
-pub const AUTO_MAX_PASSES: usize = 3;
-
-/// Predicted mean noise angle, in degrees, from the sum over centre faces of 1 − W^n
-/// (W^n's target is 1 − angle/π, spec §6).
-pub fn predicted_noise_deg(sum_one_minus_wn: f64, faces: usize) -> f64 {
-    if faces == 0 {
-        0.0
-    } else {
-        sum_one_minus_wn / faces as f64 * 180.0
-    }
-}
-
-/// Whether `--passes auto` runs a pass after `done` passes whose last input was judged
-/// `noise_deg` noisy (the one rule both backends follow).
-pub fn auto_continue(done: usize, max: usize, noise_deg: f64) -> bool {
-    done < max && noise_deg >= AUTO_THRESHOLD_DEG
-}
-
-impl Default for DenoiseOptions {
-    fn default() -> Self {
-        Self {
-            passes: 1,
-            vertex_iters: DEFAULT_VERTEX_ITERS,
-            chunk: 2048,
-            relax: 0,
-            auto_passes: false,
-        }
-    }
-}
-
-/// What a denoise run did.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct DenoiseStats {
-    /// Faces of the mesh.
-    pub faces: usize,
-    /// Patches run through the network (faces × passes).
-    pub patches: usize,
-    /// Nominal network FLOPs (spec §8 count).
-    pub flops: f64,
-    /// Seconds in the network forward.
-    pub network_seconds: f64,
-    /// Seconds overall.
-    pub seconds: f64,
-    /// Predicted mean noise angle (degrees) of each pass's input, one per pass run.
-    pub pass_noise_deg: Vec<f64>,
-}
-
-impl DenoiseStats {
-    /// Nominal GFLOP/s of the network part.
-    pub fn gflops(&self) -> f64 {
-        if self.network_seconds > 0.0 {
-            self.flops / self.network_seconds / 1e9
-        } else {
-            0.0
-        }
-    }
 }
 
 /// Per-pass inputs of the network: noisy normals, centroids and a^M of the current mesh.

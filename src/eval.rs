@@ -2,10 +2,11 @@
 //! tables `fcl-gpu eval` prints — per mesh, and a summary per noise kind and mesh group with
 //! the methods side by side and the best of each row in bold.
 
-use crate::cpu::{self, DenoiseOptions};
+use crate::cpu;
+use crate::net::DenoiseOptions;
 use crate::filter::{self, BnfParams, TaubinParams};
 use crate::metrics::{self, Scores};
-use crate::model::Model;
+use crate::net::Model;
 use crate::noise::{self, NoiseSpec};
 use crate::{Mesh, Result, Topology};
 use std::collections::HashMap;

@@ -18,7 +18,7 @@ pub mod gpu;
 pub mod io;
 pub mod mesh;
 pub mod metrics;
-pub mod model;
+pub mod net;
 pub mod noise;
 pub mod patch;
 pub mod procedural;

@@ -236,9 +236,9 @@ fn backends_without_an_adapter() {
     let dir = common::tempdir();
     let input = write_sample(dir.path(), "box.obj");
     let model = dir.path().join("tiny.safetensors");
-    fcl_gpu::model::Model::init(fcl_gpu::model::Config::tiny(), 1)
+    fcl_gpu::net::Model::init(fcl_gpu::net::Config::tiny(), 1)
         .unwrap()
-        .save(&model, fcl_gpu::model::Precision::F32)
+        .save(&model, fcl_gpu::net::Precision::F32)
         .unwrap();
     let run = |backend: &str, out: &str| {
         no_gpu(&mut common::bin())
@@ -397,7 +397,7 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     assert!(err.contains("validating on 1 meshes"), "{err}");
     let csv = std::fs::read_to_string(dir.path().join("m.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "header + one row per epoch: {csv}");
-    assert!(fcl_gpu::model::Model::load(&out).is_ok());
+    assert!(fcl_gpu::net::Model::load(&out).is_ok());
     let ckpt = dir.path().join("m.ckpt.safetensors");
     assert!(ckpt.exists());
     // The checkpoint records the noise it trained on, so a resume keeps it whatever the flags.
@@ -416,7 +416,7 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(String::from_utf8_lossy(&r.stderr).contains("nothing left to train"));
     // The same run on the GPU: its own outputs, the same shape of log, close weights.
-    let cpu_model = fcl_gpu::model::Model::load(&out).unwrap();
+    let cpu_model = fcl_gpu::net::Model::load(&out).unwrap();
     let r = common::bin()
         .args(args(&["--backend", "gpu", "--force"]))
         .output()
@@ -432,7 +432,7 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     assert!(err.contains("training on"), "{err}");
     let csv = std::fs::read_to_string(dir.path().join("m.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
-    let gpu_model = fcl_gpu::model::Model::load(&out).unwrap();
+    let gpu_model = fcl_gpu::net::Model::load(&out).unwrap();
     let diff = common::max_weight_diff(&cpu_model, &gpu_model);
     // Adam normalises each gradient, so a weight whose gradient is rounding noise on both
     // backends can step ±lr either way: 12 steps of lr ≤ 0.001 bound the drift (measured on

@@ -3,8 +3,9 @@
 
 mod common;
 
-use fcl_gpu::cpu::{self, DenoiseOptions};
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::cpu;
+use fcl_gpu::net::DenoiseOptions;
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch::{self, ADJ, EMPTY, FEAT};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::{noise, procedural, Mesh, Topology};

@@ -96,7 +96,7 @@ impl Reader {
     fn result(self, bytes: &[u8], base: &std::path::Path) -> fcl_gpu::Result<()> {
         match self {
             Reader::Mesh(f) => io::read_bytes(bytes, f, Some(base)).map(|_| ()),
-            Reader::Model => fcl_gpu::model::Model::from_safetensors(bytes).map(|_| ()),
+            Reader::Model => fcl_gpu::net::Model::from_safetensors(bytes).map(|_| ()),
         }
     }
 }
@@ -386,7 +386,7 @@ fn fuzz_gltf() {
 
 #[test]
 fn fuzz_model() {
-    use fcl_gpu::model::{Config, Model, Precision};
+    use fcl_gpu::net::{Config, Model, Precision};
     let m = Model::init(Config::tiny(), 0).unwrap();
     fuzz(
         "model",

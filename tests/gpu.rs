@@ -4,9 +4,10 @@
 mod common;
 
 use common::max_abs;
-use fcl_gpu::cpu::{self, DenoiseOptions};
+use fcl_gpu::cpu;
+use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch::FEAT;
 use fcl_gpu::{features, io, metrics, noise, procedural, Mesh, Topology};
 use glam::Vec3;
@@ -292,7 +293,7 @@ fn cli_backend_gpu_matches_backend_cpu() {
     let input = dir.path().join("box.obj");
     io::write_mesh(&noisy_cube(5, 11), &input).unwrap();
     let mpath = dir.path().join("tiny.safetensors");
-    model.save(&mpath, fcl_gpu::model::Precision::F32).unwrap();
+    model.save(&mpath, fcl_gpu::net::Precision::F32).unwrap();
     let run = |backend: &str| {
         let out = dir.path().join(format!("{backend}.obj"));
         let r = common::bin()
@@ -339,7 +340,7 @@ fn auto_passes_decide_alike_on_both_backends() {
     let model = Model::builtin();
     let Some(mut g) = gpu(&model) else { return };
     g.set_max_chunk_patches(Some(500)); // several chunks: the per-chunk sums add up
-    let opts = cpu::PassCount::Auto.apply(DenoiseOptions::default());
+    let opts = fcl_gpu::net::PassCount::Auto.apply(DenoiseOptions::default());
     let light = noise::add_noise(
         &procedural::sphere(4),
         &"normal:0.05"

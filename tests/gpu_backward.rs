@@ -10,7 +10,7 @@ use fcl_gpu::gpu::backward::{
 use fcl_gpu::gpu::kernels::Kernels;
 use fcl_gpu::gpu::network::Act as GAct;
 use fcl_gpu::gpu::{read_back, GpuContext};
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
 use fcl_gpu::train::backward::{lin_bwd, lin_fwd, zero_grads, Act};
@@ -380,7 +380,8 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
     use fcl_gpu::cpu::{self, Rows};
     use fcl_gpu::gpu::backward::{loss_grads, LossParams};
     use fcl_gpu::gpu::network::pack_rows;
-    use fcl_gpu::train::backward::{losses_and_grads, Stage};
+    use fcl_gpu::net::Stage;
+use fcl_gpu::train::backward::losses_and_grads;
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();

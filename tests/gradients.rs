@@ -11,9 +11,10 @@
 mod common;
 
 use fcl_gpu::cpu::Rows;
-use fcl_gpu::model::{Config, Model};
+use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch::{self, ADJ, EMPTY};
 use fcl_gpu::rng::Rng;
+use fcl_gpu::net::{Stage, Targets};
 use fcl_gpu::train::backward::*;
 use fcl_gpu::{procedural, Topology};
 

@@ -165,7 +165,7 @@ fn non_regular_files_are_refused() {
 
 /// A model file whose embedded config has `key` set to the JSON text `value`.
 fn model_with(key: &str, value: &str) -> Vec<u8> {
-    use fcl_gpu::model::{Config, Model, Precision};
+    use fcl_gpu::net::{Config, Model, Precision};
     let bytes = Model::init(Config::tiny(), 0)
         .unwrap()
         .to_safetensors(Precision::F32)
@@ -186,7 +186,7 @@ fn model_with(key: &str, value: &str) -> Vec<u8> {
 // 6. Model configs are checked against sane ranges at load.
 #[test]
 fn absurd_model_configs_are_refused_at_load() {
-    use fcl_gpu::model::Model;
+    use fcl_gpu::net::Model;
     assert!(Model::from_safetensors(&model_with("name", "\"x\"")).is_ok());
     for (k, v) in [
         ("mean_iters", "4000000000"),
@@ -664,10 +664,10 @@ fn lying_headers_fail_within_a_second() {
     let t = Instant::now();
     let mut model = model_with("n", "1");
     model[8..16].copy_from_slice(&u64::MAX.to_le_bytes());
-    assert!(fcl_gpu::model::Model::from_safetensors(&model).is_err());
+    assert!(fcl_gpu::net::Model::from_safetensors(&model).is_err());
     let mut model = model_with("n", "1");
     model[..8].copy_from_slice(&(u64::MAX / 2).to_le_bytes());
-    assert!(fcl_gpu::model::Model::from_safetensors(&model).is_err());
+    assert!(fcl_gpu::net::Model::from_safetensors(&model).is_err());
     assert!(t.elapsed() < Duration::from_secs(1));
 }
 

@@ -4,7 +4,7 @@
 
 mod common;
 
-use fcl_gpu::model::Config;
+use fcl_gpu::net::Config;
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::procedural;
 use fcl_gpu::train::data::{instances, Instance};

@@ -6,8 +6,8 @@ use super::geometry::{self, GeometryScratch, MeshBuffers};
 use super::kernels::{params4, Kernels};
 use super::network::{self, ChunkLayout, FaceInputs, GpuWeights, NetScratch};
 use super::{read_back, read_back_many, storage, GpuContext};
-use crate::cpu::DenoiseOptions;
-use crate::model::{Config, Model};
+use crate::net::DenoiseOptions;
+use crate::net::{Config, Model};
 use crate::{patch, Error, Mesh, Result, Topology};
 use glam::Vec3;
 
@@ -69,7 +69,7 @@ impl Prepared {
 /// The FCL denoiser on a wgpu device.
 ///
 /// ```no_run
-/// use fcl_gpu::{gpu::GpuDenoiser, model::{Config, Model}, cpu::DenoiseOptions, procedural};
+/// use fcl_gpu::{gpu::GpuDenoiser, net::{Config, Model}, net::DenoiseOptions, procedural};
 /// # fn main() -> fcl_gpu::Result<()> {
 /// let model = Model::init(Config::small(), 0)?; // or Model::load(path)
 /// let mesh = procedural::cube(8);
@@ -457,9 +457,9 @@ impl GpuDenoiser {
                 )?;
                 self.check_errors()?;
                 let sum: f64 = sums.iter().map(|&x| x as f64).sum();
-                let noise = crate::cpu::predicted_noise_deg(sum, prepared.patches);
+                let noise = crate::net::predicted_noise_deg(sum, prepared.patches);
                 self.last_pass_noise_deg.push(noise);
-                if !crate::cpu::auto_continue(round + 1, opts.passes, noise) {
+                if !crate::net::auto_continue(round + 1, opts.passes, noise) {
                     break;
                 }
             }
@@ -523,7 +523,7 @@ impl GpuDenoiser {
             (&net.wn, chunk.rows),
             (&net.wg, b * n),
             (&net.coeff, b * n),
-            (&net.logits, b * crate::model::CATEGORIES),
+            (&net.logits, b * crate::net::CATEGORIES),
             (&filtered, 3 * normals.len()),
         ];
         let [wn_rows, wg, coeff, logits, f]: [Vec<f32>; 5] = read_back_many(d, q, &wanted)?

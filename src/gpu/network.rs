@@ -4,7 +4,7 @@
 
 use super::kernels::{params4, Kernels};
 use super::{scratch, storage};
-use crate::model::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
+use crate::net::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
 use crate::patch::{PatchBatch, ADJ, EMPTY};
 use crate::{Error, Result};
 use std::collections::HashMap;

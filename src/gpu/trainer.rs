@@ -19,10 +19,11 @@ use super::backward::{
 use super::kernels::{params4, Kernels};
 use super::network::{gemm, pack_rows, reverse_adjacency, Act, Gemm, GpuWeights, PackedLayer};
 use super::{read_back, read_back_many, scratch, GpuContext};
-use crate::model::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
+use crate::net::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
 use crate::patch::{PatchBatch, FEAT};
 use crate::train::adam::{AdamConfig, AdamState};
-use crate::train::backward::{Grads, Losses, Stage, Targets};
+use crate::net::{Losses, Stage, Targets};
+use crate::train::backward::Grads;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 
@@ -386,7 +387,7 @@ impl GpuTrainer {
         let trained: Vec<&Layer> = self
             .layers
             .values()
-            .filter(|l| stage.trains(&l.spec.name))
+            .filter(|l| stage.trains_name(&l.spec.name))
             .collect();
         let wanted: Vec<(&wgpu::Buffer, usize)> = trained
             .iter()
@@ -491,7 +492,7 @@ impl GpuTrainer {
             s.record(&mut pass, stage);
             if let Update::Adam(lr) = update {
                 for l in self.layers.values() {
-                    if !stage.trains(&l.spec.name) {
+                    if !stage.trains_name(&l.spec.name) {
                         continue;
                     }
                     let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());

@@ -1,6 +1,6 @@
 //! Adam (spec §6: β1 0.9, β2 0.999, ε 1e-8) over every tensor of a model, with step decay.
 
-use crate::model::Model;
+use crate::net::Model;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -99,7 +99,7 @@ impl AdamState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Config;
+    use crate::net::Config;
 
     #[test]
     fn first_step_moves_by_the_learning_rate() {

@@ -6,89 +6,13 @@
 //! deterministic.
 
 use crate::cpu::{gather_features, gemm_strided, Rows};
-use crate::model::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
+use crate::net::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
 use crate::patch::{PatchBatch, ADJ, EMPTY};
-use glam::Vec3;
+use crate::net::{Losses, Stage, Targets};
 use std::collections::BTreeMap;
 
 /// Gradients by tensor name (same names and shapes as the model).
 pub type Grads = BTreeMap<String, Vec<f32>>;
-
-/// Which losses are trained (spec §6's three stages).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum Stage {
-    /// Stage 1: M_n with L_Mn.
-    Mn,
-    /// Stage 2: the classifier with L_cls.
-    Cls,
-    /// Stage 3: everything with (1 − λ) L_normal + λ (L_Mn + L_cls).
-    Joint,
-}
-
-impl Stage {
-    /// Whether the stage runs M_n (its loss or the filtering needs W^n).
-    pub fn runs_mn(self) -> bool {
-        self != Stage::Cls
-    }
-
-    /// Whether the stage runs the classifier.
-    pub fn runs_cls(self) -> bool {
-        self != Stage::Mn
-    }
-
-    /// Whether the stage runs M_g (only the joint stage filters normals).
-    pub fn runs_mg(self) -> bool {
-        self == Stage::Joint
-    }
-
-    /// Weights of (L_Mn, L_cls, L_normal) in the stage's loss.
-    pub fn loss_weights(self) -> (f32, f32, f32) {
-        match self {
-            Stage::Mn => (1.0, 0.0, 0.0),
-            Stage::Cls => (0.0, 1.0, 0.0),
-            Stage::Joint => (LAMBDA, LAMBDA, 1.0 - LAMBDA),
-        }
-    }
-
-    /// Whether the stage updates tensor or layer `name` (stages 1 and 2 train only their own
-    /// module).
-    pub fn trains(self, name: &str) -> bool {
-        match self {
-            Stage::Mn => name.starts_with("mn."),
-            Stage::Cls => name.starts_with("cls."),
-            Stage::Joint => true,
-        }
-    }
-}
-
-/// The per-batch training inputs besides the patches.
-#[derive(Clone, Debug, Default)]
-pub struct Targets {
-    /// ŵ^n per slot, N-strided (padding ignored).
-    pub wn: Vec<f32>,
-    /// Category label of each patch's centre.
-    pub labels: Vec<u8>,
-    /// Clean normal n̂_i of each patch's centre.
-    pub clean: Vec<Vec3>,
-    /// World-frame noisy normal per slot, N-strided (what filtering sums).
-    pub normals: Vec<Vec3>,
-}
-
-/// Batch-mean losses.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Losses {
-    /// L_Mn.
-    pub mn: f64,
-    /// L_cls.
-    pub cls: f64,
-    /// L_normal.
-    pub normal: f64,
-    /// What the stage minimises.
-    pub total: f64,
-}
-
-/// λ of the joint stage.
-pub const LAMBDA: f32 = 0.001;
 
 /// Activation of a Linear layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -3,10 +3,10 @@
 //! Everything is a pure function of the seed, the stage and the epoch, so runs (and resumed
 //! runs) are reproducible.
 
-use super::backward::Targets;
+use crate::net::Targets;
 use crate::cpu::PassFeatures;
 use crate::features::{category_labels, coefficient_targets};
-use crate::model::{Config, CATEGORIES};
+use crate::net::{Config, CATEGORIES};
 use crate::noise::{add_noise, NoiseSpec};
 use crate::patch::{self, PatchBatch};
 use crate::rng::Rng;

@@ -3,11 +3,13 @@
 //! atomically), validation E_a on held-out meshes, one CSV row per epoch, and exact resumption.
 
 use super::adam::{step_decay, warmup, AdamConfig, AdamState};
-use super::backward::{losses_and_grads, zero_grads, Grads, Losses, Stage, Targets};
+use super::backward::{losses_and_grads, zero_grads, Grads};
+use crate::net::{Losses, Stage, Targets};
 use super::data::{epoch_samples, make_batch, Instance};
-use crate::cpu::{self, DenoiseOptions};
+use crate::cpu;
+use crate::net::DenoiseOptions;
 use crate::metrics;
-use crate::model::{Config, Model};
+use crate::net::{Config, Model};
 use crate::patch::PatchBatch;
 use crate::{Error, Mesh, Result, Topology};
 use rayon::prelude::*;
@@ -141,7 +143,7 @@ pub fn batch_grads(
 
 /// Keeps only the gradients `stage` trains.
 fn stage_grads(mut g: Grads, stage: Stage) -> Grads {
-    g.retain(|k, _| stage.trains(k));
+    g.retain(|k, _| stage.trains_name(k));
     g
 }
 

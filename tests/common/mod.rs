@@ -33,12 +33,12 @@ pub fn bin() -> std::process::Command {
 
 /// A batch of tiny-config patches with real targets from a noisy cube.
 pub fn tiny_train_batch(
-    cfg: &fcl_gpu::model::Config,
+    cfg: &fcl_gpu::net::Config,
 ) -> (
     fcl_gpu::patch::PatchBatch,
-    fcl_gpu::train::backward::Targets,
+    fcl_gpu::net::Targets,
 ) {
-    use fcl_gpu::train::backward::Targets;
+    use fcl_gpu::net::Targets;
     use fcl_gpu::{features, noise, procedural, Topology};
     use glam::Vec3;
     let clean = procedural::cube(3);
@@ -75,7 +75,7 @@ pub fn tiny_train_batch(
 /// CPU-made patches centred at `centers` (features from `mesh` itself) and the pass features.
 pub fn cpu_batch(
     mesh: &fcl_gpu::Mesh,
-    cfg: &fcl_gpu::model::Config,
+    cfg: &fcl_gpu::net::Config,
     centers: &[u32],
 ) -> (fcl_gpu::patch::PatchBatch, fcl_gpu::cpu::PassFeatures) {
     let topo = fcl_gpu::Topology::new(mesh);
@@ -114,7 +114,7 @@ pub fn max_abs(a: &[f32], b: &[f32]) -> f32 {
 }
 
 /// Largest difference between any weight of two models of one config.
-pub fn max_weight_diff(a: &fcl_gpu::model::Model, b: &fcl_gpu::model::Model) -> f32 {
+pub fn max_weight_diff(a: &fcl_gpu::net::Model, b: &fcl_gpu::net::Model) -> f32 {
     a.tensors()
         .iter()
         .map(|(k, v)| max_abs(v, b.get(k)))
