@@ -13,7 +13,9 @@ use fcl_gpu::gpu::{read_back, GpuContext};
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
-use fcl_gpu::train::backward::{lin_bwd, lin_fwd, zero_grads, Act};
+use fcl_gpu::cpu::grad_ops::{lin_bwd, lin_fwd};
+use fcl_gpu::cpu::training::zero_grads;
+use fcl_gpu::net::Act;
 use std::collections::BTreeMap;
 use wgpu::util::DeviceExt;
 
@@ -174,7 +176,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
         graph_conv_backward, graph_conv_forward, GraphConvBuffers, GraphRows,
     };
     use fcl_gpu::gpu::network::{pack_rows, reverse_adjacency};
-    use fcl_gpu::train::backward::{gc_bwd, gc_fwd};
+    use fcl_gpu::cpu::grad_ops::{gc_bwd, gc_fwd};
     use fcl_gpu::{noise, procedural};
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
@@ -301,7 +303,7 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     use fcl_gpu::gpu::network::pack_rows;
     use fcl_gpu::patch;
     use fcl_gpu::procedural;
-    use fcl_gpu::train::backward::{pool_bwd, pool_fwd, sim_bwd};
+    use fcl_gpu::cpu::grad_ops::{pool_bwd, pool_fwd, sim_bwd};
     use fcl_gpu::Topology;
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
@@ -381,7 +383,7 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
     use fcl_gpu::gpu::backward::{loss_grads, LossParams};
     use fcl_gpu::gpu::network::pack_rows;
     use fcl_gpu::net::Stage;
-use fcl_gpu::train::backward::losses_and_grads;
+use fcl_gpu::cpu::training::losses_and_grads;
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();

@@ -9,7 +9,7 @@ use fcl_gpu::gpu::trainer::GpuTrainer;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
 use fcl_gpu::net::Stage;
-use fcl_gpu::train::backward::losses_and_grads;
+use fcl_gpu::cpu::training::losses_and_grads;
 
 /// GPU against CPU losses and gradients of every tensor, in all three stages.
 fn gradients_match(cfg: Config) {

@@ -179,7 +179,7 @@ pub struct LinearBackward<'a> {
     pub slope: f32,
 }
 
-/// Records the backward of `y = act(x Wᵀ + b)`, the GPU port of `train::backward::lin_bwd`.
+/// Records the backward of `y = act(x Wᵀ + b)`, the GPU port of `cpu::grad_ops::lin_bwd`.
 pub fn linear_backward(
     k: &Kernels,
     d: &wgpu::Device,
@@ -316,7 +316,7 @@ pub struct GraphConvBuffers<'a> {
 }
 
 /// Records a GraphConv forward that keeps what its backward needs: `sn = x · [W_self; W_nb]ᵀ + b`,
-/// then `h`, the pre-activation and the arg-max rows (GPU port of `train::backward::gc_fwd`).
+/// then `h`, the pre-activation and the arg-max rows (GPU port of `cpu::grad_ops::gc_fwd`).
 pub fn graph_conv_forward(
     k: &Kernels,
     d: &wgpu::Device,
@@ -459,7 +459,7 @@ pub fn copy_block(
 }
 
 /// Records masked pooling that keeps the arg-max rows (`[B, 2w]` and `[B, w]`), the GPU port
-/// of `train::backward::pool_fwd`; `h` rows at `h_stride`/`h_off`.
+/// of `cpu::grad_ops::pool_fwd`; `h` rows at `h_stride`/`h_off`.
 #[allow(clippy::too_many_arguments)]
 pub fn pool_forward(
     k: &Kernels,

@@ -1,7 +1,7 @@
 //! One training step on the GPU: the training forward of spec §3 (keeping what the backward
 //! needs), the losses of spec §6, the hand-derived backward and Adam, all recorded into one
 //! command buffer per step from the kernels of `gpu::backward` and `gpu::network`. The CPU
-//! reference is `train::backward::losses_and_grads` plus `train::adam::AdamState::update`.
+//! reference is `cpu::training::losses_and_grads` plus `train::adam::AdamState::update`.
 //!
 //! Parameters, gradients and Adam moments live on the GPU in the packed layout of
 //! [`PackedLayer`]; they are converted to the model's tensors only to save a checkpoint.
@@ -23,7 +23,7 @@ use crate::net::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
 use crate::patch::{PatchBatch, FEAT};
 use crate::train::adam::{AdamConfig, AdamState};
 use crate::net::{Losses, Stage, Targets};
-use crate::train::backward::Grads;
+use crate::cpu::grad_ops::Grads;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 

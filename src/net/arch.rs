@@ -70,6 +70,12 @@ impl Param {
     }
 }
 
+/// The name of tensor `p` of the layer named `layer` (`mn.gc0` → `mn.gc0.w_self`): the one
+/// place tensor names are composed, for code that holds a layer by name.
+pub fn tensor_of(layer: &str, p: Param) -> String {
+    format!("{layer}.{}", p.suffix())
+}
+
 /// A layer's identity: module, kind and index within the module's list of that kind.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct LayerId {
@@ -100,7 +106,7 @@ impl LayerId {
 
     /// The name of one of its tensors (`mn.gc0.w_self`, ...).
     pub fn tensor(&self, p: Param) -> String {
-        format!("{self}.{}", p.suffix())
+        tensor_of(&self.name(), p)
     }
 
     /// Its weight tensors: `[w_self, w_nb]` for a GraphConv, `[w]` otherwise.

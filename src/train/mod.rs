@@ -1,8 +1,7 @@
-//! Training (spec §6): hand-derived backward passes, losses, Adam, data and the trainer.
-//! This is the CPU reference of training; GPU backward kernels are to follow it op by op.
+//! Training (spec §6): Adam, training data, the trainer (three stages, checkpoints, resume)
+//! and the loss plot. The gradients come from `cpu::training` or `gpu::trainer`.
 
 pub mod adam;
-pub mod backward;
 pub mod data;
 #[cfg(feature = "cli")]
 pub mod plot;

@@ -3,7 +3,8 @@
 //! atomically), validation E_a on held-out meshes, one CSV row per epoch, and exact resumption.
 
 use super::adam::{step_decay, warmup, AdamConfig, AdamState};
-use super::backward::{losses_and_grads, zero_grads, Grads};
+use crate::cpu::grad_ops::Grads;
+use crate::cpu::training::{losses_and_grads, zero_grads};
 use crate::net::{Losses, Stage, Targets};
 use super::data::{epoch_samples, make_batch, Instance};
 use crate::cpu;

@@ -1,0 +1,172 @@
+//! The CPU forward pass of spec §3, walking [`Architecture`]: M_n, the classifier, M_g.
+//!
+//! The per-patch half of a concatenated input ([F_j, g] and [F_j, q]) is multiplied once per
+//! patch and broadcast, which does less work than the nominal count.
+
+use super::ops::{
+    broadcast_rows, gather_features, gemm_xwt, graph_conv, linear, pool, similarity, Rows,
+};
+use crate::net::{Architecture, Chain, Dense, GcStack, Model, Param, CATEGORIES};
+use crate::patch::PatchBatch;
+use rayon::prelude::*;
+
+/// Everything the network produces for a batch, N-strided per patch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outputs {
+    /// W^n per slot (0 for padding).
+    pub wn: Vec<f32>,
+    /// W^g per slot.
+    pub wg: Vec<f32>,
+    /// Coefficients w = W^n · W^g (0 for padding).
+    pub coeff: Vec<f32>,
+    /// Classifier logits, [`CATEGORIES`] per patch.
+    pub logits: Vec<f32>,
+}
+
+/// Patches per sub-batch: small enough that a sub-batch's activations stay in cache.
+const SUB_BATCH: usize = 16;
+
+/// The forward pass of spec §3 on a batch of patches, sub-batches in parallel.
+pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
+    if batch.len() <= SUB_BATCH {
+        return forward_serial(model, batch);
+    }
+    let parts: Vec<Outputs> = (0..batch.len().div_ceil(SUB_BATCH))
+        .into_par_iter()
+        .map(|i| {
+            forward_serial(
+                model,
+                &batch.slice(i * SUB_BATCH, ((i + 1) * SUB_BATCH).min(batch.len())),
+            )
+        })
+        .collect();
+    let mut out = Outputs {
+        wn: Vec::new(),
+        wg: Vec::new(),
+        coeff: Vec::new(),
+        logits: Vec::new(),
+    };
+    for p in parts {
+        out.wn.extend(p.wn);
+        out.wg.extend(p.wg);
+        out.coeff.extend(p.coeff);
+        out.logits.extend(p.logits);
+    }
+    out
+}
+
+/// A Linear layer with its activation.
+fn dense(model: &Model, l: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
+    let mut y = linear(model, &l.id.name(), x, rows, l.input);
+    let slope = model.config.slope;
+    y.iter_mut().for_each(|v| *v = l.act.apply(*v, slope));
+    y
+}
+
+/// The three GraphConvs of a module on the first `s.features` patch features; returns
+/// F = [h1, h2, h3] and h3.
+fn gc_stack(
+    model: &Model,
+    s: &GcStack,
+    batch: &PatchBatch,
+    rows: &Rows,
+) -> (Vec<f32>, Vec<f32>) {
+    let n = rows.len();
+    let slope = model.config.slope;
+    let mut x = gather_features(batch, rows, s.features);
+    let mut hs = Vec::with_capacity(3);
+    for l in &s.layers {
+        x = graph_conv(model, &l.id.name(), &x, n, l.input, &rows.adj, slope);
+        hs.push(x.clone());
+    }
+    let (fw, off, w) = (s.face_width(), s.offsets(), s.widths());
+    let mut f = vec![0.0f32; n * fw];
+    f.chunks_mut(fw).enumerate().for_each(|(r, out)| {
+        for i in 0..3 {
+            out[off[i]..off[i] + w[i]].copy_from_slice(&hs[i][r * w[i]..(r + 1) * w[i]]);
+        }
+    });
+    (f, x)
+}
+
+/// A per-row chain on `[F_j, z_p]`: the first layer's z half is multiplied once per patch and
+/// broadcast to the patch's rows; the rest are plain Linear layers.
+fn row_chain(model: &Model, c: &Chain, f: &[f32], z: &[f32], rows: &Rows) -> Vec<f32> {
+    let first = &c.layers[0];
+    let w = model.get(&first.id.tensor(Param::W));
+    let b = model.get(&first.id.tensor(Param::B));
+    let (out, fw, zw, ws) = (first.out, c.split, c.z_width(), first.input);
+    let patches = rows.off.len() - 1;
+    let mut u = broadcast_rows(b, patches);
+    gemm_xwt(&mut u, out, z, zw, &w[fw..], ws, patches, zw, out, true);
+    let mut y = vec![0.0f32; rows.len() * out];
+    y.chunks_mut(out).enumerate().for_each(|(r, row)| {
+        let p = rows.patch[r] as usize;
+        row.copy_from_slice(&u[p * out..(p + 1) * out]);
+    });
+    gemm_xwt(&mut y, out, f, fw, w, ws, rows.len(), fw, out, true);
+    let slope = model.config.slope;
+    y.iter_mut().for_each(|v| *v = first.act.apply(*v, slope));
+    for l in &c.layers[1..] {
+        y = dense(model, l, &y, rows.len());
+    }
+    y
+}
+
+/// A per-patch chain; returns every layer's output.
+fn patch_chain(model: &Model, c: &Chain, x: Vec<f32>, patches: usize) -> Vec<Vec<f32>> {
+    let mut outs: Vec<Vec<f32>> = Vec::with_capacity(c.layers.len());
+    for l in &c.layers {
+        let y = dense(model, l, outs.last().unwrap_or(&x), patches);
+        outs.push(y);
+    }
+    outs
+}
+
+/// The forward pass on one thread.
+pub fn forward_serial(model: &Model, batch: &PatchBatch) -> Outputs {
+    let a = Architecture::new(&model.config);
+    assert_eq!(
+        batch.n, a.n,
+        "patches were cut for N = {}, the model has N = {}",
+        batch.n, a.n
+    );
+    let rows = Rows::new(batch);
+    let (b, n) = (batch.len(), a.n);
+
+    // M_n: noise-aware weights per face.
+    let (f_mn, h3) = gc_stack(model, &a.mn_gc, batch, &rows);
+    let g_mn = pool(&h3, a.mn_gc.last_width(), &rows.off);
+    let wn_rows = row_chain(model, &a.mn_mlp, &f_mn, &g_mn, &rows);
+
+    // Classifier: category feature q (its last hidden layer) and logits per patch.
+    let (_, h3c) = gc_stack(model, &a.cls_gc, batch, &rows);
+    let pooled = pool(&h3c, a.cls_gc.last_width(), &rows.off);
+    let mut cls = patch_chain(model, &a.cls_fc, pooled, b);
+    let logits = cls.pop().expect("logits layer");
+    let q = cls.pop().expect("q layer");
+
+    // M_g: geometry-aware weights from the similarity of each face's G to the centre's.
+    let (f_mg, _) = gc_stack(model, &a.mg_gc, batch, &rows);
+    let g = row_chain(model, &a.mg_mlp, &f_mg, &q, &rows);
+    let sim = similarity(&g, a.d_g(), &rows, n);
+    let wg = patch_chain(model, &a.sim_fc, sim, b)
+        .pop()
+        .expect("W^g layer");
+
+    let mut wn = vec![0.0f32; b * n];
+    let mut coeff = vec![0.0f32; b * n];
+    for p in 0..b {
+        for (s, r) in (rows.off[p]..rows.off[p + 1]).enumerate() {
+            wn[p * n + s] = wn_rows[r];
+            coeff[p * n + s] = wn_rows[r] * wg[p * n + s];
+        }
+    }
+    debug_assert_eq!(logits.len(), b * CATEGORIES);
+    Outputs {
+        wn,
+        wg,
+        coeff,
+        logits,
+    }
+}

@@ -1,0 +1,140 @@
+//! The CPU backend: the reference network ([`forward`]), its building blocks ([`ops`]), the
+//! training forward and hand-derived backward ([`grad_ops`], [`training`]), and the whole
+//! denoise pipeline ([`denoise`]). Every WGSL kernel is tested against the functions here.
+
+pub mod forward;
+pub mod grad_ops;
+pub mod ops;
+pub mod training;
+
+pub use forward::{forward, forward_serial, Outputs};
+pub use ops::*;
+
+use crate::features::{mean_filter_angle, mean_filter_normals};
+use crate::filter::update_vertices;
+use crate::net::{auto_continue, predicted_noise_deg, DenoiseOptions, DenoiseStats, Model};
+use crate::patch::{self, PatchSource};
+use crate::{Mesh, Topology};
+use glam::Vec3;
+
+/// Per-pass inputs of the network: noisy normals, centroids and a^M of the current mesh.
+pub struct PassFeatures {
+    /// Face normals.
+    pub normals: Vec<Vec3>,
+    /// Face centroids.
+    pub centroids: Vec<Vec3>,
+    /// a^M per face, radians.
+    pub angle: Vec<f32>,
+}
+
+impl PassFeatures {
+    /// Computes them for `mesh` (spec §2 with I = `mean_iters`).
+    pub fn new(mesh: &Mesh, topo: &Topology, mean_iters: usize) -> Self {
+        let normals = mesh.face_normals();
+        let mean = mean_filter_normals(mesh, topo, mean_iters);
+        Self {
+            angle: mean_filter_angle(&normals, &mean),
+            centroids: mesh.face_centroids(),
+            normals,
+        }
+    }
+
+    /// What patches of `mesh` are cut from with these features.
+    pub fn source<'a>(&'a self, mesh: &'a Mesh, topo: &'a Topology) -> PatchSource<'a> {
+        PatchSource {
+            topo,
+            positions: &mesh.positions,
+            faces: &mesh.faces,
+            normals: &self.normals,
+            centroids: &self.centroids,
+            angle: &self.angle,
+        }
+    }
+}
+
+/// FCL denoising on the CPU: P passes of features → patches → network → filtered normals →
+/// K vertex iterations. `progress(done, total)` is called after each chunk.
+pub fn denoise(
+    mesh: &Mesh,
+    topo: &Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    progress: &dyn Fn(usize, usize),
+) -> (Mesh, DenoiseStats) {
+    let t0 = std::time::Instant::now();
+    let cfg = &model.config;
+    let mut cur = mesh.clone();
+    let nf = mesh.num_faces();
+    let mut stats = DenoiseStats {
+        faces: nf,
+        ..Default::default()
+    };
+    let total = nf * opts.passes;
+    // Patch membership and order come from the input mesh and stay fixed over the passes (the
+    // GPU uploads them once); each chunk's layout is rebuilt from these centroids, so memory
+    // stays bounded by the chunk size.
+    let layout_centroids = mesh.face_centroids();
+    let chunk = opts.chunk.max(1);
+    // Tangential relaxation (off by default) needs the edge neighbours; the faces never change.
+    let neighbors = if opts.relax > 0 {
+        crate::filter::vertex_neighbors(mesh)
+    } else {
+        Vec::new()
+    };
+    for pass in 0..opts.passes {
+        let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
+        let src = pf.source(&cur, topo);
+        let mut filtered = Vec::with_capacity(nf);
+        let mut one_minus_wn = 0.0f64;
+        for start in (0..nf).step_by(chunk) {
+            let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
+            let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
+            patch::fill_features(&mut batch, &src);
+            let t = std::time::Instant::now();
+            let out = forward(model, &batch);
+            stats.network_seconds += t.elapsed().as_secs_f64();
+            stats.flops += batch
+                .valid
+                .iter()
+                .map(|&v| cfg.flops_per_patch(v as usize))
+                .sum::<f64>();
+            filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
+            // Slot 0 of each patch is its centre face.
+            one_minus_wn += (0..batch.len())
+                .map(|p| 1.0 - out.wn[p * batch.n] as f64)
+                .sum::<f64>();
+            stats.patches += batch.len();
+            progress(pass * nf + start + centers.len(), total);
+        }
+        // The vertex update, then `relax` rounds of one relaxation step and the update again.
+        for round in 0..=opts.relax {
+            if round > 0 {
+                let fixed = Some(&topo.boundary_vertex[..]);
+                crate::filter::relax_tangential(
+                    &mut cur.positions,
+                    &cur.faces,
+                    &neighbors,
+                    1,
+                    0.5,
+                    fixed,
+                );
+            }
+            update_vertices(
+                &mut cur.positions,
+                &cur.faces,
+                topo,
+                &filtered,
+                opts.vertex_iters,
+                None,
+            );
+        }
+        stats
+            .pass_noise_deg
+            .push(predicted_noise_deg(one_minus_wn, nf));
+        if opts.auto_passes && !auto_continue(pass + 1, opts.passes, stats.pass_noise_deg[pass]) {
+            break;
+        }
+    }
+    stats.seconds = t0.elapsed().as_secs_f64();
+    (cur, stats)
+}

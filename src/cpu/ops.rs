@@ -1,0 +1,332 @@
+//! The CPU network's building blocks (spec §3, §4), each the reference of a GPU kernel in
+//! `gpu::ops`: GEMMs, activations, Linear, GraphConv, masked pooling, similarity, filtering
+//! and the stacked-row layout of a batch.
+//!
+//! Valid rows of all patches in a batch are stacked into one matrix, so each per-face layer is
+//! a single large GEMM (the `gemm` crate). Padded slots never become rows, so they cannot
+//! reach any output.
+
+use crate::net::Model;
+use crate::patch::{PatchBatch, ADJ, EMPTY, FEAT};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// `y[r·ys + o] (+)= Σ_k x[r·xs + k] · w[o·ws + k]` for `r < rows`, `o < out`, `k < kdim`:
+/// rows of `x` times the transpose of a row-major `[out, ws]` weight block.
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_xwt(
+    y: &mut [f32],
+    ys: usize,
+    x: &[f32],
+    xs: usize,
+    w: &[f32],
+    ws: usize,
+    rows: usize,
+    kdim: usize,
+    out: usize,
+    accumulate: bool,
+) {
+    if rows == 0 || out == 0 {
+        return;
+    }
+    assert!(y.len() >= (rows - 1) * ys + out, "gemm: output too small");
+    assert!(
+        kdim == 0 || x.len() >= (rows - 1) * xs + kdim,
+        "gemm: input too small"
+    );
+    assert!(
+        kdim == 0 || w.len() >= (out - 1) * ws + kdim,
+        "gemm: weights too small"
+    );
+    if kdim == 0 {
+        if !accumulate {
+            for r in 0..rows {
+                y[r * ys..r * ys + out].fill(0.0);
+            }
+        }
+        return;
+    }
+    // Single-threaded: parallelism comes from running sub-batches side by side (see `forward`).
+    let par = gemm::Parallelism::None;
+    // SAFETY: the asserts above keep every strided access inside the three slices.
+    unsafe {
+        gemm::gemm(
+            rows,
+            out,
+            kdim,
+            y.as_mut_ptr(),
+            1,
+            ys as isize,
+            accumulate,
+            x.as_ptr(),
+            1,
+            xs as isize,
+            w.as_ptr(),
+            ws as isize,
+            1,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            par,
+        );
+    }
+}
+
+/// `dst[i, j] (+)= Σ_l lhs[i, l] · rhs[l, j]` with arbitrary row/column strides (in floats),
+/// single-threaded; the backward passes use it for the transposed products.
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_strided(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    dst_cs: usize,
+    lhs: &[f32],
+    lhs_rs: usize,
+    lhs_cs: usize,
+    rhs: &[f32],
+    rhs_rs: usize,
+    rhs_cs: usize,
+    accumulate: bool,
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    let last = |rs: usize, cs: usize, r: usize, c: usize| (r - 1) * rs + (c - 1) * cs;
+    assert!(
+        dst.len() > last(dst_rs, dst_cs, m, n),
+        "gemm: output too small"
+    );
+    if k == 0 {
+        if !accumulate {
+            for i in 0..m {
+                for j in 0..n {
+                    dst[i * dst_rs + j * dst_cs] = 0.0;
+                }
+            }
+        }
+        return;
+    }
+    assert!(
+        lhs.len() > last(lhs_rs, lhs_cs, m, k),
+        "gemm: lhs too small"
+    );
+    assert!(
+        rhs.len() > last(rhs_rs, rhs_cs, k, n),
+        "gemm: rhs too small"
+    );
+    // SAFETY: the asserts keep every strided access inside the slices.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            dst_cs as isize,
+            dst_rs as isize,
+            accumulate,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// Leaky ReLU in place.
+pub fn lrelu(x: &mut [f32], slope: f32) {
+    for v in x {
+        if *v < 0.0 {
+            *v *= slope;
+        }
+    }
+}
+
+/// Logistic sigmoid in place.
+pub fn sigmoid(x: &mut [f32]) {
+    for v in x {
+        *v = 1.0 / (1.0 + (-*v).exp());
+    }
+}
+
+/// `x · Wᵀ + b` for a Linear layer named `name` (`[out, in]` weights).
+pub fn linear(model: &Model, name: &str, x: &[f32], rows: usize, input: usize) -> Vec<f32> {
+    let w = model.get(&format!("{name}.w"));
+    let b = model.get(&format!("{name}.b"));
+    let out = b.len();
+    assert_eq!(w.len(), out * input, "{name}: input width");
+    let mut y = broadcast_rows(b, rows);
+    gemm_xwt(&mut y, out, x, input, w, input, rows, input, out, true);
+    y
+}
+
+pub(crate) fn broadcast_rows(b: &[f32], rows: usize) -> Vec<f32> {
+    let mut y = Vec::with_capacity(rows * b.len());
+    for _ in 0..rows {
+        y.extend_from_slice(b);
+    }
+    y
+}
+
+/// GraphConv (spec §3): `h_j = LReLU(W_self x_j + max_{k ∈ N(j)} W_nb x_k + b)` over stacked
+/// rows; `adj` holds [`ADJ`] row indices per row ([`EMPTY`]-padded, entry 0 = the row itself).
+pub fn graph_conv(
+    model: &Model,
+    name: &str,
+    x: &[f32],
+    rows: usize,
+    input: usize,
+    adj: &[u32],
+    slope: f32,
+) -> Vec<f32> {
+    let ws = model.get(&format!("{name}.w_self"));
+    let wn = model.get(&format!("{name}.w_nb"));
+    let b = model.get(&format!("{name}.b"));
+    let out = b.len();
+    let mut s = broadcast_rows(b, rows);
+    gemm_xwt(&mut s, out, x, input, ws, input, rows, input, out, true);
+    let mut nb = vec![0.0f32; rows * out];
+    gemm_xwt(&mut nb, out, x, input, wn, input, rows, input, out, false);
+    s.chunks_mut(out).enumerate().for_each(|(r, h)| {
+        let a = &adj[r * ADJ..r * ADJ + ADJ];
+        for (o, hv) in h.iter_mut().enumerate() {
+            let mut m = f32::NEG_INFINITY;
+            for &k in a {
+                if k != EMPTY {
+                    m = m.max(nb[k as usize * out + o]);
+                }
+            }
+            let v = *hv + m;
+            *hv = if v < 0.0 { v * slope } else { v };
+        }
+    });
+    s
+}
+
+/// Masked pooling of stacked rows per patch: `[max over valid rows, mean over valid rows]`.
+pub fn pool(h: &[f32], width: usize, row_off: &[usize]) -> Vec<f32> {
+    let patches = row_off.len() - 1;
+    let mut g = vec![0.0f32; patches * 2 * width];
+    g.chunks_mut(2 * width).enumerate().for_each(|(p, out)| {
+        let (lo, hi) = (row_off[p], row_off[p + 1]);
+        let (mx, mean) = out.split_at_mut(width);
+        mx.fill(f32::NEG_INFINITY);
+        for r in lo..hi {
+            for (o, v) in h[r * width..(r + 1) * width].iter().enumerate() {
+                mx[o] = mx[o].max(*v);
+                mean[o] += v;
+            }
+        }
+        let inv = 1.0 / (hi - lo).max(1) as f32;
+        mean.iter_mut().for_each(|m| *m *= inv);
+        if hi == lo {
+            mx.fill(0.0);
+        }
+    });
+    g
+}
+
+/// Stacked-row layout of a batch: where each patch's rows start, and which patch each row is.
+pub struct Rows {
+    /// `patches + 1` offsets.
+    pub off: Vec<usize>,
+    /// Patch of every row.
+    pub patch: Vec<u32>,
+    /// Adjacency in row indices.
+    pub adj: Vec<u32>,
+}
+
+impl Rows {
+    /// The stacked layout of `batch`.
+    pub fn new(batch: &PatchBatch) -> Self {
+        let mut off = Vec::with_capacity(batch.len() + 1);
+        off.push(0);
+        for &v in &batch.valid {
+            off.push(off.last().unwrap() + v as usize);
+        }
+        let rows = *off.last().unwrap();
+        let mut patch = Vec::with_capacity(rows);
+        let mut adj = Vec::with_capacity(rows * ADJ);
+        for (p, &v) in batch.valid.iter().enumerate() {
+            for s in 0..v as usize {
+                patch.push(p as u32);
+                for &k in &batch.adj[(p * batch.n + s) * ADJ..(p * batch.n + s + 1) * ADJ] {
+                    adj.push(if k == EMPTY {
+                        EMPTY
+                    } else {
+                        (off[p] + k as usize) as u32
+                    });
+                }
+            }
+        }
+        Self { off, patch, adj }
+    }
+
+    /// Number of stacked rows.
+    pub fn len(&self) -> usize {
+        self.patch.len()
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.patch.is_empty()
+    }
+}
+
+/// Gathers the first `width` features of every valid slot into stacked rows.
+pub fn gather_features(batch: &PatchBatch, rows: &Rows, width: usize) -> Vec<f32> {
+    let mut x = Vec::with_capacity(rows.len() * width);
+    for (p, &v) in batch.valid.iter().enumerate() {
+        for s in 0..v as usize {
+            let o = (p * batch.n + s) * FEAT;
+            x.extend_from_slice(&batch.feat[o..o + width]);
+        }
+    }
+    x
+}
+
+/// σ_j = (G_j · G_0) / d_G for valid slots, 0 for padding, `[patches, n]`.
+pub fn similarity(g: &[f32], d_g: usize, rows: &Rows, n: usize) -> Vec<f32> {
+    let patches = rows.off.len() - 1;
+    let mut s = vec![0.0f32; patches * n];
+    s.chunks_mut(n).enumerate().for_each(|(p, out)| {
+        let r0 = rows.off[p];
+        let g0 = &g[r0 * d_g..(r0 + 1) * d_g];
+        for (j, r) in (rows.off[p]..rows.off[p + 1]).enumerate() {
+            let gj = &g[r * d_g..(r + 1) * d_g];
+            out[j] = gj.iter().zip(g0).map(|(a, b)| a * b).sum::<f32>() / d_g as f32;
+        }
+    });
+    s
+}
+
+/// Spec §4: `n'_i = normalize(Σ_valid w_j n_j)` with world-frame normals; `n_i` if the sum vanishes.
+pub fn filter_normals(batch: &PatchBatch, coeff: &[f32], normals: &[Vec3]) -> Vec<Vec3> {
+    (0..batch.len())
+        .into_par_iter()
+        .map(|p| {
+            let mut s = glam::DVec3::ZERO;
+            for j in 0..batch.valid[p] as usize {
+                let f = batch.faces[p * batch.n + j] as usize;
+                s += normals[f].as_dvec3() * coeff[p * batch.n + j] as f64;
+            }
+            let len = s.length();
+            if len < 1e-12 {
+                normals[batch.centers[p] as usize]
+            } else {
+                (s / len).as_vec3()
+            }
+        })
+        .collect()
+}
