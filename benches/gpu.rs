@@ -10,8 +10,9 @@
 
 use fcl_gpu::cpu;
 use fcl_gpu::net::DenoiseOptions;
-use fcl_gpu::gpu::kernels::Kernels;
-use fcl_gpu::gpu::network::{gemm, gemm_flops, Act, Gemm};
+use fcl_gpu::gpu::kernels::{Kernels, Program};
+use fcl_gpu::gpu::ops::{gemm, gemm_flops, Gemm};
+use fcl_gpu::net::Act;
 use fcl_gpu::gpu::{read_back, GpuContext, GpuDenoiser};
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::{io, noise, procedural, Mesh, Topology};
@@ -46,7 +47,7 @@ fn bench_gemm(ctx: &GpuContext, rows: usize, k: usize, out: usize) {
     let run = |reps: usize| {
         let mut enc = d.create_command_encoder(&Default::default());
         {
-            let mut pass = enc.begin_compute_pass(&Default::default());
+            let mut pass = Program::new();
             for _ in 0..reps {
                 gemm(
                     &kernels,
@@ -73,6 +74,7 @@ fn bench_gemm(ctx: &GpuContext, rows: usize, k: usize, out: usize) {
                     &dummy,
                 );
             }
+            kernels.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
         }
         ctx.queue.submit([enc.finish()]);
         d.poll(wgpu::PollType::wait_indefinitely()).unwrap();
@@ -138,7 +140,7 @@ fn bench_denoise(cfg: Config, name: &str, m: &Mesh) {
     let opts = DenoiseOptions::default();
     let mut g = GpuDenoiser::with_own_device(&model).unwrap();
     let timed = g.set_profiling(true);
-    let prepared = g.prepare(m).unwrap();
+    let prepared = g.prepare_owned(m).unwrap();
     let t = Instant::now();
     g.denoise_prepared(m, &prepared, &opts).unwrap();
     let wall = t.elapsed().as_secs_f64();

@@ -26,7 +26,7 @@ fn peak_rss_mib() -> f64 {
 
 fn main() {
     let model = Model::init(Config::small(), 0).unwrap();
-    let mut g = match GpuDenoiser::with_own_device(&model) {
+    let g = match GpuDenoiser::with_own_device(&model) {
         Ok(g) => g,
         Err(e) => {
             eprintln!("*** SKIPPED: {e} ***");
@@ -36,7 +36,7 @@ fn main() {
     let mesh = procedural::cube(289);
     let limit = g.device().limits().max_storage_buffer_binding_size;
     let t = Instant::now();
-    let p = g.prepare(&mesh).unwrap();
+    let p = g.prepare_owned(&mesh).unwrap();
     let secs = t.elapsed().as_secs_f64();
     let rows = p.max_rows();
     let widest = 4 * rows * widest_row(&model.config);

@@ -16,9 +16,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     var d = dy[i];
-    if p.act == 1u {
+    if p.act == ACT_LRELU {
         d = select(d, d * p.slope, v[i] < 0.0);
-    } else if p.act == 2u {
+    } else if p.act == ACT_SIGMOID {
         d = d * y[i] * (1.0 - y[i]);
     }
     dv[i] = d;

@@ -1,7 +1,7 @@
-// Shared by every kernel: prepended to each shader source before compilation.
+// Shared by every kernel: prepended (after the generated constants) to each shader source.
 
-const EMPTY: u32 = 0xffffffffu;
-const WG: u32 = 64u;
+// EMPTY, WG, NO_SLOT, ACT_*, CATEGORIES and LOSS_EXTRA come from the generated prelude
+// (gpu::kernels::prelude), so Rust and WGSL cannot disagree.
 
 fn lrelu(x: f32, slope: f32) -> f32 {
     return select(x * slope, x, x >= 0.0);

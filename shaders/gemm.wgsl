@@ -73,9 +73,9 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: v
             if p.use_u != 0u {
                 v += u[row_patch[r] * p.u_stride + o];
             }
-            if p.act == 1u {
+            if p.act == ACT_LRELU {
                 v = lrelu(v, p.slope);
-            } else if p.act == 2u {
+            } else if p.act == ACT_SIGMOID {
                 v = sigmoid(v);
             }
             y[r * p.y_stride + p.y_off + o] = v;

@@ -1,6 +1,6 @@
 // GraphConv's neighbour step: h = LReLU(self + max_{k ∈ N(j)} nb_k), from the GEMM output
 // [rows, 2·out] (W_self x + b in the first half, W_nb x in the second). Adjacency per row is
-// four slot numbers packed in bytes (255 = none); rows of a patch are contiguous.
+// four slot numbers packed in bytes (NO_SLOT = none); rows of a patch are contiguous.
 
 struct Params { rows: u32, out: u32, h_stride: u32, h_off: u32, slope: f32, p0: u32, p1: u32, p2: u32 }
 
@@ -29,8 +29,8 @@ fn neighbour_max(i: u32) -> NbMax {
     var m = -3.4e38;
     var at = r;
     for (var e = 0u; e < 4u; e++) {
-        let slot = (packed >> (8u * e)) & 255u;
-        if slot != 255u {
+        let slot = (packed >> (8u * e)) & 0xffu;
+        if slot != NO_SLOT {
             let v = sn[(base + slot) * w2 + p.out + o];
             if v > m {
                 m = v;

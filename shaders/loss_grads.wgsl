@@ -31,7 +31,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let lo = row_off[q];
     let hi = row_off[q + 1u];
     let v = f32(max(hi - lo, 1u));
-    let o = q * (p.n + 7u);
+    let o = q * (p.n + LOSS_EXTRA);
     // L_Mn.
     var lmn = 0.0;
     for (var r = lo; r < hi; r++) {
@@ -41,19 +41,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     // Cross-entropy.
     var m = -3.4e38;
-    for (var c = 0u; c < 4u; c++) {
-        m = max(m, logits[4u * q + c]);
+    for (var c = 0u; c < CATEGORIES; c++) {
+        m = max(m, logits[CATEGORIES * q + c]);
     }
     var z = 0.0;
-    for (var c = 0u; c < 4u; c++) {
-        z += exp(logits[4u * q + c] - m);
+    for (var c = 0u; c < CATEGORIES; c++) {
+        z += exp(logits[CATEGORIES * q + c] - m);
     }
     let y = u32(patch_targets[4u * q + 3u]);
-    for (var c = 0u; c < 4u; c++) {
-        let sm = exp(logits[4u * q + c] - m) / z;
-        patch_out[o + p.n + 3u + c] = p.w_cls * (sm - select(0.0, 1.0, c == y)) * p.inv_b;
+    for (var c = 0u; c < CATEGORIES; c++) {
+        let sm = exp(logits[CATEGORIES * q + c] - m) / z;
+        patch_out[o + p.n + LOSS_EXTRA - CATEGORIES + c] = p.w_cls * (sm - select(0.0, 1.0, c == y)) * p.inv_b;
     }
-    let lcls = log(z) + m - logits[4u * q + y];
+    let lcls = log(z) + m - logits[CATEGORIES * q + y];
     // L_normal through the filtering sum.
     var s = vec3<f32>(0.0);
     for (var r = lo; r < hi; r++) {

@@ -623,7 +623,7 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
                 Some(mut g) => {
                     say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
                     let pb = spinner(quiet, format!("FCL on the GPU, {nf} faces"));
-                    let prepared = g.prepare(&loaded.mesh)?;
+                    let prepared = g.prepare_owned(&loaded.mesh)?;
                     let t1 = Instant::now();
                     let r = g.denoise_prepared(&loaded.mesh, &prepared, opts);
                     pb.finish_and_clear();

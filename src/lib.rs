@@ -34,8 +34,10 @@ pub use topology::Topology;
 /// these types, so it can take them from here and never mismatch versions.
 pub use wgpu;
 
-/// Everything that can go wrong, phrased for the person who ran the command.
+/// Everything that can go wrong, phrased for the person who ran the command; a host matches
+/// on the variant (new variants may be added).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A file could not be read or written.
     #[error("{path}: {source}")]
@@ -57,7 +59,15 @@ pub enum Error {
     /// A mesh that would not fit in memory.
     #[error("too large: {0}")]
     TooLarge(String),
-    /// The GPU or its driver failed.
+    /// No GPU adapter could be found or opened.
+    #[error("GPU: {0}")]
+    NoAdapter(String),
+    /// The host's vertex buffer or layout does not fit the prepared mesh (wrong size, usage,
+    /// alignment or vertex count).
+    #[error("vertex buffer: {0}")]
+    VertexBuffer(String),
+    /// The GPU or its driver failed (validation error, lost device, failed read-back), or the
+    /// device's limits are too small for the work.
     #[error("GPU: {0}")]
     Gpu(String),
 }

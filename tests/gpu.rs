@@ -199,7 +199,7 @@ fn chunked_equals_unchunked() {
     let opts = DenoiseOptions::default();
     let one = g.denoise(&m, &opts).unwrap();
     g.set_max_chunk_patches(Some(37));
-    let p = g.prepare(&m).unwrap();
+    let p = g.prepare_owned(&m).unwrap();
     assert!(p.chunks() > 1, "the test needs several chunks");
     let many = g.denoise_prepared(&m, &p, &opts).unwrap();
     // Rows are independent and every reduction runs in the same order: bit-identical.
@@ -232,20 +232,14 @@ fn encode_on_a_host_device_moves_a_strided_vertex_buffer_like_denoise() {
             | wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_SRC,
     });
-    let mut den = GpuDenoiser::new(device, queue, &model).unwrap();
-    let prepared = den.prepare(&m).unwrap();
+    let den = GpuDenoiser::new(device, queue, &model).unwrap();
+    let layout = VertexLayout {
+        offset: 8,
+        stride: (stride * 4) as u64,
+    };
+    let prepared = den.prepare(&m, &vb, layout).unwrap();
     let mut enc = device.create_command_encoder(&Default::default());
-    den.encode(
-        &mut enc,
-        &prepared,
-        &vb,
-        VertexLayout {
-            offset: 8,
-            stride: (stride * 4) as u64,
-        },
-        &opts,
-    )
-    .unwrap();
+    den.encode(&mut enc, &prepared, &opts).unwrap();
     queue.submit([enc.finish()]);
     let out: Vec<f32> = fcl_gpu::gpu::read_back(device, queue, &vb, data.len()).unwrap();
     assert!(ctx.take_error().is_none());
@@ -255,20 +249,45 @@ fn encode_on_a_host_device_moves_a_strided_vertex_buffer_like_denoise() {
         let got = Vec3::from_slice(&out[i * stride + 2..i * stride + 5]);
         assert_eq!(got, *w, "vertex {i}");
     }
-    // A bad layout is an error, not a GPU fault.
+    // A bad layout is an error a host can match, not a GPU fault.
+    let bad = VertexLayout {
+        offset: 2,
+        stride: 32,
+    };
+    assert!(matches!(
+        den.prepare(&m, &vb, bad),
+        Err(fcl_gpu::Error::VertexBuffer(_))
+    ));
+}
+
+/// `encode` only replays what `prepare` made: the device's live buffer and bind-group counts
+/// (wgpu's internal counters, on in test builds) do not move while it records.
+#[test]
+fn encode_creates_no_buffers_or_bind_groups() {
+    let model = Model::init(Config::tiny(), 5).unwrap();
+    let Some(own) = gpu(&model) else { return };
+    let m = noisy_cube(5, 9);
+    let device = own.device().clone();
+    let den = GpuDenoiser::with_kernels(&device, own.queue(), own.kernels().clone(), &model)
+        .unwrap();
+    let prepared = den.prepare_owned(&m).unwrap();
+    let live = || {
+        let c = device.get_internal_counters();
+        (c.hal.buffers.read(), c.hal.bind_groups.read())
+    };
+    let before = live();
+    assert!(before.0 > 0 && before.1 > 0, "counters are on: {before:?}");
     let mut enc = device.create_command_encoder(&Default::default());
-    assert!(den
-        .encode(
-            &mut enc,
-            &prepared,
-            &vb,
-            VertexLayout {
-                offset: 2,
-                stride: 32
-            },
-            &opts
-        )
-        .is_err());
+    for passes in [1, 3] {
+        let opts = DenoiseOptions {
+            passes,
+            ..Default::default()
+        };
+        den.encode(&mut enc, &prepared, &opts).unwrap();
+    }
+    assert_eq!(live(), before, "encode created buffers or bind groups");
+    assert!(prepared.dispatches_per_pass(10) >= 2 * 10, "10 vertex steps of two dispatches each");
+    own.queue().submit([enc.finish()]);
 }
 
 #[test]

@@ -4,11 +4,10 @@
 mod common;
 
 use common::max_abs;
-use fcl_gpu::gpu::backward::{
+use fcl_gpu::gpu::grad_ops::{
     adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
 };
-use fcl_gpu::gpu::kernels::Kernels;
-use fcl_gpu::gpu::network::Act as GAct;
+use fcl_gpu::gpu::kernels::{Kernels, Program};
 use fcl_gpu::gpu::{read_back, GpuContext};
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::rng::Rng;
@@ -79,14 +78,10 @@ fn linear_backward_matches_the_cpu() {
             buf(&c, &vec![0.0; rows * kk]),
         );
         let s = LinearBackwardScratch::new(&c.device, rows, kk, out);
-        let gact = match act {
-            Act::Linear => GAct::Linear,
-            Act::LRelu => GAct::LRelu,
-            Act::Sigmoid => GAct::Sigmoid,
-        };
+        let gact = act;
         let mut enc = c.device.create_command_encoder(&Default::default());
         {
-            let mut pass = enc.begin_compute_pass(&Default::default());
+            let mut pass = Program::new();
             let l = LinearBackward {
                 x: Strided {
                     buf: &xb,
@@ -108,6 +103,7 @@ fn linear_backward_matches_the_cpu() {
                 slope: model.config.slope,
             };
             linear_backward(&k, &c.device, &mut pass, &l, &s);
+            k.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
         }
         c.queue.submit([enc.finish()]);
         let dw: Vec<f32> = read_back(&c.device, &c.queue, &dwb, out * kk).unwrap();
@@ -154,10 +150,11 @@ fn adam_kernel_matches_the_cpu() {
         let gb = buf(&c, &g);
         let mut enc = c.device.create_command_encoder(&Default::default());
         {
-            let mut pass = enc.begin_compute_pass(&Default::default());
+            let mut pass = Program::new();
             adam(
                 &k, &c.device, &mut pass, &gb, &mb, &vb, &wb, n, &cfg, 0.01, step,
             );
+            k.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
         }
         c.queue.submit([enc.finish()]);
     }
@@ -172,10 +169,10 @@ fn adam_kernel_matches_the_cpu() {
 #[test]
 fn graph_conv_forward_and_backward_match_the_cpu() {
     use fcl_gpu::cpu::Rows;
-    use fcl_gpu::gpu::backward::{
+    use fcl_gpu::gpu::grad_ops::{
         graph_conv_backward, graph_conv_forward, GraphConvBuffers, GraphRows,
     };
-    use fcl_gpu::gpu::network::{pack_rows, reverse_adjacency};
+    use fcl_gpu::gpu::layout::{pack_rows, reverse_adjacency};
     use fcl_gpu::cpu::grad_ops::{gc_bwd, gc_fwd};
     use fcl_gpu::{noise, procedural};
     let Some(c) = common::gpu_ctx() else { return };
@@ -248,7 +245,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     let s = LinearBackwardScratch::new(&c.device, nr, kin, 2 * out);
     let mut enc = c.device.create_command_encoder(&Default::default());
     {
-        let mut pass = enc.begin_compute_pass(&Default::default());
+        let mut pass = Program::new();
         let mut l = GraphConvBuffers {
             x: Strided::dense(&xb, kin),
             kin,
@@ -275,6 +272,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
             Some(&dxb),
             &s,
         );
+        k.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
     }
     c.queue.submit([enc.finish()]);
     let rd =
@@ -297,10 +295,10 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
 #[test]
 fn pooling_similarity_and_patch_sums_match_the_cpu() {
     use fcl_gpu::cpu::Rows;
-    use fcl_gpu::gpu::backward::{
+    use fcl_gpu::gpu::grad_ops::{
         patch_sum, pool_backward, pool_forward, similarity_backward, Strided,
     };
-    use fcl_gpu::gpu::network::pack_rows;
+    use fcl_gpu::gpu::layout::pack_rows;
     use fcl_gpu::patch;
     use fcl_gpu::procedural;
     use fcl_gpu::cpu::grad_ops::{pool_bwd, pool_fwd, sim_bwd};
@@ -345,7 +343,7 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     let (gb, argb, dhb, dgmb, sumb) = (z(b * 2 * w), z(b * w), z(nr * w), z(nr * d), z(b * w));
     let mut enc = c.device.create_command_encoder(&Default::default());
     {
-        let mut pass = enc.begin_compute_pass(&Default::default());
+        let mut pass = Program::new();
         pool_forward(&k, &c.device, &mut pass, &hb, w, 0, w, &rob, b, &gb, &argb);
         pool_backward(
             &k, &c.device, &mut pass, &dgb, &argb, w, &rpb, &rob, nr, &dhb, w, 0,
@@ -363,6 +361,7 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
             b,
             &sumb,
         );
+        k.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
     }
     c.queue.submit([enc.finish()]);
     let rd = |bf: &wgpu::Buffer, n: usize| -> Vec<f32> {
@@ -380,8 +379,8 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
 #[test]
 fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences() {
     use fcl_gpu::cpu::{self, Rows};
-    use fcl_gpu::gpu::backward::{loss_grads, LossParams};
-    use fcl_gpu::gpu::network::pack_rows;
+    use fcl_gpu::gpu::grad_ops::{loss_grads, LossParams};
+    use fcl_gpu::gpu::layout::pack_rows;
     use fcl_gpu::net::Stage;
 use fcl_gpu::cpu::training::losses_and_grads;
     let Some(c) = common::gpu_ctx() else { return };
@@ -430,10 +429,11 @@ use fcl_gpu::cpu::training::losses_and_grads;
         let (dwn, po) = (buf(&c, &vec![0.0; nr]), buf(&c, &vec![0.0; b * (n + 7)]));
         let mut enc = c.device.create_command_encoder(&Default::default());
         {
-            let mut pass = enc.begin_compute_pass(&Default::default());
+            let mut pass = Program::new();
             loss_grads(
                 &k, &c.device, &mut pass, &p, &wnb, &wgb, &lgb, &rtb, &ptb, &rob, &dwn, &po,
             );
+            k.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
         }
         c.queue.submit([enc.finish()]);
         (

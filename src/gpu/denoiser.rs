@@ -3,13 +3,15 @@
 //! command encoder, no hidden submit.
 
 use super::geometry::{self, GeometryScratch, MeshBuffers};
-use super::kernels::{params4, Kernels};
-use super::network::{self, ChunkLayout, FaceInputs, GpuWeights, NetScratch};
+use super::kernels::{params4, Kernel, Kernels, Program};
+use super::layout::ChunkLayout;
+use super::network::{self, FaceInputs, NetScratch};
+use super::weights::GpuWeights;
 use super::{read_back, read_back_many, storage, GpuContext};
-use crate::net::DenoiseOptions;
-use crate::net::{Config, Model};
+use crate::net::{Architecture, Config, DenoiseOptions, Model};
 use crate::{patch, Error, Mesh, Result, Topology};
 use glam::Vec3;
+use std::sync::Arc;
 
 /// Where the positions sit in a host's vertex buffer: `offset + i · stride` bytes, three f32.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,8 +30,9 @@ impl VertexLayout {
     };
 }
 
-/// A mesh's topology, patch layout and scratch buffers on the GPU, made once by
-/// [`GpuDenoiser::prepare`] and reused by every [`GpuDenoiser::encode`].
+/// A mesh's topology, patch layout, scratch buffers and recorded dispatches on the GPU, made
+/// once by [`GpuDenoiser::prepare`] for one vertex buffer and replayed by every
+/// [`GpuDenoiser::encode`].
 pub struct Prepared {
     mesh: MeshBuffers,
     chunks: Vec<ChunkLayout>,
@@ -38,10 +41,26 @@ pub struct Prepared {
     pos: wgpu::Buffer,
     /// Per chunk, Σ (1 − W^n) over its centre faces in the last pass (for `--passes auto`).
     noise_sum: wgpu::Buffer,
+    target: wgpu::Buffer,
+    layout: VertexLayout,
+    programs: Programs,
     /// Patches (one per face).
     pub patches: usize,
     /// Nominal network FLOPs of one pass (spec §8).
     pub flops_per_pass: f64,
+}
+
+/// The recorded pipeline. Positions ping-pong between two buffers (`side` 0: `pos`, 1:
+/// `geo.pos_b`); every part that reads positions is recorded for both sides.
+struct Programs {
+    /// Host vertex buffer → side 0.
+    load: Program,
+    /// Features, network and filtering of every chunk, reading each side.
+    network: [Program; 2],
+    /// One vertex-update step from each side to the other.
+    vertex_step: [Program; 2],
+    /// Each side → host vertex buffer.
+    store: [Program; 2],
 }
 
 impl Prepared {
@@ -64,14 +83,19 @@ impl Prepared {
     pub fn vertices(&self) -> usize {
         self.mesh.vertices
     }
+
+    /// Dispatches recorded for one pass with `vertex_iters` vertex steps.
+    pub fn dispatches_per_pass(&self, vertex_iters: usize) -> usize {
+        self.programs.network[0].len() + vertex_iters * self.programs.vertex_step[0].len()
+    }
 }
 
 /// The FCL denoiser on a wgpu device.
 ///
 /// ```no_run
-/// use fcl_gpu::{gpu::GpuDenoiser, net::{Config, Model}, net::DenoiseOptions, procedural};
+/// use fcl_gpu::{gpu::{GpuDenoiser, VertexLayout}, net::{Config, DenoiseOptions, Model}, procedural};
 /// # fn main() -> fcl_gpu::Result<()> {
-/// let model = Model::init(Config::small(), 0)?; // or Model::load(path)
+/// let model = Model::init(Config::small(), 0)?; // or Model::load(path), Model::builtin()
 /// let mesh = procedural::cube(8);
 ///
 /// // Simplest: a device of its own.
@@ -81,19 +105,20 @@ impl Prepared {
 /// // In a renderer: the host's device, queue, encoder and vertex buffer (STORAGE usage).
 /// # let (device, queue) = (den.device().clone(), den.queue().clone());
 /// # let vertex_buffer = device.create_buffer(&wgpu::BufferDescriptor { label: None, size: 12 * mesh.num_vertices() as u64, usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST, mapped_at_creation: false });
-/// let mut den = GpuDenoiser::new(&device, &queue, &model)?;
-/// let prepared = den.prepare(&mesh)?;
+/// let den = GpuDenoiser::new(&device, &queue, &model)?;
+/// let prepared = den.prepare(&mesh, &vertex_buffer, VertexLayout::PACKED)?; // once
 /// let mut encoder = device.create_command_encoder(&Default::default());
-/// den.encode(&mut encoder, &prepared, &vertex_buffer, fcl_gpu::gpu::VertexLayout::PACKED, &DenoiseOptions::default())?;
+/// den.encode(&mut encoder, &prepared, &DenoiseOptions::default())?; // records only
 /// queue.submit([encoder.finish()]); // the host decides when
 /// # Ok(()) }
 /// ```
 pub struct GpuDenoiser {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    kernels: Kernels,
+    kernels: Arc<Kernels>,
     weights: GpuWeights,
     config: Config,
+    arch: Architecture,
     own: Option<GpuContext>,
     max_chunk_patches: Option<usize>,
     timer: Option<Timer>,
@@ -108,21 +133,38 @@ struct Timer {
 }
 
 impl GpuDenoiser {
-    /// A denoiser on the host's device and queue.
+    /// A denoiser on the host's device and queue (compiles the kernels; see
+    /// [`Self::with_kernels`] to share one compilation).
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, model: &Model) -> Result<Self> {
+        Self::with_kernels(device, queue, Kernels::shared(device), model)
+    }
+
+    /// A denoiser using kernels already compiled for `device` (shared with other denoisers).
+    pub fn with_kernels(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        kernels: Arc<Kernels>,
+        model: &Model,
+    ) -> Result<Self> {
         GpuWeights::check(&model.config)?;
         Ok(Self {
             device: device.clone(),
             queue: queue.clone(),
-            kernels: Kernels::new(device),
+            kernels,
             weights: GpuWeights::new(device, model)?,
             config: model.config.clone(),
+            arch: model.config.arch(),
             own: None,
             max_chunk_patches: None,
             timer: None,
             last_gpu_seconds: None,
             last_pass_noise_deg: Vec::new(),
         })
+    }
+
+    /// The compiled kernels, to share with another denoiser on the same device.
+    pub fn kernels(&self) -> &Arc<Kernels> {
+        &self.kernels
     }
 
     /// A denoiser on a device of its own (see [`GpuContext::new`] for how the adapter is chosen).
@@ -207,10 +249,9 @@ impl GpuDenoiser {
         (bind / (4 * network::widest_row(&self.config))).min(65535 * 32)
     }
 
-    /// Uploads `mesh`'s connectivity and its patch layout (membership, order and adjacency
-    /// from its current geometry), sized into chunks, plus all scratch buffers.
-    pub fn prepare(&mut self, mesh: &Mesh) -> Result<Prepared> {
-        let topo = Topology::new(mesh);
+    /// Cuts the patch layout of `mesh` (membership, order and adjacency from its current
+    /// geometry) into chunks that fit the device; returns them with the nominal FLOPs of a pass.
+    fn chunk_layouts(&self, mesh: &Mesh, topo: &Topology) -> Result<(Vec<ChunkLayout>, f64)> {
         let cfg = &self.config;
         let centroids = mesh.face_centroids();
         let budget = self.row_budget();
@@ -224,22 +265,12 @@ impl GpuDenoiser {
         let nf = mesh.num_faces();
         let mut chunks = Vec::new();
         let mut flops = 0.0;
-        let (mut max_rows, mut max_pat) = (0, 0);
         // Lay out in blocks (parallel on the CPU), then cut blocks into chunks by rows and patches.
         let block = 8192;
         let mut pending: Option<patch::PatchBatch> = None;
-        let flush = |b: &patch::PatchBatch,
-                     chunks: &mut Vec<ChunkLayout>,
-                     max_rows: &mut usize,
-                     max_pat: &mut usize| {
-            let c = ChunkLayout::new(&self.device, b);
-            *max_rows = (*max_rows).max(c.rows);
-            *max_pat = (*max_pat).max(c.patches);
-            chunks.push(c);
-        };
         for start in (0..nf).step_by(block) {
             let centers: Vec<u32> = (start as u32..(start + block).min(nf) as u32).collect();
-            let lay = patch::layout(&topo, &centroids, &centers, cfg.r, cfg.n);
+            let lay = patch::layout(topo, &centroids, &centers, cfg.r, cfg.n);
             flops += lay
                 .valid
                 .iter()
@@ -252,10 +283,9 @@ impl GpuDenoiser {
                     .as_ref()
                     .map_or((0, 0), |b| (b.total_valid(), b.len()));
                 if have.0 + rows + v > budget || have.1 + (p - lo) + 1 > max_patches {
-                    let part = lay.slice(lo, p);
-                    let full = merge(pending.take(), part);
+                    let full = merge(pending.take(), lay.slice(lo, p));
                     if !full.is_empty() {
-                        flush(&full, &mut chunks, &mut max_rows, &mut max_pat);
+                        chunks.push(ChunkLayout::new(&self.device, &full));
                     }
                     lo = p;
                     rows = 0;
@@ -265,66 +295,160 @@ impl GpuDenoiser {
             pending = Some(merge(pending.take(), lay.slice(lo, lay.len())));
         }
         if let Some(b) = pending.filter(|b| !b.is_empty()) {
-            flush(&b, &mut chunks, &mut max_rows, &mut max_pat);
+            chunks.push(ChunkLayout::new(&self.device, &b));
         }
-        let mb = MeshBuffers::new(&self.device, mesh, &topo);
-        Ok(Prepared {
-            geo: GeometryScratch::new(&self.device, mesh.num_vertices(), nf),
-            net: NetScratch::new(&self.device, cfg, max_rows.max(1), max_pat.max(1)),
-            pos: super::scratch(&self.device, "pos", 3 * mesh.num_vertices()),
-            noise_sum: super::scratch(&self.device, "noise_sum", chunks.len().max(1)),
-            mesh: mb,
-            chunks,
-            patches: nf,
-            flops_per_pass: flops,
-        })
+        Ok((chunks, flops))
     }
 
-    /// Records the whole pipeline into `encoder`: P passes of mean filter, patches, network,
-    /// filtering and K vertex iterations, moving the positions of `positions` (laid out as
-    /// `layout`) in place. `positions` needs `STORAGE` usage. Nothing is submitted.
-    pub fn encode(
-        &mut self,
-        encoder: &mut wgpu::CommandEncoder,
-        prepared: &Prepared,
-        positions: &wgpu::Buffer,
-        layout: VertexLayout,
-        opts: &DenoiseOptions,
-    ) -> Result<()> {
-        if opts.relax > 0 {
-            return Err(Error::Invalid(
-                "tangential relaxation (DenoiseOptions::relax) runs on the CPU backend only".into(),
-            ));
-        }
+    /// Checks that `positions` can hold `vertices` positions laid out as `layout`.
+    fn check_target(positions: &wgpu::Buffer, layout: VertexLayout, vertices: usize) -> Result<()> {
         if !layout.offset.is_multiple_of(4)
             || !layout.stride.is_multiple_of(4)
             || layout.stride < 12
         {
-            return Err(Error::Invalid(format!(
+            return Err(Error::VertexBuffer(format!(
                 "vertex layout {layout:?}: offset and stride must be multiples of 4, stride ≥ 12"
             )));
         }
-        let v = prepared.mesh.vertices;
-        let need = layout.offset + layout.stride * (v.max(1) as u64 - 1) + 12;
+        let need = layout.offset + layout.stride * (vertices.max(1) as u64 - 1) + 12;
         if positions.size() < need {
-            return Err(Error::Invalid(format!(
-                "the vertex buffer holds {} bytes, {need} needed for {v} vertices",
+            return Err(Error::VertexBuffer(format!(
+                "the vertex buffer holds {} bytes, {need} needed for {vertices} vertices",
                 positions.size()
             )));
         }
         if !positions.usage().contains(wgpu::BufferUsages::STORAGE) {
-            return Err(Error::Invalid(
+            return Err(Error::VertexBuffer(
                 "the vertex buffer needs wgpu::BufferUsages::STORAGE".into(),
             ));
         }
-        let (k, d, cfg) = (&self.kernels, &self.device, &self.config);
-        let (m, g, s) = (&prepared.mesh, &prepared.geo, &prepared.net);
+        Ok(())
+    }
+
+    /// Uploads `mesh`'s connectivity and patch layout, sized into chunks, makes every scratch
+    /// buffer and records every dispatch, all bound to the host's vertex buffer `positions`
+    /// (laid out as `layout`, `STORAGE` usage), which [`Self::encode`] then moves in place.
+    pub fn prepare(
+        &self,
+        mesh: &Mesh,
+        positions: &wgpu::Buffer,
+        layout: VertexLayout,
+    ) -> Result<Prepared> {
+        Self::check_target(positions, layout, mesh.num_vertices())?;
+        let topo = Topology::new(mesh);
+        let (chunks, flops) = self.chunk_layouts(mesh, &topo)?;
+        let max_rows = chunks.iter().map(|c| c.rows).max().unwrap_or(0);
+        let max_pat = chunks.iter().map(|c| c.patches).max().unwrap_or(0);
+        let (d, nv, nf) = (&self.device, mesh.num_vertices(), mesh.num_faces());
+        let mut p = Prepared {
+            geo: GeometryScratch::new(d, nv, nf),
+            net: NetScratch::new(d, &self.config, max_rows.max(1), max_pat.max(1)),
+            pos: super::scratch(d, "pos", 3 * nv),
+            noise_sum: super::scratch(d, "noise_sum", chunks.len().max(1)),
+            mesh: MeshBuffers::new(d, mesh, &topo),
+            chunks,
+            target: positions.clone(),
+            layout,
+            programs: Programs {
+                load: Program::new(),
+                network: [Program::new(), Program::new()],
+                vertex_step: [Program::new(), Program::new()],
+                store: [Program::new(), Program::new()],
+            },
+            patches: nf,
+            flops_per_pass: flops,
+        };
+        p.programs = self.record(&p);
+        Ok(p)
+    }
+
+    /// [`Self::prepare`] with a packed vertex buffer of the denoiser's own, holding `mesh`'s
+    /// positions (what [`Self::denoise_prepared`] reads back).
+    pub fn prepare_owned(&self, mesh: &Mesh) -> Result<Prepared> {
+        let buf = storage(&self.device, "positions", &mesh.positions);
+        self.prepare(mesh, &buf, VertexLayout::PACKED)
+    }
+
+    /// Records the whole pipeline of `p` once.
+    fn record(&self, p: &Prepared) -> Programs {
+        let (k, d, cfg) = (&*self.kernels, &self.device, &self.config);
+        let (m, g, s) = (&p.mesh, &p.geo, &p.net);
+        let v = m.vertices;
         let io = params4(
             v as u32,
-            (layout.offset / 4) as u32,
-            (layout.stride / 4) as u32,
+            (p.layout.offset / 4) as u32,
+            (p.layout.stride / 4) as u32,
             0,
         );
+        let side = [&p.pos, &g.pos_b];
+        let mut load = Program::new();
+        k.dispatch_1d(d, &mut load, Kernel::PositionsLoad, &io, &[&p.target, side[0]], v);
+        let per_side = |i: usize| {
+            let mut net = Program::new();
+            geometry::face_geometry(k, d, &mut net, m, side[i], &g.normal, &g.centroid);
+            geometry::mean_filter_angle(k, d, &mut net, m, side[i], g, cfg.mean_iters);
+            let f = FaceInputs {
+                pos: side[i],
+                tri: &m.tri,
+                normal: &g.normal,
+                centroid: &g.centroid,
+                angle: &g.angle,
+            };
+            for (ci, c) in p.chunks.iter().enumerate() {
+                network::encode_features(k, d, &mut net, c, &f, s);
+                let (w, a) = (&self.weights, &self.arch);
+                network::encode_network(k, d, &mut net, a, w, c, s, &g.normal, &g.filtered);
+                k.dispatch(
+                    d,
+                    &mut net,
+                    Kernel::CentreNoise,
+                    &params4(c.patches as u32, ci as u32, 0, 0),
+                    &[&s.wn, &c.row_off, &p.noise_sum],
+                    (1, 1, 1),
+                );
+            }
+            let mut step = Program::new();
+            geometry::face_geometry(k, d, &mut step, m, side[i], &g.normal_m, &g.centroid);
+            geometry::vertex_step(
+                k,
+                d,
+                &mut step,
+                m,
+                side[i],
+                &g.filtered,
+                &g.centroid,
+                side[1 - i],
+            );
+            let mut store = Program::new();
+            k.dispatch_1d(d, &mut store, Kernel::PositionsStore, &io, &[&p.target, side[i]], v);
+            (net, step, store)
+        };
+        let (n0, v0, s0) = per_side(0);
+        let (n1, v1, s1) = per_side(1);
+        Programs {
+            load,
+            network: [n0, n1],
+            vertex_step: [v0, v1],
+            store: [s0, s1],
+        }
+    }
+
+    /// Records the whole pipeline into `encoder`: P passes of mean filter, patches, network,
+    /// filtering and K vertex iterations, moving the positions of the vertex buffer given to
+    /// [`Self::prepare`] in place. Only sets pipelines and bind groups made by `prepare` and
+    /// dispatches: nothing is allocated and nothing is submitted.
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        prepared: &Prepared,
+        opts: &DenoiseOptions,
+    ) -> Result<()> {
+        if opts.relax > 0 {
+            return Err(Error::Unsupported(
+                "tangential relaxation (DenoiseOptions::relax) runs on the CPU backend only".into(),
+            ));
+        }
+        let (k, pr) = (&*self.kernels, &prepared.programs);
         let timestamp_writes = self
             .timer
             .as_ref()
@@ -337,70 +461,16 @@ impl GpuDenoiser {
             label: Some("fcl denoise"),
             timestamp_writes,
         });
-        k.dispatch_1d(
-            d,
-            &mut pass,
-            "positions_load",
-            &io,
-            &[positions, &prepared.pos],
-            v,
-        );
-        let mut bufs = [&prepared.pos, &g.pos_b];
+        k.run(&mut pass, &pr.load);
+        let mut side = 0;
         for _ in 0..opts.passes {
-            geometry::face_geometry(k, d, &mut pass, m, bufs[0], &g.normal, &g.centroid);
-            geometry::mean_filter_angle(k, d, &mut pass, m, bufs[0], g, cfg.mean_iters);
-            let f = FaceInputs {
-                pos: bufs[0],
-                tri: &m.tri,
-                normal: &g.normal,
-                centroid: &g.centroid,
-                angle: &g.angle,
-            };
-            for (ci, c) in prepared.chunks.iter().enumerate() {
-                network::encode_features(k, d, &mut pass, c, &f, s);
-                network::encode_network(
-                    k,
-                    d,
-                    &mut pass,
-                    cfg,
-                    &self.weights,
-                    c,
-                    s,
-                    &g.normal,
-                    &g.filtered,
-                );
-                k.dispatch(
-                    d,
-                    &mut pass,
-                    "centre_noise",
-                    &params4(c.patches as u32, ci as u32, 0, 0),
-                    &[&s.wn, &c.row_off, &prepared.noise_sum],
-                    (1, 1, 1),
-                );
-            }
-            let end = geometry::update_vertices(
-                k,
-                d,
-                &mut pass,
-                m,
-                bufs,
-                &g.filtered,
-                &g.normal_m,
-                &g.centroid,
-                opts.vertex_iters,
-            );
-            if end == 1 {
-                bufs.swap(0, 1);
+            k.run(&mut pass, &pr.network[side]);
+            for _ in 0..opts.vertex_iters {
+                k.run(&mut pass, &pr.vertex_step[side]);
+                side = 1 - side;
             }
         }
-        k.dispatch_1d(
-            d,
-            &mut pass,
-            "positions_store",
-            &io,
-            &[positions, bufs[0]],
-            v,
-        );
+        k.run(&mut pass, &pr.store[side]);
         drop(pass);
         if let Some(t) = &self.timer {
             encoder.resolve_query_set(&t.set, 0..2, &t.resolve, 0);
@@ -410,18 +480,35 @@ impl GpuDenoiser {
 
     /// Denoises `mesh` and returns the result (submits and waits: the convenience path).
     pub fn denoise(&mut self, mesh: &Mesh, opts: &DenoiseOptions) -> Result<Mesh> {
-        let prepared = self.prepare(mesh)?;
+        let prepared = self.prepare_owned(mesh)?;
         self.denoise_prepared(mesh, &prepared, opts)
     }
 
-    /// [`Self::denoise`] with a layout from [`Self::prepare`].
+    /// [`Self::denoise`] with a layout from [`Self::prepare_owned`] (or [`Self::prepare`] on
+    /// a packed buffer with `COPY_DST` and `COPY_SRC`): `mesh`'s positions are written into
+    /// the prepared vertex buffer first, so one `Prepared` serves many runs.
     pub fn denoise_prepared(
         &mut self,
         mesh: &Mesh,
         prepared: &Prepared,
         opts: &DenoiseOptions,
     ) -> Result<Mesh> {
-        let host = storage(&self.device, "positions", &mesh.positions);
+        let host = &prepared.target;
+        let need = wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
+        if prepared.layout != VertexLayout::PACKED || !host.usage().contains(need) {
+            return Err(Error::VertexBuffer(
+                "denoise_prepared needs a packed vertex buffer with COPY_DST and COPY_SRC (use prepare_owned)".into(),
+            ));
+        }
+        if mesh.num_vertices() != prepared.vertices() {
+            return Err(Error::VertexBuffer(format!(
+                "the mesh has {} vertices, the prepared layout {}",
+                mesh.num_vertices(),
+                prepared.vertices()
+            )));
+        }
+        self.queue
+            .write_buffer(host, 0, bytemuck::cast_slice(&mesh.positions));
         // Auto: one pass per submit, with the network's noise estimate read back between
         // them (one float per chunk); the same rule as the CPU's decides.
         let (rounds, per_round) = if opts.auto_passes {
@@ -437,7 +524,7 @@ impl GpuDenoiser {
         self.last_pass_noise_deg.clear();
         for round in 0..rounds {
             let mut enc = self.device.create_command_encoder(&Default::default());
-            self.encode(&mut enc, prepared, &host, VertexLayout::PACKED, &round_opts)?;
+            self.encode(&mut enc, prepared, &round_opts)?;
             self.queue.submit([enc.finish()]);
             if let Some(t) = &self.timer {
                 let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
@@ -467,7 +554,7 @@ impl GpuDenoiser {
         if self.timer.is_some() {
             self.last_gpu_seconds = Some(gpu_seconds);
         }
-        let flat: Vec<f32> = read_back(&self.device, &self.queue, &host, 3 * mesh.num_vertices())?;
+        let flat: Vec<f32> = read_back(&self.device, &self.queue, host, 3 * mesh.num_vertices())?;
         self.check_errors()?;
         let positions = flat
             .chunks_exact(3)
@@ -487,9 +574,10 @@ impl GpuDenoiser {
         }
     }
 
-    /// Runs only the network (and the filter step) on a batch whose features were made on the
+    /// Test probe: runs only the network (and the filter step) on a batch whose features were made on the
     /// CPU: the same inputs `cpu::forward` gets, so the two can be compared number by number.
     /// `normals` are the world-frame face normals the filter step sums.
+    #[doc(hidden)]
     pub fn forward_batch(
         &mut self,
         batch: &patch::PatchBatch,
@@ -501,21 +589,20 @@ impl GpuDenoiser {
         network::upload_features(q, batch, &net);
         let normal = storage(d, "normal", normals);
         let filtered = super::scratch(d, "filtered", 3 * normals.len());
+        let mut prog = Program::new();
+        network::encode_network(
+            &self.kernels,
+            d,
+            &mut prog,
+            &self.arch,
+            &self.weights,
+            &chunk,
+            &net,
+            &normal,
+            &filtered,
+        );
         let mut enc = d.create_command_encoder(&Default::default());
-        {
-            let mut pass = enc.begin_compute_pass(&Default::default());
-            network::encode_network(
-                &self.kernels,
-                d,
-                &mut pass,
-                &self.config,
-                &self.weights,
-                &chunk,
-                &net,
-                &normal,
-                &filtered,
-            );
-        }
+        self.kernels.run(&mut enc.begin_compute_pass(&Default::default()), &prog);
         q.submit([enc.finish()]);
         let n = self.config.n;
         let b = batch.len();
@@ -554,9 +641,10 @@ impl GpuDenoiser {
         ))
     }
 
-    /// Runs the per-pass geometry stages on `mesh` and the patch features of `batch` (its
+    /// Test probe: runs the per-pass geometry stages on `mesh` and the patch features of `batch` (its
     /// layout), returning (face normals, a^M, features as `[rows, 8]`), for comparison with
     /// the CPU (`Mesh::face_normals`, `features::*`, `patch::fill_features`).
+    #[doc(hidden)]
     pub fn features_probe(
         &mut self,
         mesh: &Mesh,
@@ -569,11 +657,11 @@ impl GpuDenoiser {
         let pos = storage(d, "pos", &mesh.positions);
         let chunk = ChunkLayout::new(d, batch);
         let net = NetScratch::new(d, &self.config, chunk.rows.max(1), chunk.patches.max(1));
-        let mut enc = d.create_command_encoder(&Default::default());
+        let mut prog = Program::new();
         {
-            let mut pass = enc.begin_compute_pass(&Default::default());
-            geometry::face_geometry(k, d, &mut pass, &m, &pos, &g.normal, &g.centroid);
-            geometry::mean_filter_angle(k, d, &mut pass, &m, &pos, &g, self.config.mean_iters);
+            let pass = &mut prog;
+            geometry::face_geometry(k, d, pass, &m, &pos, &g.normal, &g.centroid);
+            geometry::mean_filter_angle(k, d, pass, &m, &pos, &g, self.config.mean_iters);
             let f = FaceInputs {
                 pos: &pos,
                 tri: &m.tri,
@@ -581,8 +669,10 @@ impl GpuDenoiser {
                 centroid: &g.centroid,
                 angle: &g.angle,
             };
-            network::encode_features(k, d, &mut pass, &chunk, &f, &net);
+            network::encode_features(k, d, pass, &chunk, &f, &net);
         }
+        let mut enc = d.create_command_encoder(&Default::default());
+        k.run(&mut enc.begin_compute_pass(&Default::default()), &prog);
         q.submit([enc.finish()]);
         let wanted = [
             (&g.normal, 3 * mesh.num_faces()),

@@ -2,7 +2,7 @@
 //! the mean-filter angle, the vertex update (spec §5) and moving positions in and out of a
 //! host's vertex buffer. CPU counterparts: `Mesh::face_normals`, `features::*`, `filter::update_vertices`.
 
-use super::kernels::{params4, Kernels};
+use super::kernels::{params4, Kernel, Kernels, Program};
 use super::{scratch, storage};
 use crate::{Mesh, Topology};
 
@@ -85,7 +85,7 @@ impl GeometryScratch {
 pub fn face_geometry(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     m: &MeshBuffers,
     pos: &wgpu::Buffer,
     normal: &wgpu::Buffer,
@@ -94,7 +94,7 @@ pub fn face_geometry(
     k.dispatch_1d(
         d,
         pass,
-        "face_geometry",
+        Kernel::FaceGeometry,
         &params4(m.faces as u32, 0, 0, 0),
         &[pos, &m.tri, normal, centroid],
         m.faces,
@@ -106,7 +106,7 @@ pub fn face_geometry(
 pub fn vertex_step(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     m: &MeshBuffers,
     src: &wgpu::Buffer,
     normal: &wgpu::Buffer,
@@ -116,7 +116,7 @@ pub fn vertex_step(
     k.dispatch_1d(
         d,
         pass,
-        "vertex_update",
+        Kernel::VertexUpdate,
         &params4(m.vertices as u32, 0, 0, 0),
         &[src, normal, centroid, &m.vf_off, &m.vf, dst],
         m.vertices,
@@ -130,7 +130,7 @@ pub fn vertex_step(
 pub fn update_vertices(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     m: &MeshBuffers,
     bufs: [&wgpu::Buffer; 2],
     normal: &wgpu::Buffer,
@@ -152,7 +152,7 @@ pub fn update_vertices(
 pub fn mean_filter_angle(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     m: &MeshBuffers,
     pos: &wgpu::Buffer,
     s: &GeometryScratch,
@@ -162,7 +162,7 @@ pub fn mean_filter_angle(
     k.dispatch_1d(
         d,
         pass,
-        "positions_load",
+        Kernel::PositionsLoad,
         &params4(m.vertices as u32, 0, 3, 0),
         &[pos, &s.pos_m[0]],
         m.vertices,
@@ -173,7 +173,7 @@ pub fn mean_filter_angle(
         k.dispatch_1d(
             d,
             pass,
-            "mean_filter",
+            Kernel::MeanFilter,
             &params4(m.faces as u32, 0, 0, 0),
             &[&s.normal_m, &m.fe_off, &m.fe, &s.normal_f],
             m.faces,
@@ -194,7 +194,7 @@ pub fn mean_filter_angle(
     k.dispatch_1d(
         d,
         pass,
-        "angle",
+        Kernel::Angle,
         &params4(m.faces as u32, 0, 0, 0),
         &[&s.normal, &s.normal_m, &s.angle],
         m.faces,

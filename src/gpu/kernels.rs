@@ -1,114 +1,200 @@
-//! The WGSL kernels: their sources (each prefixed with `shaders/common.wgsl`), pipelines, and
-//! a helper that binds buffers and a parameter block and records one dispatch.
+//! The typed kernel registry: every compute kernel declared once ([`Kernel::decl`]) with its
+//! WGSL file, entry point, parameter block size and the access of each storage binding; the
+//! shared constants generated into the WGSL prelude from Rust; pipelines with explicit
+//! bind-group layouts compiled once per device ([`Kernels`], shareable between denoisers);
+//! and [`Program`], a recorded list of dispatches whose bind groups and parameter blocks are
+//! made once and replayed by [`Kernels::run`] with nothing allocated.
 
-use std::collections::HashMap;
+use crate::net::{Act, CATEGORIES};
 use wgpu::util::DeviceExt;
 
-/// Shared WGSL helpers, prepended to every kernel.
+/// Shared WGSL helpers, prepended (after the generated constants) to every kernel.
 pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
 
-/// Every kernel file: (name, source without the common prefix).
+/// Threads per workgroup of the 1-D kernels (`WG` in the prelude).
+pub const WG: u32 = 64;
+
+/// In-patch adjacency packs four slots in bytes; this byte means "no neighbour".
+pub const NO_SLOT: u32 = 255;
+
+/// Floats per patch after the N W^g gradients in `loss_grads.wgsl`'s output: three losses,
+/// then the [`CATEGORIES`] logit gradients.
+pub const LOSS_EXTRA: usize = 3 + CATEGORIES;
+
+/// The WGSL constants generated from the Rust ones: the single source of every number both
+/// sides must agree on.
+pub fn prelude() -> String {
+    format!(
+        "// Generated from Rust (gpu::kernels::prelude).\n\
+         const EMPTY: u32 = {:#x}u;\n\
+         const WG: u32 = {WG}u;\n\
+         const NO_SLOT: u32 = {NO_SLOT}u;\n\
+         const ACT_LINEAR: u32 = {}u;\n\
+         const ACT_LRELU: u32 = {}u;\n\
+         const ACT_SIGMOID: u32 = {}u;\n\
+         const CATEGORIES: u32 = {CATEGORIES}u;\n\
+         const LOSS_EXTRA: u32 = {LOSS_EXTRA}u;\n",
+        crate::patch::EMPTY,
+        Act::Linear.code(),
+        Act::LRelu.code(),
+        Act::Sigmoid.code(),
+    )
+}
+
+/// Every kernel file: (name, source without the prelude).
 pub const SOURCES: &[(&str, &str)] = &[
-    (
-        "face_geometry",
-        include_str!("../../shaders/face_geometry.wgsl"),
-    ),
-    (
-        "mean_filter",
-        include_str!("../../shaders/mean_filter.wgsl"),
-    ),
-    (
-        "vertex_update",
-        include_str!("../../shaders/vertex_update.wgsl"),
-    ),
+    ("face_geometry", include_str!("../../shaders/face_geometry.wgsl")),
+    ("mean_filter", include_str!("../../shaders/mean_filter.wgsl")),
+    ("vertex_update", include_str!("../../shaders/vertex_update.wgsl")),
     ("angle", include_str!("../../shaders/angle.wgsl")),
-    (
-        "positions_io",
-        include_str!("../../shaders/positions_io.wgsl"),
-    ),
-    (
-        "patch_frame",
-        include_str!("../../shaders/patch_frame.wgsl"),
-    ),
-    (
-        "patch_features",
-        include_str!("../../shaders/patch_features.wgsl"),
-    ),
+    ("positions_io", include_str!("../../shaders/positions_io.wgsl")),
+    ("patch_frame", include_str!("../../shaders/patch_frame.wgsl")),
+    ("patch_features", include_str!("../../shaders/patch_features.wgsl")),
     ("gemm", include_str!("../../shaders/gemm.wgsl")),
     ("graph_max", include_str!("../../shaders/graph_max.wgsl")),
     ("pool", include_str!("../../shaders/pool.wgsl")),
     ("similarity", include_str!("../../shaders/similarity.wgsl")),
     ("filter", include_str!("../../shaders/filter.wgsl")),
     ("adam", include_str!("../../shaders/adam.wgsl")),
-    (
-        "act_backward",
-        include_str!("../../shaders/act_backward.wgsl"),
-    ),
+    ("act_backward", include_str!("../../shaders/act_backward.wgsl")),
     ("col_sum", include_str!("../../shaders/col_sum.wgsl")),
     ("transpose", include_str!("../../shaders/transpose.wgsl")),
-    (
-        "graph_max_backward",
-        include_str!("../../shaders/graph_max_backward.wgsl"),
-    ),
-    (
-        "pool_backward",
-        include_str!("../../shaders/pool_backward.wgsl"),
-    ),
+    ("graph_max_backward", include_str!("../../shaders/graph_max_backward.wgsl")),
+    ("pool_backward", include_str!("../../shaders/pool_backward.wgsl")),
     ("patch_sum", include_str!("../../shaders/patch_sum.wgsl")),
-    (
-        "similarity_backward",
-        include_str!("../../shaders/similarity_backward.wgsl"),
-    ),
+    ("similarity_backward", include_str!("../../shaders/similarity_backward.wgsl")),
     ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
     ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
-    (
-        "centre_noise",
-        include_str!("../../shaders/centre_noise.wgsl"),
-    ),
+    ("centre_noise", include_str!("../../shaders/centre_noise.wgsl")),
 ];
 
-/// (pipeline name, file, entry point).
-const PIPELINES: &[(&str, &str, &str)] = &[
-    ("face_geometry", "face_geometry", "main"),
-    ("mean_filter", "mean_filter", "main"),
-    ("vertex_update", "vertex_update", "main"),
-    ("angle", "angle", "main"),
-    ("positions_load", "positions_io", "load"),
-    ("positions_store", "positions_io", "store"),
-    ("patch_frame", "patch_frame", "main"),
-    ("patch_features", "patch_features", "main"),
-    ("gemm", "gemm", "main"),
-    ("graph_max", "graph_max", "main"),
-    ("pool", "pool", "main"),
-    ("similarity", "similarity", "main"),
-    ("filter", "filter", "main"),
-    ("adam", "adam", "main"),
-    ("act_backward", "act_backward", "main"),
-    ("col_sum", "col_sum", "main"),
-    ("transpose", "transpose", "main"),
-    ("graph_max_train", "graph_max", "train"),
-    ("graph_max_backward", "graph_max_backward", "main"),
-    ("pool_train", "pool", "train"),
-    ("pool_backward", "pool_backward", "main"),
-    ("patch_sum", "patch_sum", "main"),
-    ("similarity_backward", "similarity_backward", "main"),
-    ("loss_grads", "loss_grads", "main"),
-    ("copy_block", "copy_block", "main"),
-    ("centre_noise", "centre_noise", "main"),
-];
-
-/// The full source of kernel file `name`.
+/// The full source of kernel file `name`: generated constants, common helpers, the file.
 pub fn source(name: &str) -> String {
     let body = SOURCES
         .iter()
         .find(|(n, _)| *n == name)
         .unwrap_or_else(|| panic!("no shader {name}"))
         .1;
-    format!("{COMMON}\n{body}")
+    format!("{}\n{COMMON}\n{body}", prelude())
 }
 
-/// Threads per workgroup of the 1-D kernels (`WG` in common.wgsl).
-pub const WG: u32 = 64;
+/// How a kernel uses one storage binding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    /// `var<storage, read>`.
+    Read,
+    /// `var<storage, read_write>`.
+    ReadWrite,
+}
+
+/// One kernel's declaration: binding 0 is its uniform parameter block of `params` bytes,
+/// bindings 1.. are storage buffers with the listed access.
+#[derive(Clone, Copy, Debug)]
+pub struct KernelDecl {
+    /// WGSL file (a name in [`SOURCES`]).
+    pub file: &'static str,
+    /// Entry point.
+    pub entry: &'static str,
+    /// Size of the parameter block (the `#[repr(C)]` struct the caller fills).
+    pub params: usize,
+    /// Access of bindings 1, 2, ...
+    pub storage: &'static [Access],
+}
+
+/// Four u32s (or f32s): the parameter block of the simple kernels.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params4(pub [u32; 4]);
+
+/// Four u32 parameters as bytes.
+pub fn params4(a: u32, b: u32, c: u32, d: u32) -> [u8; 16] {
+    bytemuck::cast(Params4([a, b, c, d]))
+}
+
+macro_rules! kernels {
+    ($($(#[$doc:meta])* $name:ident = $file:literal : $entry:literal, $params:ty, [$($acc:ident),*];)*) => {
+        /// Every compute kernel.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum Kernel {
+            $($(#[$doc])* $name,)*
+        }
+
+        impl Kernel {
+            /// All kernels, in declaration order.
+            pub const ALL: &'static [Kernel] = &[$(Kernel::$name,)*];
+
+            /// The kernel's declaration.
+            pub fn decl(self) -> KernelDecl {
+                match self {
+                    $(Kernel::$name => KernelDecl {
+                        file: $file,
+                        entry: $entry,
+                        params: std::mem::size_of::<$params>(),
+                        storage: &[$(Access::$acc),*],
+                    },)*
+                }
+            }
+        }
+    };
+}
+
+use super::grad_ops::{AdamParams, CopyParams, LossParams, TransposeParams};
+use super::ops::{GemmParams, GraphMaxParams};
+
+kernels! {
+    /// Face normals and centroids.
+    FaceGeometry = "face_geometry": "main", Params4, [Read, Read, ReadWrite, ReadWrite];
+    /// One mean-filter step over edge neighbours (spec §2).
+    MeanFilter = "mean_filter": "main", Params4, [Read, Read, Read, ReadWrite];
+    /// One Jacobi vertex-update step.
+    VertexUpdate = "vertex_update": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite];
+    /// a^M from noisy and mean-filtered normals.
+    Angle = "angle": "main", Params4, [Read, Read, ReadWrite];
+    /// Host vertex buffer (strided) → packed positions.
+    PositionsLoad = "positions_io": "load", Params4, [ReadWrite, ReadWrite];
+    /// Packed positions → host vertex buffer.
+    PositionsStore = "positions_io": "store", Params4, [ReadWrite, ReadWrite];
+    /// Per-patch local frames.
+    PatchFrame = "patch_frame": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
+    /// Per-row input features in the patch frame.
+    PatchFeatures = "patch_features": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
+    /// Register-blocked GEMM with bias, per-patch addend and activation.
+    Gemm = "gemm": "main", GemmParams, [Read, Read, Read, Read, Read, ReadWrite];
+    /// GraphConv's neighbour max and activation.
+    GraphMax = "graph_max": "main", GraphMaxParams, [Read, Read, Read, Read, ReadWrite];
+    /// The same, keeping pre-activations and arg-max rows for the backward.
+    GraphMaxTrain = "graph_max": "train", GraphMaxParams, [Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite];
+    /// Masked max and mean pooling per patch.
+    Pool = "pool": "main", Params4, [Read, Read, ReadWrite];
+    /// The same, keeping arg-max rows.
+    PoolTrain = "pool": "train", Params4, [Read, Read, ReadWrite, ReadWrite];
+    /// σ_j = G_j · G_0 / d_G.
+    Similarity = "similarity": "main", Params4, [Read, Read, ReadWrite];
+    /// Coefficients and filtered centre normals (spec §4).
+    Filter = "filter": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
+    /// Per-chunk Σ (1 − W^n) over centre faces (`--passes auto`).
+    CentreNoise = "centre_noise": "main", Params4, [Read, Read, ReadWrite];
+    /// Adam update.
+    Adam = "adam": "main", AdamParams, [Read, ReadWrite, ReadWrite, ReadWrite];
+    /// dv from dy through an activation.
+    ActBackward = "act_backward": "main", Params4, [Read, Read, Read, ReadWrite];
+    /// Column sums (bias gradients).
+    ColSum = "col_sum": "main", Params4, [Read, ReadWrite];
+    /// Strided transpose.
+    Transpose = "transpose": "main", TransposeParams, [Read, ReadWrite];
+    /// GraphConv backward: routes dh through the arg-max rows.
+    GraphMaxBackward = "graph_max_backward": "main", GraphMaxParams, [Read, Read, Read, Read, Read, ReadWrite];
+    /// Pooling backward.
+    PoolBackward = "pool_backward": "main", Params4, [Read, Read, Read, Read, ReadWrite];
+    /// Per-patch column sums of per-row columns.
+    PatchSum = "patch_sum": "main", Params4, [Read, Read, ReadWrite];
+    /// Similarity backward.
+    SimilarityBackward = "similarity_backward": "main", Params4, [Read, Read, Read, Read, ReadWrite];
+    /// Losses of spec §6 and their gradients at the outputs.
+    LossGrads = "loss_grads": "main", LossParams, [Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
+    /// Strided block copy (optionally accumulating, optionally broadcasting per patch).
+    CopyBlock = "copy_block": "main", CopyParams, [Read, Read, ReadWrite];
+}
 
 /// Workgroup counts for `n` threads of a 1-D kernel, folded into y past 65535 groups.
 pub fn groups_1d(n: usize, max_per_dim: u32) -> (u32, u32, u32) {
@@ -120,57 +206,103 @@ pub fn groups_1d(n: usize, max_per_dim: u32) -> (u32, u32, u32) {
     }
 }
 
-/// All compute pipelines, built once per device.
+struct Compiled {
+    layout: wgpu::BindGroupLayout,
+    pipeline: wgpu::ComputePipeline,
+}
+
+/// All compute pipelines of one device, compiled once; share them between denoisers and
+/// trainers by cloning the `Arc` ([`Kernels::shared`]).
 pub struct Kernels {
-    pipelines: HashMap<&'static str, wgpu::ComputePipeline>,
+    compiled: Vec<Compiled>,
     /// The device's workgroups-per-dimension limit.
     pub max_groups: u32,
 }
 
 impl Kernels {
-    /// Compiles every kernel for `device`.
+    /// Compiles every kernel for `device` (each WGSL file once).
     pub fn new(device: &wgpu::Device) -> Self {
-        let mut modules = HashMap::new();
-        for (name, _) in SOURCES {
-            let m = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(name),
-                source: wgpu::ShaderSource::Wgsl(source(name).into()),
-            });
-            modules.insert(*name, m);
-        }
-        let pipelines = PIPELINES
+        let modules: std::collections::HashMap<&str, wgpu::ShaderModule> = SOURCES
             .iter()
-            .map(|&(name, file, entry)| {
-                let p = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            .map(|(name, _)| {
+                let m = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some(name),
-                    layout: None,
-                    module: &modules[file],
-                    entry_point: Some(entry),
+                    source: wgpu::ShaderSource::Wgsl(source(name).into()),
+                });
+                (*name, m)
+            })
+            .collect();
+        let compiled = Kernel::ALL
+            .iter()
+            .map(|&k| {
+                let d = k.decl();
+                let label = Some(d.entry);
+                let mut entries = vec![layout_entry(
+                    0,
+                    wgpu::BufferBindingType::Uniform,
+                    d.params as u64,
+                )];
+                for (i, a) in d.storage.iter().enumerate() {
+                    let ty = wgpu::BufferBindingType::Storage {
+                        read_only: *a == Access::Read,
+                    };
+                    entries.push(layout_entry(i as u32 + 1, ty, 0));
+                }
+                let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label,
+                    entries: &entries,
+                });
+                let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label,
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(d.file),
+                    layout: Some(&pl),
+                    module: &modules[d.file],
+                    entry_point: Some(d.entry),
                     compilation_options: Default::default(),
                     cache: None,
                 });
-                (name, p)
+                Compiled { layout, pipeline }
             })
             .collect();
         Self {
-            pipelines,
+            compiled,
             max_groups: device.limits().max_compute_workgroups_per_dimension,
         }
     }
 
-    /// Records one dispatch of `kernel` with `params` at binding 0 and `buffers` at 1, 2, ...
+    /// [`Self::new`] behind an `Arc`, to share one compilation between denoisers.
+    pub fn shared(device: &wgpu::Device) -> std::sync::Arc<Self> {
+        std::sync::Arc::new(Self::new(device))
+    }
+
+    fn get(&self, k: Kernel) -> &Compiled {
+        let i = Kernel::ALL
+            .iter()
+            .position(|&x| x == k)
+            .expect("every kernel is compiled");
+        &self.compiled[i]
+    }
+
+    /// Records one dispatch of `kernel` into `prog`: its parameter block and bind group are
+    /// made now, once; [`Self::run`] replays them.
     pub fn dispatch(
         &self,
         device: &wgpu::Device,
-        pass: &mut wgpu::ComputePass,
-        kernel: &str,
+        prog: &mut Program,
+        kernel: Kernel,
         params: &[u8],
         buffers: &[&wgpu::Buffer],
         groups: (u32, u32, u32),
     ) {
-        let pipeline = &self.pipelines[kernel];
+        let d = kernel.decl();
+        assert_eq!(params.len(), d.params, "{kernel:?}: parameter block size");
+        assert_eq!(buffers.len(), d.storage.len(), "{kernel:?}: binding count");
         let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(kernel),
+            label: Some(d.entry),
             contents: params,
             usage: wgpu::BufferUsages::UNIFORM,
         });
@@ -184,45 +316,107 @@ impl Kernels {
                 resource: b.as_entire_binding(),
             });
         }
-        let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(kernel),
-            layout: &pipeline.get_bind_group_layout(0),
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(d.file),
+            layout: &self.get(kernel).layout,
             entries: &entries,
         });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &bg, &[]);
-        pass.dispatch_workgroups(groups.0, groups.1, groups.2);
+        prog.dispatches.push(Dispatch {
+            kernel,
+            bind_group,
+            groups,
+        });
     }
 
     /// [`Self::dispatch`] for a 1-D kernel over `n` threads.
     pub fn dispatch_1d(
         &self,
         device: &wgpu::Device,
-        pass: &mut wgpu::ComputePass,
-        kernel: &str,
+        prog: &mut Program,
+        kernel: Kernel,
         params: &[u8],
         buffers: &[&wgpu::Buffer],
         n: usize,
     ) {
-        self.dispatch(
-            device,
-            pass,
-            kernel,
-            params,
-            buffers,
-            groups_1d(n, self.max_groups),
-        );
+        let groups = groups_1d(n, self.max_groups);
+        self.dispatch(device, prog, kernel, params, buffers, groups);
+    }
+
+    /// Replays `prog` into `pass`: sets pipelines and bind groups and dispatches, creating
+    /// nothing.
+    pub fn run(&self, pass: &mut wgpu::ComputePass, prog: &Program) {
+        let mut last = None;
+        for d in &prog.dispatches {
+            if last != Some(d.kernel) {
+                pass.set_pipeline(&self.get(d.kernel).pipeline);
+                last = Some(d.kernel);
+            }
+            pass.set_bind_group(0, &d.bind_group, &[]);
+            pass.dispatch_workgroups(d.groups.0, d.groups.1, d.groups.2);
+        }
     }
 }
 
-/// Four u32 parameters (the common parameter block of the simple kernels).
-pub fn params4(a: u32, b: u32, c: u32, d: u32) -> [u8; 16] {
-    bytemuck::cast([a, b, c, d])
+fn layout_entry(binding: u32, ty: wgpu::BufferBindingType, size: u64) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: std::num::NonZeroU64::new(size),
+        },
+        count: None,
+    }
+}
+
+/// One recorded dispatch: the kernel, its bind group (parameter block included) and its
+/// workgroup counts.
+struct Dispatch {
+    kernel: Kernel,
+    bind_group: wgpu::BindGroup,
+    groups: (u32, u32, u32),
+}
+
+/// A recorded sequence of dispatches, built once and replayed any number of times.
+#[derive(Default)]
+pub struct Program {
+    dispatches: Vec<Dispatch>,
+}
+
+impl Program {
+    /// An empty program.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of dispatches.
+    pub fn len(&self) -> usize {
+        self.dispatches.len()
+    }
+
+    /// Whether it records nothing.
+    pub fn is_empty(&self) -> bool {
+        self.dispatches.is_empty()
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn parse(file: &str) -> (naga::Module, naga::valid::ModuleInfo, String) {
+        let src = source(file);
+        let module = naga::front::wgsl::parse_str(&src)
+            .unwrap_or_else(|e| panic!("{file}.wgsl: {}", e.emit_to_string(&src)));
+        let info = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{file}.wgsl: {}", e.emit_to_string(&src)));
+        (module, info, src)
+    }
 
     /// Every WGSL file parses and validates with naga, with no adapter needed.
     #[test]
@@ -237,26 +431,60 @@ mod tests {
         on_disk.sort();
         let mut listed: Vec<String> = SOURCES.iter().map(|(n, _)| format!("{n}.wgsl")).collect();
         listed.sort();
-        assert_eq!(
-            on_disk, listed,
-            "every shaders/*.wgsl file is listed in SOURCES"
-        );
+        assert_eq!(on_disk, listed, "every shaders/*.wgsl file is listed in SOURCES");
         for (name, _) in SOURCES {
-            let src = source(name);
-            let module = naga::front::wgsl::parse_str(&src)
-                .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
-            naga::valid::Validator::new(
-                naga::valid::ValidationFlags::all(),
-                naga::valid::Capabilities::empty(),
-            )
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+            parse(name);
         }
-        for (_, file, entry) in PIPELINES {
-            assert!(
-                source(file).contains(&format!("fn {entry}(")),
-                "{file}: no entry {entry}"
-            );
+    }
+
+    /// Each declaration matches its WGSL: the entry point exists, the uniform at binding 0 has
+    /// the size of the Rust parameter struct, and every binding the entry point uses is
+    /// declared with the access the WGSL gives it (and nothing undeclared is used).
+    #[test]
+    fn declarations_match_the_wgsl() {
+        for &k in Kernel::ALL {
+            let d = k.decl();
+            let (module, info, _) = parse(d.file);
+            let ep = module
+                .entry_points
+                .iter()
+                .position(|e| e.name == d.entry)
+                .unwrap_or_else(|| panic!("{k:?}: no entry {}", d.entry));
+            let ep_info = info.get_entry_point(ep);
+            let mut layouter = naga::proc::Layouter::default();
+            layouter.update(module.to_ctx()).unwrap();
+            let mut used = Vec::new();
+            for (h, var) in module.global_variables.iter() {
+                let Some(rb) = &var.binding else { continue };
+                if ep_info[h].is_empty() {
+                    continue;
+                }
+                assert_eq!(rb.group, 0, "{k:?}");
+                used.push(rb.binding);
+                if rb.binding == 0 {
+                    assert_eq!(var.space, naga::AddressSpace::Uniform, "{k:?}: binding 0");
+                    let size = layouter[var.ty].size as usize;
+                    assert_eq!(size, d.params, "{k:?}: Params is {size} bytes in WGSL");
+                    continue;
+                }
+                let declared = d
+                    .storage
+                    .get(rb.binding as usize - 1)
+                    .unwrap_or_else(|| panic!("{k:?}: binding {} undeclared", rb.binding));
+                let naga::AddressSpace::Storage { access } = var.space else {
+                    panic!("{k:?}: binding {} is not storage", rb.binding)
+                };
+                let rw = access.contains(naga::StorageAccess::STORE);
+                assert_eq!(
+                    rw,
+                    *declared == Access::ReadWrite,
+                    "{k:?}: binding {} access",
+                    rb.binding
+                );
+            }
+            used.sort();
+            let all: Vec<u32> = (0..=d.storage.len() as u32).collect();
+            assert_eq!(used, all, "{k:?}: declared bindings unused by the entry point");
         }
     }
 

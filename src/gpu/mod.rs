@@ -3,12 +3,15 @@
 //! [`trainer::GpuTrainer`], training on the GPU.
 
 mod adapters;
-pub mod backward;
 pub mod denoiser;
 pub mod geometry;
+pub mod grad_ops;
 pub mod kernels;
+pub mod layout;
 pub mod network;
+pub mod ops;
 pub mod trainer;
+pub mod weights;
 
 pub use adapters::{instance, list_adapters, AdapterReport};
 pub use denoiser::{GpuDenoiser, Prepared, VertexLayout};
@@ -36,7 +39,7 @@ impl GpuContext {
         let adapters =
             pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all().with_env()));
         if adapters.is_empty() {
-            return Err(Error::Gpu(
+            return Err(Error::NoAdapter(
                 "no GPU adapter found (on Linux without a GPU: apt-get install mesa-vulkan-drivers, then set WGPU_BACKEND=vulkan)".into(),
             ));
         }
@@ -51,7 +54,7 @@ impl GpuContext {
             ..Default::default()
         };
         let (device, queue) = pollster::block_on(adapter.request_device(&desc))
-            .map_err(|e| Error::Gpu(format!("{}: could not open a device: {e}", info.name)))?;
+            .map_err(|e| Error::NoAdapter(format!("{}: could not open a device: {e}", info.name)))?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {

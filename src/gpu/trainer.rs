@@ -11,19 +11,24 @@
 //! is a plain Linear backward followed by per-patch sums of the z columns. That costs `rows ×
 //! z_width` more multiply-adds than the inference form but computes the same function.
 
-use super::backward::{
+use super::grad_ops::{
     adam, copy_block, graph_conv_backward, graph_conv_forward, linear_backward, loss_grads,
     patch_sum, pool_backward, pool_forward, similarity_backward, GraphConvBuffers, GraphRows,
     LinearBackward, LinearBackwardScratch, LossParams, Strided,
 };
-use super::kernels::{params4, Kernels};
-use super::network::{gemm, pack_rows, reverse_adjacency, Act, Gemm, GpuWeights, PackedLayer};
+use super::kernels::{params4, Kernel, Kernels, Program, LOSS_EXTRA};
+use super::layout::{pack_rows, reverse_adjacency};
+use super::ops::{gemm, Gemm};
+use super::weights::{GpuWeights, PackedLayer};
 use super::{read_back, read_back_many, scratch, GpuContext};
-use crate::net::{Config, Model, CATEGORIES, GEO_IN, MN_IN};
+use crate::cpu::grad_ops::Grads;
+use crate::net::{
+    Act, Architecture, Chain, Config, GcStack, Losses, Model, Stage, Targets, CATEGORIES, GEO_IN,
+    MN_IN,
+};
 use crate::patch::{PatchBatch, FEAT};
 use crate::train::adam::{AdamConfig, AdamState};
-use crate::net::{Losses, Stage, Targets};
-use crate::cpu::grad_ops::Grads;
+use std::sync::Arc;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 
@@ -42,8 +47,7 @@ struct Layer {
 
 /// The buffers of one module's GraphConv stack and per-row input X = [F, z].
 struct Module {
-    name: &'static str,
-    widths: [usize; 3],
+    stack: GcStack,
     /// Row width of X (F plus the broadcast z).
     xw: usize,
     x: wgpu::Buffer,
@@ -60,22 +64,20 @@ struct Module {
 
 impl Module {
     fn offsets(&self) -> [usize; 3] {
-        [0, self.widths[0], self.widths[0] + self.widths[1]]
+        self.stack.offsets()
     }
     fn fw(&self) -> usize {
-        Config::face_width(&self.widths)
+        self.stack.face_width()
+    }
+    fn widths(&self) -> [usize; 3] {
+        self.stack.widths()
     }
 }
 
 /// Row widths of the per-row inputs X of M_n (F and the pooled features), the classifier (F
 /// only) and M_g (F and q).
-fn x_widths(cfg: &Config) -> [usize; 3] {
-    let fw = |w: &[usize; 3]| Config::face_width(w);
-    [
-        fw(&cfg.mn_gc) + 2 * cfg.mn_gc[2],
-        fw(&cfg.cls_gc),
-        fw(&cfg.mg_gc) + cfg.q_width(),
-    ]
+fn x_widths(a: &Architecture) -> [usize; 3] {
+    [a.mn_mlp.input(), a.cls_gc.face_width(), a.mg_mlp.input()]
 }
 
 /// Per-step buffers, sized for `cap_rows` rows and `cap_patches` patches.
@@ -111,8 +113,9 @@ struct Buffers {
 /// Trains a model on the GPU, one batch per [`GpuTrainer::step`].
 pub struct GpuTrainer {
     ctx: GpuContext,
-    kernels: Kernels,
+    kernels: Arc<Kernels>,
     cfg: Config,
+    arch: Architecture,
     layers: BTreeMap<String, Layer>,
     bufs: Buffers,
     cap_rows: usize,
@@ -186,8 +189,7 @@ impl GpuTrainer {
             layers.insert(l.spec.name.clone(), l);
         }
         let (r, p) = (cap_rows, cap_patches);
-        let module = |name: &'static str,
-                      widths: [usize; 3],
+        let module = |stack: &GcStack,
                       xw: usize,
                       dense: Vec<usize>,
                       per_row: usize| {
@@ -196,9 +198,9 @@ impl GpuTrainer {
                 .enumerate()
                 .map(|(i, &w)| z("y", if i < per_row { r * w } else { p * w }))
                 .collect();
+            let widths = stack.widths();
             Module {
-                name,
-                widths,
+                stack: stack.clone(),
                 xw,
                 x: z("x", r * xw),
                 dx: z("dx", r * xw),
@@ -230,10 +232,11 @@ impl GpuTrainer {
             2 * cfg.cls_gc[2],
             cfg.q_width(),
         ]);
-        let [mn_xw, cls_xw, mg_xw] = x_widths(&cfg);
-        let mn = module("mn", cfg.mn_gc, mn_xw, mn_dense, mn_rows);
-        let cls = module("cls", cfg.cls_gc, cls_xw, cfg.cls_fc.clone(), 0);
-        let mg = module("mg", cfg.mg_gc, mg_xw, mg_dense, mg_rows);
+        let arch = cfg.arch();
+        let [mn_xw, cls_xw, mg_xw] = x_widths(&arch);
+        let mn = module(&arch.mn_gc, mn_xw, mn_dense, mn_rows);
+        let cls = module(&arch.cls_gc, cls_xw, cfg.cls_fc.clone(), 0);
+        let mg = module(&arch.mg_gc, mg_xw, mg_dense, mg_rows);
         let kmax = widest(&[mn.xw, cls.xw, mg.xw, row_w, patch_w, 8]);
         let outmax = widest(&[2 * gcmax, row_w, patch_w]);
         let bufs = Buffers {
@@ -252,7 +255,7 @@ impl GpuTrainer {
             sim: z("sim", p * cfg.n),
             wg: z("wg", p * cfg.n),
             dwn: z("dwn", r),
-            patch_out: z("patch_out", p * (cfg.n + 7)),
+            patch_out: z("patch_out", p * (cfg.n + LOSS_EXTRA)),
             dwg: z("dwg", p * cfg.n),
             dlogits: z("dlogits", p * CATEGORIES),
             dq: z("dq", p * cfg.q_width()),
@@ -264,11 +267,12 @@ impl GpuTrainer {
             cls,
             mg,
         };
-        let kernels = Kernels::new(d);
+        let kernels = Kernels::shared(d);
         let mut t = Self {
             ctx,
             kernels,
             cfg,
+            arch,
             layers,
             bufs,
             cap_rows,
@@ -285,7 +289,7 @@ impl GpuTrainer {
     pub fn largest_buffer_words(cfg: &Config, patches: usize) -> usize {
         let r = patches * cfg.n;
         let rp = r.div_ceil(4) * 4;
-        let wide = x_widths(cfg)
+        let wide = x_widths(&cfg.arch())
             .into_iter()
             .chain([2 * cfg.widest_gc()])
             .chain(cfg.mn_mlp.iter().copied())
@@ -479,17 +483,20 @@ impl GpuTrainer {
         // The classifier's dF is only its pooling gradient: start from zero.
         enc.clear_buffer(&self.bufs.cls.dx, 0, None);
         {
-            let mut pass = enc.begin_compute_pass(&Default::default());
+            // Recorded into a program, then replayed: one bind group per dispatch per step.
+            let mut prog = Program::new();
+            let pass = &mut prog;
             let s = Step {
                 k: &self.kernels,
                 d,
                 cfg: &self.cfg,
+                arch: &self.arch,
                 layers: &self.layers,
                 bf: &self.bufs,
                 b,
                 rows,
             };
-            s.record(&mut pass, stage);
+            s.record(pass, stage);
             if let Update::Adam(lr) = update {
                 for l in self.layers.values() {
                     if !stage.trains_name(&l.spec.name) {
@@ -499,25 +506,28 @@ impl GpuTrainer {
                     let k = &self.kernels;
                     let c = &self.adam_cfg;
                     adam(
-                        k, d, &mut pass, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step,
+                        k, d, pass, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step,
                     );
                     adam(
-                        k, d, &mut pass, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step,
+                        k, d, pass, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step,
                     );
                 }
             }
+            let mut cpass = enc.begin_compute_pass(&Default::default());
+            self.kernels.run(&mut cpass, &prog);
         }
         self.ctx.queue.submit([enc.finish()]);
         let n = self.cfg.n;
-        let out = self.read(&self.bufs.patch_out, b * (n + 7))?;
+        let w = n + LOSS_EXTRA;
+        let out = self.read(&self.bufs.patch_out, b * w)?;
         if let Some(e) = self.ctx.take_error() {
             return Err(Error::Gpu(format!("training step: {e}")));
         }
         let mut l = Losses::default();
         for p in 0..b {
-            l.mn += out[p * (n + 7) + n] as f64 / b as f64;
-            l.cls += out[p * (n + 7) + n + 1] as f64 / b as f64;
-            l.normal += out[p * (n + 7) + n + 2] as f64 / b as f64;
+            l.mn += out[p * w + n] as f64 / b as f64;
+            l.cls += out[p * w + n + 1] as f64 / b as f64;
+            l.normal += out[p * w + n + 2] as f64 / b as f64;
         }
         // Report only what the stage computes, as the CPU does.
         if !stage.runs_mn() {
@@ -540,6 +550,7 @@ struct Step<'a> {
     k: &'a Kernels,
     d: &'a wgpu::Device,
     cfg: &'a Config,
+    arch: &'a Architecture,
     layers: &'a BTreeMap<String, Layer>,
     bf: &'a Buffers,
     b: usize,
@@ -568,7 +579,7 @@ impl<'a> Step<'a> {
     }
 
     /// `y = act(x Wᵀ + b)` for one link of a chain.
-    fn dense(&self, pass: &mut wgpu::ComputePass, link: &Link) {
+    fn dense(&self, pass: &mut Program, link: &Link) {
         let l = &self.layers[&link.name];
         gemm(
             self.k,
@@ -599,7 +610,7 @@ impl<'a> Step<'a> {
     /// Backward of [`Self::dense`]: gradients into the layer's slots, dX into `dx`.
     fn dense_backward(
         &self,
-        pass: &mut wgpu::ComputePass,
+        pass: &mut Program,
         link: &Link,
         dy: &wgpu::Buffer,
         dx: &wgpu::Buffer,
@@ -624,25 +635,21 @@ impl<'a> Step<'a> {
         linear_backward(self.k, self.d, pass, &lb, &self.bf.lin);
     }
 
-    /// Layers `{prefix}0, {prefix}1, ...` applied in turn to `x0`, layer i writing `outs[i]`;
-    /// LReLU everywhere but the last layer, which uses `last`. The forward and the backward
-    /// both walk this one description.
+    /// The layers of `ch` applied in turn to `x0`, layer i writing `outs[i]`, each with its
+    /// activation. The forward and the backward both walk this one description.
     fn chain<'b>(
         &self,
-        prefix: &str,
+        ch: &Chain,
         x0: Strided<'b>,
         outs: Vec<&'b wgpu::Buffer>,
         rows: usize,
-        last: Act,
     ) -> Vec<Link<'b>> {
-        let count = outs.len();
+        assert_eq!(outs.len(), ch.layers.len(), "one output per layer");
         let mut x = x0;
         outs.into_iter()
-            .enumerate()
-            .map(|(i, y)| {
-                let name = format!("{prefix}{i}");
-                let out = self.layers[&name].spec.out;
-                let act = if i + 1 == count { last } else { Act::LRelu };
+            .zip(&ch.layers)
+            .map(|(y, l)| {
+                let (name, out, act) = (l.id.name(), l.out, l.act);
                 let link = Link {
                     name,
                     x,
@@ -660,13 +667,7 @@ impl<'a> Step<'a> {
     fn mn_chain(&self) -> Vec<Link<'a>> {
         let mn = &self.bf.mn;
         let x0 = Strided::dense(&mn.x, mn.xw);
-        self.chain(
-            "mn.mlp",
-            x0,
-            mn.ys.iter().collect(),
-            self.rows,
-            Act::Sigmoid,
-        )
+        self.chain(&self.arch.mn_mlp, x0, mn.ys.iter().collect(), self.rows)
     }
 
     /// The classifier's FCs: pooled → … → q → logits (linear).
@@ -675,7 +676,7 @@ impl<'a> Step<'a> {
         let x0 = Strided::dense(&bf.cls.pool, 2 * cfg.cls_gc[2]);
         let mut outs: Vec<&wgpu::Buffer> = bf.cls.ys.iter().collect();
         outs.push(&bf.logits);
-        self.chain("cls.fc", x0, outs, self.b, Act::Linear)
+        self.chain(&self.arch.cls_fc, x0, outs, self.b)
     }
 
     /// M_g's MLP: [F, q] → … → G.
@@ -683,7 +684,7 @@ impl<'a> Step<'a> {
         let mg = &self.bf.mg;
         let x0 = Strided::dense(&mg.x, mg.xw);
         let outs = mg.ys[..self.cfg.mg_mlp.len()].iter().collect();
-        self.chain("mg.mlp", x0, outs, self.rows, Act::LRelu)
+        self.chain(&self.arch.mg_mlp, x0, outs, self.rows)
     }
 
     /// The similarity FCs: σ → … → W^g (sigmoid).
@@ -692,10 +693,10 @@ impl<'a> Step<'a> {
         let x0 = Strided::dense(&bf.sim, self.cfg.n);
         let mut outs: Vec<&wgpu::Buffer> = bf.mg.ys[self.cfg.mg_mlp.len()..].iter().collect();
         outs.push(&bf.wg);
-        self.chain("mg.fc", x0, outs, self.b, Act::Sigmoid)
+        self.chain(&self.arch.sim_fc, x0, outs, self.b)
     }
 
-    fn forward_chain(&self, pass: &mut wgpu::ComputePass, chain: &[Link]) {
+    fn forward_chain(&self, pass: &mut Program, chain: &[Link]) {
         for link in chain {
             self.dense(pass, link);
         }
@@ -707,7 +708,7 @@ impl<'a> Step<'a> {
     /// when that input feeds a second consumer. Returns the chain input's gradient.
     fn backward_chain<'b>(
         &self,
-        pass: &mut wgpu::ComputePass,
+        pass: &mut Program,
         chain: &[Link],
         dy: &'b wgpu::Buffer,
         ping: &'b [wgpu::Buffer; 2],
@@ -757,17 +758,16 @@ impl<'a> Step<'a> {
                     stride: m.xw,
                     off: off[i - 1],
                 },
-                m.widths[i - 1],
+                m.widths()[i - 1],
             )
         };
-        let name = format!("{}.gc{i}", m.name);
-        let l = &self.layers[&name];
+        let l = &self.layers[&m.stack.layers[i].id.name()];
         GraphConvBuffers {
             x,
             kin,
             w2: &l.w,
             b2: &l.b,
-            out: m.widths[i],
+            out: m.widths()[i],
             h: Strided {
                 buf: &m.x,
                 stride: m.xw,
@@ -781,7 +781,7 @@ impl<'a> Step<'a> {
     }
 
     /// The three GraphConvs, F = [h1, h2, h3] written into the first columns of X.
-    fn gc_stack(&self, pass: &mut wgpu::ComputePass, m: &Module, input: &wgpu::Buffer) {
+    fn gc_stack(&self, pass: &mut Program, m: &Module, input: &wgpu::Buffer) {
         let g = self.graph_rows();
         for i in 0..3 {
             graph_conv_forward(
@@ -796,7 +796,7 @@ impl<'a> Step<'a> {
     }
 
     /// Backward of [`Self::gc_stack`] from dF in the first columns of `m.dx`.
-    fn gc_stack_backward(&self, pass: &mut wgpu::ComputePass, m: &Module, input: &wgpu::Buffer) {
+    fn gc_stack_backward(&self, pass: &mut Program, m: &Module, input: &wgpu::Buffer) {
         let g = self.graph_rows();
         let off = m.offsets();
         for i in (0..3).rev() {
@@ -806,12 +806,12 @@ impl<'a> Step<'a> {
                 stride: m.xw,
                 off: off[i],
             };
-            let p = &self.layers[&format!("{}.gc{i}", m.name)];
+            let p = &self.layers[&m.stack.layers[i].id.name()];
             let dx = (i > 0).then_some(&self.bf.tmp);
             graph_conv_backward(self.k, self.d, pass, &g, &l, &p.gw, &p.gb, dx, &self.bf.lin);
             if i > 0 {
                 // dh_{i-1} = its slice of dF + this layer's dX.
-                let w = m.widths[i - 1];
+                let w = m.widths()[i - 1];
                 copy_block(
                     self.k,
                     self.d,
@@ -831,7 +831,7 @@ impl<'a> Step<'a> {
         }
     }
 
-    fn pool(&self, pass: &mut wgpu::ComputePass, m: &Module) {
+    fn pool(&self, pass: &mut Program, m: &Module) {
         pool_forward(
             self.k,
             self.d,
@@ -839,7 +839,7 @@ impl<'a> Step<'a> {
             &m.x,
             m.xw,
             m.offsets()[2],
-            m.widths[2],
+            m.widths()[2],
             &self.bf.row_off,
             self.b,
             &m.pool,
@@ -847,14 +847,14 @@ impl<'a> Step<'a> {
         );
     }
 
-    fn pool_backward(&self, pass: &mut wgpu::ComputePass, m: &Module, dg: &wgpu::Buffer) {
+    fn pool_backward(&self, pass: &mut Program, m: &Module, dg: &wgpu::Buffer) {
         pool_backward(
             self.k,
             self.d,
             pass,
             dg,
             &m.parg,
-            m.widths[2],
+            m.widths()[2],
             &self.bf.row_patch,
             &self.bf.row_off,
             self.rows,
@@ -865,7 +865,7 @@ impl<'a> Step<'a> {
     }
 
     /// Puts the per-patch `z` (`[B, zw]`) beside F in every row of X.
-    fn broadcast(&self, pass: &mut wgpu::ComputePass, m: &Module, z: &wgpu::Buffer) {
+    fn broadcast(&self, pass: &mut Program, m: &Module, z: &wgpu::Buffer) {
         let zw = m.xw - m.fw();
         copy_block(
             self.k,
@@ -884,7 +884,7 @@ impl<'a> Step<'a> {
         );
     }
 
-    fn record(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
+    fn record(&self, pass: &mut Program, stage: Stage) {
         let need_mn = stage.runs_mn();
         let need_cls = stage.runs_cls();
         let need_mg = stage.runs_mg();
@@ -911,7 +911,7 @@ impl<'a> Step<'a> {
     }
 
     /// M_n forward: GraphConvs, pooling, the MLP to W^n.
-    fn forward_mn(&self, pass: &mut wgpu::ComputePass) {
+    fn forward_mn(&self, pass: &mut Program) {
         let bf = self.bf;
         self.gc_stack(pass, &bf.mn, &bf.x8);
         self.pool(pass, &bf.mn);
@@ -920,7 +920,7 @@ impl<'a> Step<'a> {
     }
 
     /// Classifier forward: GraphConvs, pooling, FCs to q and the logits.
-    fn forward_cls(&self, pass: &mut wgpu::ComputePass) {
+    fn forward_cls(&self, pass: &mut Program) {
         let bf = self.bf;
         self.gc_stack(pass, &bf.cls, &bf.x8g);
         self.pool(pass, &bf.cls);
@@ -928,7 +928,7 @@ impl<'a> Step<'a> {
     }
 
     /// M_g forward: GraphConvs on [F, q], the MLP to G, similarity, FCs to W^g.
-    fn forward_mg(&self, pass: &mut wgpu::ComputePass) {
+    fn forward_mg(&self, pass: &mut Program) {
         let (cfg, bf) = (self.cfg, self.bf);
         let (b, n) = (self.b, cfg.n);
         let mg = &bf.mg;
@@ -938,7 +938,7 @@ impl<'a> Step<'a> {
         self.k.dispatch_1d(
             self.d,
             pass,
-            "similarity",
+            Kernel::Similarity,
             &params4(b as u32, n as u32, cfg.d_g() as u32, 0),
             &[self.g(), &bf.row_off, &bf.sim],
             b * n,
@@ -962,7 +962,7 @@ impl<'a> Step<'a> {
     }
 
     /// The losses of `stage` and their gradients at the network's outputs.
-    fn losses(&self, pass: &mut wgpu::ComputePass, stage: Stage) {
+    fn losses(&self, pass: &mut Program, stage: Stage) {
         let bf = self.bf;
         let (b, n) = (self.b, self.cfg.n);
         let (w_mn, w_cls, w_norm) = stage.loss_weights();
@@ -996,13 +996,13 @@ impl<'a> Step<'a> {
     fn patch_out(&self, off: usize) -> Strided<'a> {
         Strided {
             buf: &self.bf.patch_out,
-            stride: self.cfg.n + 7,
+            stride: self.cfg.n + LOSS_EXTRA,
             off,
         }
     }
 
     /// M_g backward from dW^g; leaves dq for the classifier.
-    fn backward_mg(&self, pass: &mut wgpu::ComputePass) {
+    fn backward_mg(&self, pass: &mut Program) {
         let (cfg, bf) = (self.cfg, self.bf);
         let (b, rows, n) = (self.b, self.rows, cfg.n);
         let mg = &bf.mg;
@@ -1061,11 +1061,11 @@ impl<'a> Step<'a> {
 
     /// Classifier backward from the logits' gradient (plus dq from M_g in the joint stage:
     /// q feeds both the logits and M_g).
-    fn backward_cls(&self, pass: &mut wgpu::ComputePass, joint: bool) {
+    fn backward_cls(&self, pass: &mut Program, joint: bool) {
         let bf = self.bf;
         let cls = &bf.cls;
         let dl = Strided::dense(&bf.dlogits, CATEGORIES);
-        let lo = self.patch_out(self.cfg.n + 3);
+        let lo = self.patch_out(self.cfg.n + LOSS_EXTRA - CATEGORIES);
         copy_block(
             self.k, self.d, pass, lo, dl, self.b, CATEGORIES, false, None,
         );
@@ -1077,7 +1077,7 @@ impl<'a> Step<'a> {
     }
 
     /// M_n backward from dW^n.
-    fn backward_mn(&self, pass: &mut wgpu::ComputePass) {
+    fn backward_mn(&self, pass: &mut Program) {
         let (cfg, bf) = (self.cfg, self.bf);
         let mn = &bf.mn;
         self.backward_chain(pass, &self.mn_chain(), &bf.dwn, &bf.dr, Some(&mn.dx), None);

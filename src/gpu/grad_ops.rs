@@ -3,14 +3,15 @@
 //! transposes and the forward GEMM kernel), GraphConv forward/backward, pooling, similarity,
 //! losses, block copies and the Adam update. `gpu::trainer` composes them into a training step.
 
-use super::kernels::{params4, Kernels};
-use super::network::{gemm, pad4, Act, Gemm, GraphMaxParams};
+use super::kernels::{params4, Kernel, Kernels, Program};
+use super::ops::{gemm, pad4, Gemm, GraphMaxParams};
+use crate::net::Act;
 use super::scratch;
 
 /// Parameter block of `transpose.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct TransposeParams {
+pub struct TransposeParams {
     rows: u32,
     cols: u32,
     src_stride: u32,
@@ -49,7 +50,7 @@ impl<'a> Strided<'a> {
 pub fn transpose(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     src: Strided,
     rows: usize,
     cols: usize,
@@ -70,7 +71,7 @@ pub fn transpose(
     k.dispatch_1d(
         d,
         pass,
-        "transpose",
+        Kernel::Transpose,
         bytemuck::bytes_of(&p),
         &[src.buf, dst],
         cols * dst_stride,
@@ -80,7 +81,7 @@ pub fn transpose(
 /// Parameter block of `adam.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct AdamParams {
+pub struct AdamParams {
     n: u32,
     lr: f32,
     beta1: f32,
@@ -96,7 +97,7 @@ struct AdamParams {
 pub fn adam(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     g: &wgpu::Buffer,
     m: &wgpu::Buffer,
     v: &wgpu::Buffer,
@@ -117,7 +118,7 @@ pub fn adam(
         c2: 1.0 - cfg.beta2.powi(t),
         p0: 0,
     };
-    k.dispatch_1d(d, pass, "adam", bytemuck::bytes_of(&p), &[g, m, v, w], n);
+    k.dispatch_1d(d, pass, Kernel::Adam, bytemuck::bytes_of(&p), &[g, m, v, w], n);
 }
 
 /// Scratch for [`linear_backward`] on up to `rows` rows and `k`/`out` widths.
@@ -183,7 +184,7 @@ pub struct LinearBackward<'a> {
 pub fn linear_backward(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     l: &LinearBackward,
     s: &LinearBackwardScratch,
 ) {
@@ -194,7 +195,7 @@ pub fn linear_backward(
     k.dispatch_1d(
         d,
         pass,
-        "act_backward",
+        Kernel::ActBackward,
         bytemuck::cast_slice(&ab),
         &[l.dy, l.v, l.y, &s.dv],
         rows * out,
@@ -204,7 +205,7 @@ pub fn linear_backward(
     k.dispatch(
         d,
         pass,
-        "col_sum",
+        Kernel::ColSum,
         &params4(rows as u32, cols, out as u32, 0),
         &[&s.dv, l.db],
         (cols.min(65535), cols.div_ceil(65535), 1),
@@ -320,7 +321,7 @@ pub struct GraphConvBuffers<'a> {
 pub fn graph_conv_forward(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     g: &GraphRows,
     l: &GraphConvBuffers,
     dummy: &wgpu::Buffer,
@@ -349,7 +350,7 @@ pub fn graph_conv_forward(
     k.dispatch_1d(
         d,
         pass,
-        "graph_max_train",
+        Kernel::GraphMaxTrain,
         bytemuck::bytes_of(&p),
         &[
             l.sn,
@@ -371,7 +372,7 @@ pub fn graph_conv_forward(
 pub fn graph_conv_backward(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     g: &GraphRows,
     l: &GraphConvBuffers,
     dw2: &wgpu::Buffer,
@@ -384,7 +385,7 @@ pub fn graph_conv_backward(
     k.dispatch_1d(
         d,
         pass,
-        "graph_max_backward",
+        Kernel::GraphMaxBackward,
         bytemuck::bytes_of(&p),
         &[l.h.buf, l.pre, l.arg, g.rev_off, g.rev, l.sn],
         g.rows * out,
@@ -411,7 +412,7 @@ pub fn graph_conv_backward(
 /// Parameter block of `copy_block.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct CopyParams {
+pub struct CopyParams {
     rows: u32,
     cols: u32,
     src_stride: u32,
@@ -428,7 +429,7 @@ struct CopyParams {
 pub fn copy_block(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     src: Strided,
     dst: Strided,
     rows: usize,
@@ -451,7 +452,7 @@ pub fn copy_block(
     k.dispatch_1d(
         d,
         pass,
-        "copy_block",
+        Kernel::CopyBlock,
         bytemuck::bytes_of(&p),
         &[src.buf, map, dst.buf],
         rows * cols,
@@ -464,7 +465,7 @@ pub fn copy_block(
 pub fn pool_forward(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     h: &wgpu::Buffer,
     h_stride: usize,
     h_off: usize,
@@ -477,7 +478,7 @@ pub fn pool_forward(
     k.dispatch_1d(
         d,
         pass,
-        "pool_train",
+        Kernel::PoolTrain,
         &params4(patches as u32, width as u32, h_stride as u32, h_off as u32),
         &[h, row_off, g, arg],
         patches * width,
@@ -489,7 +490,7 @@ pub fn pool_forward(
 pub fn pool_backward(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     dg: &wgpu::Buffer,
     arg: &wgpu::Buffer,
     width: usize,
@@ -503,7 +504,7 @@ pub fn pool_backward(
     k.dispatch_1d(
         d,
         pass,
-        "pool_backward",
+        Kernel::PoolBackward,
         &params4(rows as u32, width as u32, h_stride as u32, h_off as u32),
         &[dg, arg, row_patch, row_off, dh],
         rows * width,
@@ -515,7 +516,7 @@ pub fn pool_backward(
 pub fn patch_sum(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     x: Strided,
     width: usize,
     row_off: &wgpu::Buffer,
@@ -525,7 +526,7 @@ pub fn patch_sum(
     k.dispatch_1d(
         d,
         pass,
-        "patch_sum",
+        Kernel::PatchSum,
         &params4(patches as u32, width as u32, x.stride as u32, x.off as u32),
         &[x.buf, row_off, out],
         patches * width,
@@ -537,7 +538,7 @@ pub fn patch_sum(
 pub fn similarity_backward(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     ds: &wgpu::Buffer,
     g: &wgpu::Buffer,
     n: usize,
@@ -550,7 +551,7 @@ pub fn similarity_backward(
     k.dispatch_1d(
         d,
         pass,
-        "similarity_backward",
+        Kernel::SimilarityBackward,
         &params4(rows as u32, n as u32, dg_width as u32, 0),
         &[ds, g, row_patch, row_off, dg],
         rows * dg_width,
@@ -584,7 +585,7 @@ pub struct LossParams {
 pub fn loss_grads(
     k: &Kernels,
     d: &wgpu::Device,
-    pass: &mut wgpu::ComputePass,
+    pass: &mut Program,
     p: &LossParams,
     wn: &wgpu::Buffer,
     wg: &wgpu::Buffer,
@@ -598,7 +599,7 @@ pub fn loss_grads(
     k.dispatch_1d(
         d,
         pass,
-        "loss_grads",
+        Kernel::LossGrads,
         bytemuck::bytes_of(p),
         &[
             wn,
