@@ -9,11 +9,11 @@
 #![allow(missing_docs)] // criterion's macros generate undocumented items
 
 use fcl_gpu::cpu;
-use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::gpu::kernels::{Kernels, Program};
 use fcl_gpu::gpu::ops::{gemm, gemm_flops, Gemm};
-use fcl_gpu::net::Act;
 use fcl_gpu::gpu::{read_back, GpuContext, GpuDenoiser};
+use fcl_gpu::net::Act;
+use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::{io, noise, procedural, Mesh, Topology};
 use rayon::prelude::*;

@@ -12,9 +12,9 @@
 use fcl_gpu::gpu::trainer::GpuTrainer;
 use fcl_gpu::gpu::GpuContext;
 use fcl_gpu::net::Config;
+use fcl_gpu::net::Stage;
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
-use fcl_gpu::net::Stage;
 use fcl_gpu::train::data::{epoch_samples, instances, make_batch};
 use fcl_gpu::train::trainer::batch_grads;
 use fcl_gpu::{io, procedural, Mesh};

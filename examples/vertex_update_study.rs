@@ -7,8 +7,8 @@
 //! ```
 
 use fcl_gpu::cpu;
-use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::filter::{self, TaubinParams};
+use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Topology};
 
 fn main() -> fcl_gpu::Result<()> {

@@ -3,9 +3,9 @@
 //! the methods side by side and the best of each row in bold.
 
 use crate::cpu;
-use crate::net::DenoiseOptions;
 use crate::filter::{self, BnfParams, TaubinParams};
 use crate::metrics::{self, Scores};
+use crate::net::DenoiseOptions;
 use crate::net::Model;
 use crate::noise::{self, NoiseSpec};
 use crate::{Mesh, Result, Topology};

@@ -5,8 +5,8 @@ mod common;
 
 use common::max_abs;
 use fcl_gpu::cpu;
-use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
+use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch::FEAT;
 use fcl_gpu::{features, io, metrics, noise, procedural, Mesh, Topology};
@@ -268,8 +268,8 @@ fn encode_creates_no_buffers_or_bind_groups() {
     let Some(own) = gpu(&model) else { return };
     let m = noisy_cube(5, 9);
     let device = own.device().clone();
-    let den = GpuDenoiser::with_kernels(&device, own.queue(), own.kernels().clone(), &model)
-        .unwrap();
+    let den =
+        GpuDenoiser::with_kernels(&device, own.queue(), own.kernels().clone(), &model).unwrap();
     let prepared = den.prepare_owned(&m).unwrap();
     let live = || {
         let c = device.get_internal_counters();
@@ -286,7 +286,10 @@ fn encode_creates_no_buffers_or_bind_groups() {
         den.encode(&mut enc, &prepared, &opts).unwrap();
     }
     assert_eq!(live(), before, "encode created buffers or bind groups");
-    assert!(prepared.dispatches_per_pass(10) >= 2 * 10, "10 vertex steps of two dispatches each");
+    assert!(
+        prepared.dispatches_per_pass(10) >= 2 * 10,
+        "10 vertex steps of two dispatches each"
+    );
     own.queue().submit([enc.finish()]);
 }
 

@@ -4,17 +4,17 @@
 mod common;
 
 use common::max_abs;
+use fcl_gpu::cpu::grad_ops::{lin_bwd, lin_fwd};
+use fcl_gpu::cpu::training::zero_grads;
 use fcl_gpu::gpu::grad_ops::{
     adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
 };
 use fcl_gpu::gpu::kernels::{Kernels, Program};
 use fcl_gpu::gpu::{read_back, GpuContext};
+use fcl_gpu::net::Act;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
-use fcl_gpu::cpu::grad_ops::{lin_bwd, lin_fwd};
-use fcl_gpu::cpu::training::zero_grads;
-use fcl_gpu::net::Act;
 use std::collections::BTreeMap;
 use wgpu::util::DeviceExt;
 
@@ -168,12 +168,12 @@ fn adam_kernel_matches_the_cpu() {
 
 #[test]
 fn graph_conv_forward_and_backward_match_the_cpu() {
+    use fcl_gpu::cpu::grad_ops::{gc_bwd, gc_fwd};
     use fcl_gpu::cpu::Rows;
     use fcl_gpu::gpu::grad_ops::{
         graph_conv_backward, graph_conv_forward, GraphConvBuffers, GraphRows,
     };
     use fcl_gpu::gpu::layout::{pack_rows, reverse_adjacency};
-    use fcl_gpu::cpu::grad_ops::{gc_bwd, gc_fwd};
     use fcl_gpu::{noise, procedural};
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
@@ -294,6 +294,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
 
 #[test]
 fn pooling_similarity_and_patch_sums_match_the_cpu() {
+    use fcl_gpu::cpu::grad_ops::{pool_bwd, pool_fwd, sim_bwd};
     use fcl_gpu::cpu::Rows;
     use fcl_gpu::gpu::grad_ops::{
         patch_sum, pool_backward, pool_forward, similarity_backward, Strided,
@@ -301,7 +302,6 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     use fcl_gpu::gpu::layout::pack_rows;
     use fcl_gpu::patch;
     use fcl_gpu::procedural;
-    use fcl_gpu::cpu::grad_ops::{pool_bwd, pool_fwd, sim_bwd};
     use fcl_gpu::Topology;
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
@@ -378,11 +378,11 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
 
 #[test]
 fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences() {
+    use fcl_gpu::cpu::training::losses_and_grads;
     use fcl_gpu::cpu::{self, Rows};
     use fcl_gpu::gpu::grad_ops::{loss_grads, LossParams};
     use fcl_gpu::gpu::layout::pack_rows;
     use fcl_gpu::net::Stage;
-use fcl_gpu::cpu::training::losses_and_grads;
     let Some(c) = common::gpu_ctx() else { return };
     let k = Kernels::new(&c.device);
     let cfg = Config::tiny();

@@ -5,11 +5,11 @@
 
 mod common;
 
+use fcl_gpu::cpu::training::losses_and_grads;
 use fcl_gpu::gpu::trainer::GpuTrainer;
+use fcl_gpu::net::Stage;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
-use fcl_gpu::net::Stage;
-use fcl_gpu::cpu::training::losses_and_grads;
 
 /// GPU against CPU losses and gradients of every tensor, in all three stages.
 fn gradients_match(cfg: Config) {

@@ -10,13 +10,13 @@
 
 mod common;
 
+use fcl_gpu::cpu::grad_ops::*;
+use fcl_gpu::cpu::training::*;
 use fcl_gpu::cpu::Rows;
+use fcl_gpu::net::{Act, Stage, Targets};
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch::{self, ADJ, EMPTY};
 use fcl_gpu::rng::Rng;
-use fcl_gpu::net::{Act, Stage, Targets};
-use fcl_gpu::cpu::grad_ops::*;
-use fcl_gpu::cpu::training::*;
 use fcl_gpu::{procedural, Topology};
 
 const H: f32 = 1e-3;

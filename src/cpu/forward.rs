@@ -65,12 +65,7 @@ fn dense(model: &Model, l: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
 
 /// The three GraphConvs of a module on the first `s.features` patch features; returns
 /// F = [h1, h2, h3] and h3.
-fn gc_stack(
-    model: &Model,
-    s: &GcStack,
-    batch: &PatchBatch,
-    rows: &Rows,
-) -> (Vec<f32>, Vec<f32>) {
+fn gc_stack(model: &Model, s: &GcStack, batch: &PatchBatch, rows: &Rows) -> (Vec<f32>, Vec<f32>) {
     let n = rows.len();
     let slope = model.config.slope;
     let mut x = gather_features(batch, rows, s.features);

@@ -6,7 +6,8 @@
 //! a single large GEMM (the `gemm` crate). Padded slots never become rows, so they cannot
 //! reach any output.
 
-use crate::net::Model;
+use crate::net::arch::tensor_of;
+use crate::net::{Model, Param};
 use crate::patch::{PatchBatch, ADJ, EMPTY, FEAT};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -162,8 +163,8 @@ pub fn sigmoid(x: &mut [f32]) {
 
 /// `x · Wᵀ + b` for a Linear layer named `name` (`[out, in]` weights).
 pub fn linear(model: &Model, name: &str, x: &[f32], rows: usize, input: usize) -> Vec<f32> {
-    let w = model.get(&format!("{name}.w"));
-    let b = model.get(&format!("{name}.b"));
+    let w = model.get(&tensor_of(name, Param::W));
+    let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
     assert_eq!(w.len(), out * input, "{name}: input width");
     let mut y = broadcast_rows(b, rows);
@@ -190,9 +191,9 @@ pub fn graph_conv(
     adj: &[u32],
     slope: f32,
 ) -> Vec<f32> {
-    let ws = model.get(&format!("{name}.w_self"));
-    let wn = model.get(&format!("{name}.w_nb"));
-    let b = model.get(&format!("{name}.b"));
+    let ws = model.get(&tensor_of(name, Param::WSelf));
+    let wn = model.get(&tensor_of(name, Param::WNb));
+    let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
     let mut s = broadcast_rows(b, rows);
     gemm_xwt(&mut s, out, x, input, ws, input, rows, input, out, true);

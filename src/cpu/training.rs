@@ -26,7 +26,8 @@ fn stack_fwd(model: &Model, s: &GcStack, batch: &PatchBatch, rows: &Rows) -> Sta
     for (i, l) in s.layers.iter().enumerate() {
         let (h, c) = gc_fwd(model, &l.id.name(), &x, n, l.input, &rows.adj);
         for r in 0..n {
-            f[r * fw + off[i]..r * fw + off[i] + w[i]].copy_from_slice(&h[r * w[i]..(r + 1) * w[i]]);
+            f[r * fw + off[i]..r * fw + off[i] + w[i]]
+                .copy_from_slice(&h[r * w[i]..(r + 1) * w[i]]);
         }
         caches.push(c);
         x = h;
@@ -60,7 +61,13 @@ impl StackRec {
             dh.iter_mut().zip(extra).for_each(|(a, b)| *a += b);
         }
         for i in (0..3).rev() {
-            let d = gc_bwd(model, &self.stack.layers[i].id.name(), &self.caches[i], &dh, g);
+            let d = gc_bwd(
+                model,
+                &self.stack.layers[i].id.name(),
+                &self.caches[i],
+                &dh,
+                g,
+            );
             if i > 0 {
                 dh = self.part(df, off[i - 1], w[i - 1]);
                 dh.iter_mut().zip(d).for_each(|(a, b)| *a += b);
@@ -106,7 +113,12 @@ fn row_chain_bwd(
 }
 
 /// A per-patch chain's forward: records and every layer's output.
-fn patch_chain_fwd(model: &Model, c: &Chain, x: &[f32], b: usize) -> (Vec<LinCache>, Vec<Vec<f32>>) {
+fn patch_chain_fwd(
+    model: &Model,
+    c: &Chain,
+    x: &[f32],
+    b: usize,
+) -> (Vec<LinCache>, Vec<Vec<f32>>) {
     let (mut lins, mut outs) = (Vec::new(), Vec::<Vec<f32>>::new());
     for l in &c.layers {
         let input = outs.last().map_or(x, |v| v);

@@ -382,7 +382,14 @@ impl GpuDenoiser {
         );
         let side = [&p.pos, &g.pos_b];
         let mut load = Program::new();
-        k.dispatch_1d(d, &mut load, Kernel::PositionsLoad, &io, &[&p.target, side[0]], v);
+        k.dispatch_1d(
+            d,
+            &mut load,
+            Kernel::PositionsLoad,
+            &io,
+            &[&p.target, side[0]],
+            v,
+        );
         let per_side = |i: usize| {
             let mut net = Program::new();
             geometry::face_geometry(k, d, &mut net, m, side[i], &g.normal, &g.centroid);
@@ -420,7 +427,14 @@ impl GpuDenoiser {
                 side[1 - i],
             );
             let mut store = Program::new();
-            k.dispatch_1d(d, &mut store, Kernel::PositionsStore, &io, &[&p.target, side[i]], v);
+            k.dispatch_1d(
+                d,
+                &mut store,
+                Kernel::PositionsStore,
+                &io,
+                &[&p.target, side[i]],
+                v,
+            );
             (net, step, store)
         };
         let (n0, v0, s0) = per_side(0);
@@ -602,7 +616,8 @@ impl GpuDenoiser {
             &filtered,
         );
         let mut enc = d.create_command_encoder(&Default::default());
-        self.kernels.run(&mut enc.begin_compute_pass(&Default::default()), &prog);
+        self.kernels
+            .run(&mut enc.begin_compute_pass(&Default::default()), &prog);
         q.submit([enc.finish()]);
         let n = self.config.n;
         let b = batch.len();

@@ -5,8 +5,8 @@
 
 use super::kernels::{params4, Kernel, Kernels, Program};
 use super::ops::{gemm, pad4, Gemm, GraphMaxParams};
-use crate::net::Act;
 use super::scratch;
+use crate::net::Act;
 
 /// Parameter block of `transpose.wgsl`.
 #[repr(C)]
@@ -118,7 +118,14 @@ pub fn adam(
         c2: 1.0 - cfg.beta2.powi(t),
         p0: 0,
     };
-    k.dispatch_1d(d, pass, Kernel::Adam, bytemuck::bytes_of(&p), &[g, m, v, w], n);
+    k.dispatch_1d(
+        d,
+        pass,
+        Kernel::Adam,
+        bytemuck::bytes_of(&p),
+        &[g, m, v, w],
+        n,
+    );
 }
 
 /// Scratch for [`linear_backward`] on up to `rows` rows and `k`/`out` widths.

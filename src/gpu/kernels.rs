@@ -43,29 +43,62 @@ pub fn prelude() -> String {
 
 /// Every kernel file: (name, source without the prelude).
 pub const SOURCES: &[(&str, &str)] = &[
-    ("face_geometry", include_str!("../../shaders/face_geometry.wgsl")),
-    ("mean_filter", include_str!("../../shaders/mean_filter.wgsl")),
-    ("vertex_update", include_str!("../../shaders/vertex_update.wgsl")),
+    (
+        "face_geometry",
+        include_str!("../../shaders/face_geometry.wgsl"),
+    ),
+    (
+        "mean_filter",
+        include_str!("../../shaders/mean_filter.wgsl"),
+    ),
+    (
+        "vertex_update",
+        include_str!("../../shaders/vertex_update.wgsl"),
+    ),
     ("angle", include_str!("../../shaders/angle.wgsl")),
-    ("positions_io", include_str!("../../shaders/positions_io.wgsl")),
-    ("patch_frame", include_str!("../../shaders/patch_frame.wgsl")),
-    ("patch_features", include_str!("../../shaders/patch_features.wgsl")),
+    (
+        "positions_io",
+        include_str!("../../shaders/positions_io.wgsl"),
+    ),
+    (
+        "patch_frame",
+        include_str!("../../shaders/patch_frame.wgsl"),
+    ),
+    (
+        "patch_features",
+        include_str!("../../shaders/patch_features.wgsl"),
+    ),
     ("gemm", include_str!("../../shaders/gemm.wgsl")),
     ("graph_max", include_str!("../../shaders/graph_max.wgsl")),
     ("pool", include_str!("../../shaders/pool.wgsl")),
     ("similarity", include_str!("../../shaders/similarity.wgsl")),
     ("filter", include_str!("../../shaders/filter.wgsl")),
     ("adam", include_str!("../../shaders/adam.wgsl")),
-    ("act_backward", include_str!("../../shaders/act_backward.wgsl")),
+    (
+        "act_backward",
+        include_str!("../../shaders/act_backward.wgsl"),
+    ),
     ("col_sum", include_str!("../../shaders/col_sum.wgsl")),
     ("transpose", include_str!("../../shaders/transpose.wgsl")),
-    ("graph_max_backward", include_str!("../../shaders/graph_max_backward.wgsl")),
-    ("pool_backward", include_str!("../../shaders/pool_backward.wgsl")),
+    (
+        "graph_max_backward",
+        include_str!("../../shaders/graph_max_backward.wgsl"),
+    ),
+    (
+        "pool_backward",
+        include_str!("../../shaders/pool_backward.wgsl"),
+    ),
     ("patch_sum", include_str!("../../shaders/patch_sum.wgsl")),
-    ("similarity_backward", include_str!("../../shaders/similarity_backward.wgsl")),
+    (
+        "similarity_backward",
+        include_str!("../../shaders/similarity_backward.wgsl"),
+    ),
     ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
     ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
-    ("centre_noise", include_str!("../../shaders/centre_noise.wgsl")),
+    (
+        "centre_noise",
+        include_str!("../../shaders/centre_noise.wgsl"),
+    ),
 ];
 
 /// The full source of kernel file `name`: generated constants, common helpers, the file.
@@ -357,7 +390,11 @@ impl Kernels {
     }
 }
 
-fn layout_entry(binding: u32, ty: wgpu::BufferBindingType, size: u64) -> wgpu::BindGroupLayoutEntry {
+fn layout_entry(
+    binding: u32,
+    ty: wgpu::BufferBindingType,
+    size: u64,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -431,7 +468,10 @@ mod tests {
         on_disk.sort();
         let mut listed: Vec<String> = SOURCES.iter().map(|(n, _)| format!("{n}.wgsl")).collect();
         listed.sort();
-        assert_eq!(on_disk, listed, "every shaders/*.wgsl file is listed in SOURCES");
+        assert_eq!(
+            on_disk, listed,
+            "every shaders/*.wgsl file is listed in SOURCES"
+        );
         for (name, _) in SOURCES {
             parse(name);
         }
@@ -484,7 +524,10 @@ mod tests {
             }
             used.sort();
             let all: Vec<u32> = (0..=d.storage.len() as u32).collect();
-            assert_eq!(used, all, "{k:?}: declared bindings unused by the entry point");
+            assert_eq!(
+                used, all,
+                "{k:?}: declared bindings unused by the entry point"
+            );
         }
     }
 

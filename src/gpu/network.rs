@@ -165,7 +165,14 @@ struct Recorder<'a> {
 
 impl Recorder<'_> {
     /// `y = act(x Wᵀ + b)` over `rows` rows of `x` (row stride `x_stride`).
-    fn dense(&self, prog: &mut Program, l: &Dense, x: &wgpu::Buffer, y: &wgpu::Buffer, rows: usize) {
+    fn dense(
+        &self,
+        prog: &mut Program,
+        l: &Dense,
+        x: &wgpu::Buffer,
+        y: &wgpu::Buffer,
+        rows: usize,
+    ) {
         let (wb, bb, kp) = self.w.get(&l.id.name());
         let g = Gemm {
             x,
@@ -381,7 +388,15 @@ pub fn encode_network(
         prog,
         Kernel::Filter,
         &params4(b as u32, n as u32, 0, 0),
-        &[&s.wn, &s.wg, normal, &c.row_off, &c.row_face, &s.coeff, filtered],
+        &[
+            &s.wn,
+            &s.wg,
+            normal,
+            &c.row_off,
+            &c.row_face,
+            &s.coeff,
+            filtered,
+        ],
         b,
     );
 }

@@ -93,13 +93,7 @@ pub struct Gemm<'a> {
 }
 
 /// Records one GEMM.
-pub fn gemm(
-    k: &Kernels,
-    d: &wgpu::Device,
-    pass: &mut Program,
-    g: &Gemm,
-    dummy: &wgpu::Buffer,
-) {
+pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: &wgpu::Buffer) {
     if g.rows == 0 {
         return;
     }

@@ -28,9 +28,9 @@ use crate::net::{
 };
 use crate::patch::{PatchBatch, FEAT};
 use crate::train::adam::{AdamConfig, AdamState};
-use std::sync::Arc;
 use crate::{Error, Result};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// A layer's parameters, gradients and Adam moments on the GPU (packed layout).
 struct Layer {
@@ -189,10 +189,7 @@ impl GpuTrainer {
             layers.insert(l.spec.name.clone(), l);
         }
         let (r, p) = (cap_rows, cap_patches);
-        let module = |stack: &GcStack,
-                      xw: usize,
-                      dense: Vec<usize>,
-                      per_row: usize| {
+        let module = |stack: &GcStack, xw: usize, dense: Vec<usize>, per_row: usize| {
             let ys = dense
                 .iter()
                 .enumerate()
@@ -505,12 +502,8 @@ impl GpuTrainer {
                     let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
                     let k = &self.kernels;
                     let c = &self.adam_cfg;
-                    adam(
-                        k, d, pass, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step,
-                    );
-                    adam(
-                        k, d, pass, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step,
-                    );
+                    adam(k, d, pass, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step);
+                    adam(k, d, pass, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step);
                 }
             }
             let mut cpass = enc.begin_compute_pass(&Default::default());

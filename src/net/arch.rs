@@ -29,9 +29,10 @@ impl Module {
 
     /// The module a tensor or layer name belongs to.
     pub fn of_name(name: &str) -> Option<Self> {
-        [Module::Mn, Module::Cls, Module::Mg]
-            .into_iter()
-            .find(|m| name.strip_prefix(m.prefix()).is_some_and(|r| r.starts_with('.')))
+        [Module::Mn, Module::Cls, Module::Mg].into_iter().find(|m| {
+            name.strip_prefix(m.prefix())
+                .is_some_and(|r| r.starts_with('.'))
+        })
     }
 }
 
@@ -404,8 +405,18 @@ impl Architecture {
 
     /// Every layer, in tensor order (module by module: GraphConvs, then its chains).
     pub fn layers(&self) -> Vec<AnyLayer> {
-        let gc = |s: &GcStack| s.layers.iter().map(|&g| AnyLayer::Graph(g)).collect::<Vec<_>>();
-        let dense = |c: &Chain| c.layers.iter().map(|&d| AnyLayer::Dense(d)).collect::<Vec<_>>();
+        let gc = |s: &GcStack| {
+            s.layers
+                .iter()
+                .map(|&g| AnyLayer::Graph(g))
+                .collect::<Vec<_>>()
+        };
+        let dense = |c: &Chain| {
+            c.layers
+                .iter()
+                .map(|&d| AnyLayer::Dense(d))
+                .collect::<Vec<_>>()
+        };
         [
             gc(&self.mn_gc),
             dense(&self.mn_mlp),

@@ -231,4 +231,3 @@ impl Config {
             .sum()
     }
 }
-

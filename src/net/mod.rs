@@ -8,7 +8,9 @@ pub mod options;
 pub mod stage;
 pub mod weights;
 
-pub use arch::{Act, Architecture, Chain, Dense, GcStack, GraphConv, LayerId, LayerKind, Module, Param};
+pub use arch::{
+    Act, Architecture, Chain, Dense, GcStack, GraphConv, LayerId, LayerKind, Module, Param,
+};
 pub use config::*;
 pub use options::*;
 pub use stage::*;

@@ -83,4 +83,3 @@ pub struct Losses {
 
 /// λ of the joint stage.
 pub const LAMBDA: f32 = 0.001;
-

@@ -3,9 +3,9 @@
 //! Everything is a pure function of the seed, the stage and the epoch, so runs (and resumed
 //! runs) are reproducible.
 
-use crate::net::Targets;
 use crate::cpu::PassFeatures;
 use crate::features::{category_labels, coefficient_targets};
+use crate::net::Targets;
 use crate::net::{Config, CATEGORIES};
 use crate::noise::{add_noise, NoiseSpec};
 use crate::patch::{self, PatchBatch};
@@ -190,4 +190,20 @@ pub fn make_batch(
         i = j;
     }
     out.unwrap_or_default()
+}
+
+/// Noise of the validation meshes a training run scores after each epoch: Gaussian along
+/// the normals, σ in units of the mean edge length.
+pub const VALIDATION_SIGMA: f32 = 0.2;
+
+/// A validation mesh and its noisy copy (σ [`VALIDATION_SIGMA`], seeded from the run's seed
+/// so every epoch and every resume scores the same input).
+pub fn validation_pair(clean: crate::Mesh, seed: u64) -> (crate::Mesh, crate::Mesh) {
+    let spec = crate::noise::NoiseSpec {
+        gaussian: VALIDATION_SIGMA,
+        seed: seed ^ 0x5EED,
+        ..Default::default()
+    };
+    let noisy = crate::noise::add_noise(&clean, &spec);
+    (clean, noisy)
 }

@@ -3,14 +3,14 @@
 //! atomically), validation E_a on held-out meshes, one CSV row per epoch, and exact resumption.
 
 use super::adam::{step_decay, warmup, AdamConfig, AdamState};
-use crate::cpu::grad_ops::Grads;
-use crate::cpu::training::{losses_and_grads, zero_grads};
-use crate::net::{Losses, Stage, Targets};
 use super::data::{epoch_samples, make_batch, Instance};
 use crate::cpu;
-use crate::net::DenoiseOptions;
+use crate::cpu::grad_ops::Grads;
+use crate::cpu::training::{losses_and_grads, zero_grads};
 use crate::metrics;
+use crate::net::DenoiseOptions;
 use crate::net::{Config, Model};
+use crate::net::{Losses, Stage, Targets};
 use crate::patch::PatchBatch;
 use crate::{Error, Mesh, Result, Topology};
 use rayon::prelude::*;

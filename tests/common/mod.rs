@@ -34,10 +34,7 @@ pub fn bin() -> std::process::Command {
 /// A batch of tiny-config patches with real targets from a noisy cube.
 pub fn tiny_train_batch(
     cfg: &fcl_gpu::net::Config,
-) -> (
-    fcl_gpu::patch::PatchBatch,
-    fcl_gpu::net::Targets,
-) {
+) -> (fcl_gpu::patch::PatchBatch, fcl_gpu::net::Targets) {
     use fcl_gpu::net::Targets;
     use fcl_gpu::{features, noise, procedural, Topology};
     use glam::Vec3;

@@ -1,0 +1,102 @@
+//! Helpers every command shares: default output names, progress bars, messages, loading
+//! with warnings, and the checks that nothing is overwritten unasked.
+
+use crate::io::{self, LoadedMesh};
+use crate::{Error, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// `<stem>-<tag>.<ext>` beside `input`.
+pub fn default_output(input: &Path, tag: &str) -> PathBuf {
+    let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
+    let ext = input.extension().and_then(|s| s.to_str()).unwrap_or("obj");
+    input.with_file_name(format!("{stem}-{tag}.{ext}"))
+}
+
+pub(super) fn spinner(quiet: bool, msg: impl Into<String>) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new_spinner();
+    pb.set_style(ProgressStyle::with_template("{spinner} {msg} [{elapsed}]").unwrap());
+    pb.set_message(msg.into());
+    pb.enable_steady_tick(Duration::from_millis(120));
+    pb
+}
+
+pub(super) fn say(quiet: bool, msg: &str) {
+    if !quiet {
+        eprintln!("{msg}");
+    }
+}
+
+pub(super) fn load(path: &Path, quiet: bool) -> Result<LoadedMesh> {
+    let pb = spinner(quiet, format!("reading {}", path.display()));
+    let loaded = io::read(path);
+    pb.finish_and_clear();
+    let loaded = loaded?;
+    for w in &loaded.warnings {
+        say(quiet, &format!("warning: {w}"));
+    }
+    Ok(loaded)
+}
+
+pub(super) fn check_outputs(loaded: &LoadedMesh, out: &Path, force: bool) -> Result<()> {
+    io::Format::from_path(out)?;
+    for p in loaded.outputs_for(out) {
+        // Covers the input file itself and every file it references.
+        loaded.check_not_input(&p)?;
+        if p.exists() && !force {
+            return Err(Error::Invalid(format!(
+                "{} already exists (use --force to overwrite)",
+                p.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn is_mesh(p: &Path) -> bool {
+    p.is_file() && io::Format::from_path(p).is_ok()
+}
+
+pub(super) fn list_meshes(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| is_mesh(p))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+pub(super) fn stem(p: &Path) -> String {
+    p.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("")
+        .to_string()
+}
+
+/// Refuses to replace `out` unless `force`.
+pub(super) fn refuse_existing(out: &Path, force: bool) -> Result<()> {
+    if out.exists() && !force {
+        return Err(Error::Invalid(format!(
+            "{} already exists (use --force to overwrite)",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+pub(super) fn bar(quiet: bool, n: usize) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(n as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed}, eta {eta}]").unwrap(),
+    );
+    pb.enable_steady_tick(Duration::from_millis(200));
+    pb
+}

@@ -1,0 +1,196 @@
+//! `fcl-gpu denoise`: BNF, Taubin or FCL on one mesh file, FCL on the GPU or the CPU.
+
+use super::common::*;
+use super::{Backend, DenoiseArgs, Method};
+use crate::cpu;
+use crate::filter::{self, BnfParams, TaubinParams};
+use crate::gpu::GpuDenoiser;
+use crate::net::{DenoiseOptions, Model};
+use crate::{io, Error, Result};
+use std::path::Path;
+use std::time::Instant;
+
+/// Runs `fcl-gpu denoise`.
+pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
+    let DenoiseArgs {
+        input,
+        output,
+        method,
+        backend,
+        model,
+        passes,
+        force,
+        normal_iters,
+        lambda,
+        mu,
+        steps,
+        vertex_iters,
+    } = a;
+    let out = output.unwrap_or_else(|| default_output(&input, "denoised"));
+    let job = match method {
+        Method::Bnf => Job::Bnf(BnfParams {
+            normal_iters,
+            vertex_iters: vertex_iters.unwrap_or(BnfParams::default().vertex_iters),
+            ..Default::default()
+        }),
+        Method::Taubin => {
+            if !(lambda > 0.0 && mu < -lambda) {
+                return Err(Error::Invalid(format!(
+                    "Taubin needs λ > 0 and μ < −λ (got λ {lambda}, μ {mu})"
+                )));
+            }
+            Job::Taubin(TaubinParams { lambda, mu, steps })
+        }
+        Method::Fcl => {
+            let opts = passes.apply(DenoiseOptions {
+                vertex_iters: vertex_iters.unwrap_or(crate::net::DEFAULT_VERTEX_ITERS),
+                ..Default::default()
+            });
+            Job::Fcl {
+                model: Box::new(match &model {
+                    Some(p) => Model::load(p)?,
+                    None => Model::builtin(),
+                }),
+                opts,
+                backend,
+            }
+        }
+    };
+    denoise(&input, &out, job, force, quiet)
+}
+
+/// What `denoise` runs.
+enum Job {
+    Bnf(BnfParams),
+    Taubin(TaubinParams),
+    Fcl {
+        model: Box<Model>,
+        opts: DenoiseOptions,
+        backend: Backend,
+    },
+}
+
+fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Result<()> {
+    // Cheap checks first, so a bad output path fails before any work.
+    io::Format::from_path(out)?;
+    refuse_existing(out, force)?;
+    let loaded = load(input, quiet)?;
+    check_outputs(&loaded, out, force)?;
+    let topo = crate::Topology::new(&loaded.mesh);
+    if let Some(w) = topo.warning() {
+        say(quiet, &format!("warning: {w}"));
+    }
+    let t = Instant::now();
+    let nf = loaded.mesh.num_faces();
+    let (result, summary) = match &job {
+        Job::Bnf(params) => {
+            let pb = spinner(quiet, format!("bilateral normal filtering, {nf} faces"));
+            let r = filter::bnf_with(&loaded.mesh, &topo, params);
+            pb.finish_and_clear();
+            let secs = t.elapsed().as_secs_f64();
+            let s = format!(
+                "BNF: {nf} faces in {secs:.2} s ({:.1} M face·iterations/s)",
+                (nf * params.normal_iters) as f64 / secs / 1e6
+            );
+            (r, s)
+        }
+        Job::Taubin(params) => {
+            let r = filter::taubin(&loaded.mesh, params);
+            let secs = t.elapsed().as_secs_f64();
+            let s = format!(
+                "Taubin (λ {}, μ {}, {} steps): {nf} faces in {secs:.2} s",
+                params.lambda, params.mu, params.steps
+            );
+            (r, s)
+        }
+        Job::Fcl {
+            model,
+            opts,
+            backend,
+        } => {
+            let gpu = match backend {
+                Backend::Cpu => None,
+                Backend::Gpu => Some(GpuDenoiser::with_own_device(model)?),
+                Backend::Auto => match GpuDenoiser::with_own_device(model) {
+                    // A software rasteriser (lavapipe, llvmpipe, WARP) is several times slower
+                    // than the CPU reference: auto only takes real GPUs.
+                    Ok(g) if g.is_software() => {
+                        say(quiet, &format!("note: only a software GPU ({}) is available; the CPU reference is faster (force it with --backend gpu)", g.adapter().unwrap_or_default()));
+                        None
+                    }
+                    Ok(g) => Some(g),
+                    Err(e) => {
+                        say(
+                            quiet,
+                            &format!("warning: {e}; falling back to the CPU reference"),
+                        );
+                        None
+                    }
+                },
+            };
+            match gpu {
+                Some(mut g) => {
+                    say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
+                    let pb = spinner(quiet, format!("FCL on the GPU, {nf} faces"));
+                    let prepared = g.prepare_owned(&loaded.mesh)?;
+                    let t1 = Instant::now();
+                    let r = g.denoise_prepared(&loaded.mesh, &prepared, opts);
+                    pb.finish_and_clear();
+                    let r = r?;
+                    let gpu_s = t1.elapsed().as_secs_f64();
+                    let ran = if opts.auto_passes {
+                        g.last_pass_noise_deg().len()
+                    } else {
+                        opts.passes
+                    };
+                    let flops = prepared.flops_per_pass * ran as f64;
+                    let s = format!(
+                        "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
+                        model.config.name,
+                        prepared.patches * ran,
+                        ran,
+                        auto_note(opts, g.last_pass_noise_deg()),
+                        prepared.chunks(),
+                        t.elapsed().as_secs_f64(),
+                        gpu_s,
+                        flops / gpu_s / 1e9
+                    );
+                    (r, s)
+                }
+                None => {
+                    let pb = bar(quiet, nf * opts.passes);
+                    pb.set_message("FCL on the CPU");
+                    let (r, st) = cpu::denoise(&loaded.mesh, &topo, model, opts, &|done, _| {
+                        pb.set_position(done as u64)
+                    });
+                    pb.finish_and_clear();
+                    let s = format!(
+                        "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
+                        model.config.name,
+                        st.faces,
+                        st.patches,
+                        st.pass_noise_deg.len(),
+                        auto_note(opts, &st.pass_noise_deg),
+                        st.seconds,
+                        st.network_seconds,
+                        st.gflops()
+                    );
+                    (r, s)
+                }
+            }
+        }
+    };
+    let written = loaded.write(&result.positions, out)?;
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    say(quiet, &format!("{summary} -> {}", names.join(", ")));
+    Ok(())
+}
+
+/// With `--passes auto`, the noise estimates that decided the pass count.
+fn auto_note(opts: &DenoiseOptions, noise_deg: &[f64]) -> String {
+    if !opts.auto_passes {
+        return String::new();
+    }
+    let est: Vec<String> = noise_deg.iter().map(|d| format!("{d:.1}°")).collect();
+    format!(" (auto: predicted noise {})", est.join(" → "))
+}

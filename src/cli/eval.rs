@@ -1,0 +1,211 @@
+//! `fcl-gpu eval`: scores of denoised meshes against clean ones, or the synthetic-noise
+//! comparison of every method (the tables themselves are `crate::eval`'s).
+
+use super::common::*;
+use super::EvalArgs;
+use crate::eval::{self, EvalMethod};
+use crate::io;
+use crate::metrics;
+use crate::net::{DenoiseOptions, Model};
+use crate::noise::NoiseSpec;
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// Runs `fcl-gpu eval`.
+pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
+    let EvalArgs {
+        denoised,
+        clean,
+        noise,
+        methods,
+        impulsive,
+        only,
+        seed,
+        model,
+        no_fcl,
+        passes,
+        vertex_iters,
+    } = a;
+    if let Some(d) = denoised {
+        return eval_pairs(&d, &clean, quiet);
+    }
+    let no_fcl = no_fcl || !methods.contains(&EvalMethod::Fcl);
+    let fcl = if no_fcl {
+        None
+    } else {
+        let model = match model {
+            Some(p) => Model::load(&p)?,
+            None => Model::builtin(),
+        };
+        let opts = passes.apply(DenoiseOptions {
+            vertex_iters,
+            ..Default::default()
+        });
+        Some((model, opts))
+    };
+    let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();
+    if let Some(p) = impulsive {
+        specs.push(NoiseSpec {
+            gaussian: 0.0,
+            impulsive: p,
+            seed,
+            ..Default::default()
+        });
+    }
+    eval_synth(&clean, &specs, &methods, &only, fcl.as_ref(), quiet)
+}
+
+fn eval_pairs(denoised: &Path, clean: &Path, quiet: bool) -> Result<()> {
+    let pairs: Vec<(PathBuf, PathBuf)> = if denoised.is_dir() && clean.is_dir() {
+        let den = list_meshes(denoised)?;
+        let mut pairs = Vec::new();
+        for c in list_meshes(clean)? {
+            let s = stem(&c);
+            for d in den.iter().filter(|d| {
+                let ds = stem(d);
+                ds == s || ds.starts_with(&format!("{s}-"))
+            }) {
+                pairs.push((d.clone(), c.clone()));
+            }
+        }
+        if pairs.is_empty() {
+            return Err(Error::Invalid(format!(
+                "no denoised mesh in {} is named after a clean mesh in {}",
+                denoised.display(),
+                clean.display()
+            )));
+        }
+        pairs
+    } else if denoised.is_dir() || clean.is_dir() {
+        return Err(Error::Invalid(
+            "--denoised and --clean must both be files or both be folders".into(),
+        ));
+    } else {
+        vec![(denoised.to_path_buf(), clean.to_path_buf())]
+    };
+    let pb = bar(quiet, pairs.len());
+    let mut rows = Vec::new();
+    for (d, c) in &pairs {
+        pb.set_message(stem(d));
+        let dm = io::read(d)?.mesh;
+        let cm = io::read(c)?.mesh;
+        let s = metrics::evaluate(&dm, &cm)
+            .map_err(|e| Error::Invalid(format!("{} vs {}: {e}", d.display(), c.display())))?;
+        rows.push((stem(d), stem(c), s));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    println!("| denoised | clean | E_a (°) | E_v (×1e-3) | E_s (×1e-3) | skipped faces |");
+    println!("|---|---|---|---|---|---|");
+    for (d, c, s) in rows {
+        println!(
+            "| {d} | {c} | {:.3} | {:.4} | {:.4} | {} |",
+            s.e_a,
+            s.e_v * 1e3,
+            s.e_s * 1e3,
+            s.skipped_faces
+        );
+    }
+    Ok(())
+}
+
+fn eval_synth(
+    clean: &Path,
+    specs: &[NoiseSpec],
+    methods: &[EvalMethod],
+    only: &[String],
+    fcl: Option<&(Model, DenoiseOptions)>,
+    quiet: bool,
+) -> Result<()> {
+    let mut files = if clean.is_dir() {
+        list_meshes(clean)?
+    } else {
+        vec![clean.to_path_buf()]
+    };
+    if !only.is_empty() {
+        for o in only {
+            if !files.iter().any(|m| &stem(m) == o) {
+                return Err(Error::Invalid(format!(
+                    "no mesh named '{o}' in {}",
+                    clean.display()
+                )));
+            }
+        }
+        files.retain(|m| only.contains(&stem(m)));
+    }
+    if specs.is_empty() {
+        return Err(Error::Invalid("synthesis mode needs --noise SPECS or --impulsive P (or give --denoised for pairs mode)".into()));
+    }
+    let meshes = files
+        .iter()
+        .map(|f| Ok((stem(f), io::read(f)?.mesh)))
+        .collect::<Result<Vec<_>>>()?;
+    let pb = bar(quiet, meshes.len() * specs.len());
+    let rows = eval::synthetic(
+        &meshes,
+        specs,
+        methods,
+        fcl.map(|(m, o)| (m, o)),
+        &|mesh, noise| {
+            pb.set_message(format!("{mesh} {noise}"));
+            pb.inc(1);
+        },
+    )?;
+    pb.finish_and_clear();
+    let kinds = if clean.is_dir() {
+        mesh_kinds(clean)
+    } else {
+        Default::default()
+    };
+    println!("{}", eval::per_mesh_table(&rows));
+    if meshes.len() > 1 || specs.len() > 1 {
+        println!("{}", eval::summary_table(&rows, &kinds));
+    }
+    Ok(())
+}
+
+/// Mesh kinds ("CAD", "organic", ...) from a markdown table with `file` and `kind` columns in
+/// `<dir>/README.md` (the layout of ../shared/data/README.md); empty when there is none.
+fn mesh_kinds(dir: &Path) -> std::collections::HashMap<String, String> {
+    let mut out = std::collections::HashMap::new();
+    let Ok(text) = std::fs::read_to_string(dir.join("README.md"))
+        .or_else(|_| std::fs::read_to_string(dir.join("../README.md")))
+    else {
+        return out;
+    };
+    let mut cols: Option<(usize, usize)> = None;
+    for line in text.lines() {
+        let cells: Vec<&str> = line
+            .trim()
+            .trim_matches('|')
+            .split('|')
+            .map(str::trim)
+            .collect();
+        match cols {
+            None => {
+                if let (Some(f), Some(k)) = (
+                    cells.iter().position(|c| *c == "file"),
+                    cells.iter().position(|c| *c == "kind"),
+                ) {
+                    cols = Some((f, k));
+                }
+            }
+            Some((f, k)) => {
+                if !line.trim_start().starts_with('|') {
+                    cols = None;
+                    continue;
+                }
+                if let (Some(file), Some(kind)) = (cells.get(f), cells.get(k)) {
+                    if !file.starts_with('-') {
+                        let stem = Path::new(file)
+                            .file_stem()
+                            .and_then(|s| s.to_str())
+                            .unwrap_or(file);
+                        out.insert(stem.to_string(), kind.to_string());
+                    }
+                }
+            }
+        }
+    }
+    out
+}

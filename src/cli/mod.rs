@@ -1,0 +1,327 @@
+//! The `fcl-gpu` command line, a thin layer over the library: the argument types here, one
+//! file per command, shared helpers (progress, messages, output checks) in `common`.
+
+mod common;
+mod denoise;
+mod eval;
+mod model;
+mod noise;
+mod train;
+
+pub use common::default_output;
+
+use crate::eval::EvalMethod;
+use crate::filter::{BnfParams, TaubinParams};
+use crate::net::PassCount;
+use crate::noise::NoiseSpec;
+use crate::Result;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Mesh denoising with FCL filtering coefficients on the GPU.
+#[derive(Parser, Debug)]
+#[command(name = "fcl-gpu", version, about)]
+pub struct Cli {
+    /// Print nothing but errors.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Denoising method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Bilateral normal filtering (Zheng et al. 2011), the classic baseline.
+    Bnf,
+    /// Taubin λ|μ smoothing (uniform weights), what MeshLab users reach for.
+    Taubin,
+    /// FCL filtering coefficients (needs a model; arrives with the FCL pipeline).
+    Fcl,
+}
+
+/// Where the FCL network runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// The GPU when one is usable, else the CPU with a one-line warning.
+    Auto,
+    /// The GPU (WGSL kernels through wgpu); an error when none is usable.
+    Gpu,
+    /// The CPU reference (rayon + gemm).
+    Cpu,
+}
+
+/// `fcl-gpu model ...`
+#[derive(Subcommand, Debug)]
+pub enum ModelCommand {
+    /// Write a randomly initialised model (He-scaled truncated normal).
+    Init {
+        /// Preset (paper, small, tiny) or a JSON config file.
+        #[arg(long, default_value = "small")]
+        config: String,
+        /// Output model file (.safetensors).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Store the weights as f16.
+        #[arg(long)]
+        f16: bool,
+        /// Overwrite an existing file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Rewrite a model (or the model inside a training checkpoint) as f32 or f16.
+    Convert {
+        /// Model or checkpoint file.
+        input: PathBuf,
+        /// Output model file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Store the weights as f16.
+        #[arg(long)]
+        f16: bool,
+        /// Overwrite an existing file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print a model's config, parameter count and FLOPs per patch.
+    Info {
+        /// Model file.
+        file: PathBuf,
+    },
+}
+
+/// `fcl-gpu train` options.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// Folder of clean meshes.
+    #[arg(long, default_value = "../shared/data/train")]
+    pub data: PathBuf,
+    /// Preset (paper, small, tiny) or a JSON config file.
+    #[arg(long, default_value = "small")]
+    pub config: String,
+    /// Where the trained model goes; the checkpoint and CSV go beside it.
+    #[arg(long, default_value = "model.safetensors")]
+    pub out: PathBuf,
+    /// Epochs of the three stages (M_n, classifier, joint).
+    #[arg(long, value_delimiter = ',', default_values_t = [4usize, 4, 8])]
+    pub epochs: Vec<usize>,
+    /// Patches per batch.
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+    /// Base learning rate (warmed up over --warmup steps, halved at --halve-at epochs of each stage).
+    #[arg(long, default_value_t = 0.001)]
+    pub lr: f32,
+    /// Steps of linear learning-rate warm-up at the start of each stage.
+    #[arg(long, default_value_t = crate::train::trainer::DEFAULT_WARMUP)]
+    pub warmup: usize,
+    /// Epochs within a stage at which the learning rate halves.
+    #[arg(long, value_delimiter = ',', default_values_t = [3usize, 6])]
+    pub halve_at: Vec<usize>,
+    /// Centre faces sampled per noisy mesh per epoch (category-balanced).
+    #[arg(long, default_value_t = 256)]
+    pub samples: usize,
+    /// Noise kinds, one noisy copy of each mesh per entry: spec strings (normal:0.2, iso:0.3,
+    /// imp:0.5, normal:0.2+imp:0.2, ...; a bare number is normal:σ).
+    #[arg(long, value_delimiter = ',', default_values = ["0.1", "0.2", "0.3"])]
+    pub levels: Vec<NoiseSpec>,
+    /// Impulsive noise fractions, one more noisy copy per value.
+    #[arg(long, value_delimiter = ',')]
+    pub impulsive: Vec<f32>,
+    /// Meshes held out for validation (never trained on).
+    #[arg(long, value_delimiter = ',', default_values_t = ["cow".to_string(), "joint".to_string(), "star".to_string(), "lucy".to_string()])]
+    pub holdout: Vec<String>,
+    /// Train only on these meshes (stems).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Validate on held-out meshes up to this many faces (larger ones are skipped, loudly).
+    #[arg(long, default_value_t = 50_000)]
+    pub val_max_faces: usize,
+    /// Skip validation.
+    #[arg(long)]
+    pub no_val: bool,
+    /// Where training runs: the CPU reference or the GPU's backward kernels.
+    #[arg(long, value_enum, default_value_t = TrainBackend::Cpu)]
+    pub backend: TrainBackend,
+    /// Continue from a checkpoint (its settings win over the flags above).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// Seed of noise, sampling and initialisation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Overwrite existing outputs.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Where training runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TrainBackend {
+    /// The CPU reference.
+    Cpu,
+    /// The GPU (any adapter wgpu finds; see `fcl-gpu adapters`).
+    Gpu,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Remove noise from a mesh file.
+    Denoise(DenoiseArgs),
+    /// Add synthetic noise to a mesh (spec §6).
+    Noise(NoiseArgs),
+    /// Score denoised meshes against clean ones (E_a, E_v, E_s).
+    ///
+    /// Pairs: `--denoised A --clean B` (files, or folders matched by name: X.ext in the clean
+    /// folder pairs with X.* and X-*.* in the denoised one). Synthesis: `--clean DIR --noise
+    /// 0.1,0.2` noises every clean mesh, denoises it with each method and prints a table.
+    Eval(EvalArgs),
+    /// Train an FCL model on clean meshes (spec §6's three stages).
+    Train(TrainArgs),
+    /// Draw the loss curves of a training CSV as a PNG.
+    Plot(PlotArgs),
+    /// Create or inspect FCL model files.
+    #[command(subcommand)]
+    Model(ModelCommand),
+    /// List the GPU adapters wgpu can reach, with the limits that matter here.
+    Info,
+}
+
+/// Arguments of `fcl-gpu denoise`.
+#[derive(clap::Args, Debug)]
+pub struct DenoiseArgs {
+    /// Input mesh (.glb, .gltf, .obj, .ply, .off, .stl).
+    pub input: PathBuf,
+    /// Output path (default: `<stem>-denoised.<ext>` beside the input).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Denoising method.
+    #[arg(long, value_enum, default_value_t = Method::Fcl)]
+    pub method: Method,
+    /// Where FCL runs.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    pub backend: Backend,
+    /// FCL model file (.safetensors) [default: the built-in model].
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// FCL passes P: a count, or `auto` (more passes on heavier noise, by the network's own
+    /// noise estimate; at most 3).
+    #[arg(long, default_value = "1")]
+    pub passes: PassCount,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    pub force: bool,
+    /// BNF: normal filtering iterations.
+    #[arg(long, default_value_t = BnfParams::default().normal_iters)]
+    pub normal_iters: usize,
+    /// Taubin: shrinking factor λ.
+    #[arg(long, default_value_t = TaubinParams::default().lambda)]
+    pub lambda: f32,
+    /// Taubin: inflating factor μ (below −λ).
+    #[arg(long, default_value_t = TaubinParams::default().mu, allow_negative_numbers = true)]
+    pub mu: f32,
+    /// Taubin: steps (one λ and one μ pass each).
+    #[arg(long, default_value_t = TaubinParams::default().steps)]
+    pub steps: usize,
+    /// Vertex update iterations [default: 10 for BNF, 10 per FCL pass].
+    #[arg(long)]
+    pub vertex_iters: Option<usize>,
+}
+
+/// Arguments of `fcl-gpu noise`.
+#[derive(clap::Args, Debug)]
+pub struct NoiseArgs {
+    /// Input mesh.
+    pub input: PathBuf,
+    /// Output path.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// The noise as a spec string (normal:0.3, iso:0.3, imp:0.5@0.5, normal:0.2+imp:0.2);
+    /// replaces --gaussian, --impulsive and --isotropic.
+    #[arg(long)]
+    pub noise: Option<NoiseSpec>,
+    /// Gaussian σ in units of the mean edge length.
+    #[arg(long, default_value_t = 0.2)]
+    pub gaussian: f32,
+    /// Fraction of vertices hit by impulsive noise (σ = 0.5 ē).
+    #[arg(long, default_value_t = 0.0)]
+    pub impulsive: f32,
+    /// Displace along random directions instead of the vertex normals.
+    #[arg(long)]
+    pub isotropic: bool,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `fcl-gpu eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// Denoised mesh or folder (pairs mode).
+    #[arg(long)]
+    pub denoised: Option<PathBuf>,
+    /// Clean mesh or folder.
+    #[arg(long)]
+    pub clean: PathBuf,
+    /// Noise to synthesise (synthesis mode): spec strings, comma separated (normal:0.3,
+    /// iso:0.2, imp:0.5, normal:0.2+imp:0.2; a bare number is normal:σ).
+    #[arg(long, value_delimiter = ',')]
+    pub noise: Vec<NoiseSpec>,
+    /// Methods to compare (synthesis mode).
+    #[arg(long, value_enum, value_delimiter = ',', default_values = ["noisy", "bnf", "taubin", "fcl"])]
+    pub methods: Vec<EvalMethod>,
+    /// Also an impulsive-noise level with this fraction of vertices (synthesis mode).
+    #[arg(long)]
+    pub impulsive: Option<f32>,
+    /// Only these meshes (file stems), comma separated.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Seed of the synthetic noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// FCL model for the FCL rows (synthesis mode; CPU reference) [default: the built-in model].
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Leave out the FCL column (the same as leaving fcl out of --methods).
+    #[arg(long)]
+    pub no_fcl: bool,
+    /// FCL passes: a count or `auto`.
+    #[arg(long, default_value = "1")]
+    pub passes: PassCount,
+    /// FCL vertex iterations per pass (with --model).
+    #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS)]
+    pub vertex_iters: usize,
+}
+
+/// Arguments of `fcl-gpu plot`.
+#[derive(clap::Args, Debug)]
+pub struct PlotArgs {
+    /// CSV written by `fcl-gpu train`.
+    pub csv: PathBuf,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// Parses the arguments and runs the command.
+pub fn run(cli: Cli) -> Result<()> {
+    let quiet = cli.quiet;
+    match cli.command {
+        Command::Denoise(a) => denoise::run(a, quiet),
+        Command::Noise(a) => noise::run(a, quiet),
+        Command::Eval(a) => eval::run(a, quiet),
+        Command::Train(a) => train::run(a, quiet),
+        Command::Plot(a) => model::plot(a, quiet),
+        Command::Model(m) => model::run(m, quiet),
+        Command::Info => {
+            model::info();
+            Ok(())
+        }
+    }
+}

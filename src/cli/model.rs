@@ -1,0 +1,100 @@
+//! `fcl-gpu model` (init, convert, info), `fcl-gpu plot` and `fcl-gpu info`.
+
+use super::common::*;
+use super::{ModelCommand, PlotArgs};
+use crate::net::{Config, Model, Precision};
+use crate::{gpu, io, Error, Result};
+
+/// Runs `fcl-gpu model ...`.
+pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
+    match cmd {
+        ModelCommand::Init {
+            config,
+            output,
+            seed,
+            f16,
+            force,
+        } => {
+            refuse_existing(&output, force)?;
+            let m = Model::init(Config::from_name_or_file(&config)?, seed)?;
+            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            say(
+                quiet,
+                &format!(
+                    "wrote {} ({} config, {} parameters, seed {seed})",
+                    output.display(),
+                    m.config.name,
+                    m.config.parameter_count()
+                ),
+            );
+            Ok(())
+        }
+        ModelCommand::Convert {
+            input,
+            output,
+            f16,
+            force,
+        } => {
+            refuse_existing(&output, force)?;
+            let m = Model::load(&input)?;
+            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            say(
+                quiet,
+                &format!(
+                    "wrote {} ({})",
+                    output.display(),
+                    if f16 { "f16" } else { "f32" }
+                ),
+            );
+            Ok(())
+        }
+        ModelCommand::Info { file } => {
+            let m = Model::load(&file)?;
+            let c = &m.config;
+            println!(
+                "{}: config '{}' (format version {})",
+                file.display(),
+                c.name,
+                c.version
+            );
+            println!(
+                "  N = {}, r = {}, I = {}, slope = {}",
+                c.n, c.r, c.mean_iters, c.slope
+            );
+            println!("  M_n: GraphConv {:?}, MLP {:?} → 1", c.mn_gc, c.mn_mlp);
+            println!(
+                "  classifier: GraphConv {:?}, FC {:?} → 4",
+                c.cls_gc, c.cls_fc
+            );
+            println!(
+                "  M_g: GraphConv {:?}, MLP {:?}, similarity FC {:?} → N",
+                c.mg_gc, c.mg_mlp, c.sim_fc
+            );
+            println!("  parameters: {}", c.parameter_count());
+            println!("  FLOPs per patch (spec §8, nominal): {:.1} M at 70 valid faces, {:.1} M at N = {}", c.flops_per_patch(70) / 1e6, c.flops_per_patch(c.n) / 1e6, c.n);
+            Ok(())
+        }
+    }
+}
+
+/// Runs `fcl-gpu plot`.
+pub fn plot(a: PlotArgs, quiet: bool) -> Result<()> {
+    let PlotArgs { csv, output } = a;
+    let text = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+    io::write_atomic(&output, &crate::train::plot::loss_png(&text)?)?;
+    say(quiet, &format!("wrote {}", output.display()));
+    Ok(())
+}
+
+/// Runs `fcl-gpu info`.
+pub fn info() {
+    let adapters = gpu::list_adapters();
+    if adapters.is_empty() {
+        println!(
+            "no GPU adapter found (on Linux without a GPU: apt-get install mesa-vulkan-drivers, then WGPU_BACKEND=vulkan)"
+        );
+    }
+    for a in adapters {
+        println!("{}", a.describe());
+    }
+}

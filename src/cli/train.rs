@@ -1,0 +1,212 @@
+//! `fcl-gpu train`: progress and messages around `crate::train::trainer`.
+
+use super::common::*;
+use super::{TrainArgs, TrainBackend};
+use crate::net::{Config, Precision};
+use crate::noise::NoiseSpec;
+use crate::{io, Error, Result};
+use indicatif::ProgressBar;
+use std::time::Instant;
+
+/// Runs `fcl-gpu train`.
+pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
+    use crate::train::{data, trainer};
+    let (ckpt, csv) = trainer::side_paths(&a.out);
+    let mut state = match &a.resume {
+        Some(p) => {
+            let s = trainer::load_checkpoint(p)?;
+            say(
+                quiet,
+                &format!(
+                    "resuming {} at stage {}, epoch {} (its settings: {:?})",
+                    p.display(),
+                    s.stage + 1,
+                    s.epoch,
+                    s.train
+                ),
+            );
+            s
+        }
+        None => {
+            for p in [&a.out, &ckpt, &csv] {
+                if p.exists() && !a.force {
+                    return Err(Error::Invalid(format!(
+                        "{} already exists (use --force, or --resume {})",
+                        p.display(),
+                        ckpt.display()
+                    )));
+                }
+            }
+            if a.epochs.len() != 3 {
+                return Err(Error::Invalid(
+                    "--epochs takes three numbers: stage 1, 2, 3".into(),
+                ));
+            }
+            let tc = trainer::TrainConfig {
+                epochs: [a.epochs[0], a.epochs[1], a.epochs[2]],
+                batch: a.batch.max(1),
+                lr: a.lr,
+                halve_at: a.halve_at.clone(),
+                warmup: a.warmup,
+                samples_per_mesh: a.samples.max(1),
+                seed: a.seed,
+                levels: Vec::new(),
+            };
+            trainer::start(Config::from_name_or_file(&a.config)?, tc)?
+        }
+    };
+    let mut levels: Vec<NoiseSpec> = a.levels.clone();
+    levels.extend(a.impulsive.iter().map(|&p| NoiseSpec {
+        gaussian: 0.0,
+        impulsive: p,
+        ..Default::default()
+    }));
+    if state.train.levels.is_empty() {
+        if a.resume.is_some() {
+            say(quiet, "note: this checkpoint does not record its noise levels (written before they were stored): training on --levels/--impulsive as given");
+        }
+        state.train.levels = levels.iter().map(|l| l.to_string()).collect();
+    } else {
+        // A resume trains on the noise the run started with, whatever the flags say.
+        levels = state
+            .train
+            .levels
+            .iter()
+            .map(|l| l.parse::<NoiseSpec>().map_err(Error::Invalid))
+            .collect::<Result<_>>()?;
+    }
+    let cfg = state.model.config.clone();
+    let mut files = list_meshes(&a.data)?;
+    if files.is_empty() {
+        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
+    }
+    files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
+    if levels.is_empty() {
+        return Err(Error::Invalid(
+            "no noise levels (--levels / --impulsive)".into(),
+        ));
+    }
+    let seed = state.train.seed;
+    let pb = bar(quiet, files.len());
+    let mut inst = Vec::new();
+    let mut val = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let name = stem(f);
+        pb.set_message(format!("preparing {name}"));
+        let clean = io::read(f)?.mesh;
+        if a.holdout.contains(&name) {
+            if a.no_val {
+            } else if clean.num_faces() > a.val_max_faces {
+                say(
+                    quiet,
+                    &format!(
+                        "note: validation skips {name} ({} faces > --val-max-faces {})",
+                        clean.num_faces(),
+                        a.val_max_faces
+                    ),
+                );
+            } else {
+                val.push(data::validation_pair(clean, seed));
+            }
+        } else {
+            inst.extend(data::instances(&name, i, &clean, &levels, seed, &cfg));
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    if inst.is_empty() {
+        return Err(Error::Invalid(
+            "no training meshes left after --holdout/--only".into(),
+        ));
+    }
+    let mut engine = match a.backend {
+        TrainBackend::Cpu => trainer::Engine::Cpu,
+        TrainBackend::Gpu => {
+            let ctx = crate::gpu::GpuContext::new()?;
+            if ctx.info.device_type == wgpu::DeviceType::Cpu {
+                say(
+                    quiet,
+                    &format!(
+                        "note: training on a software GPU ({}); the CPU backend is faster there",
+                        ctx.info.name
+                    ),
+                );
+            } else {
+                say(quiet, &format!("training on {}", ctx.describe()));
+            }
+            trainer::Engine::gpu(ctx, &state)?
+        }
+    };
+    say(quiet, &format!("training '{}' on {} noisy meshes ({} levels), validating on {} meshes; checkpoint {}, log {}", cfg.name, inst.len(), levels.len(), val.len(), ckpt.display(), csv.display()));
+    if a.resume.is_none() || !csv.exists() {
+        io::write_atomic(&csv, format!("{}\n", trainer::CSV_HEADER).as_bytes())?;
+    }
+    let t0 = Instant::now();
+    let pb = std::cell::RefCell::new(ProgressBar::hidden());
+    let mut rows = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+    let bsz = state.train.batch.max(1);
+    let on_batch = |stage: usize, i: usize, n: usize, l: &crate::net::Losses| {
+        let p = pb.borrow();
+        if i == 1 {
+            drop(p);
+            let nb = bar(quiet, n);
+            nb.set_prefix(format!("stage {}", stage + 1));
+            *pb.borrow_mut() = nb;
+            return;
+        }
+        p.set_position(i as u64);
+        // Batches after the first, over the time since the bar started (at batch 1).
+        let rate = ((i - 1) * bsz) as f64 / p.elapsed().as_secs_f64().max(1e-9);
+        p.set_message(format!(
+            "stage {} loss {:.5}, {rate:.0} samples/s",
+            stage + 1,
+            l.total
+        ));
+    };
+    let mut last = None;
+    let mut on_epoch = |l: &trainer::EpochLog| {
+        pb.borrow().finish_and_clear();
+        let val = if l.val_e_a.is_finite() {
+            format!(", val E_a {:.3}°", l.val_e_a)
+        } else {
+            String::new()
+        };
+        say(quiet, &format!("stage {} epoch {}: loss {:.5} (mn {:.5}, cls {:.5}, normal {:.5}){val}, {:.0} samples/s", l.stage, l.epoch, l.losses.total, l.losses.mn, l.losses.cls, l.losses.normal, l.samples_per_s));
+        rows.push_str(&trainer::csv_row(l));
+        rows.push('\n');
+        let _ = io::write_atomic(&csv, rows.as_bytes());
+        last = Some(l.clone());
+    };
+    state = trainer::train(
+        &mut engine,
+        state,
+        &inst,
+        &val,
+        Some(&ckpt),
+        None,
+        &on_batch,
+        &mut on_epoch,
+    )?;
+    state.model.save(&a.out, Precision::F32)?;
+    let secs = t0.elapsed().as_secs_f64();
+    match last {
+        Some(l) => say(
+            quiet,
+            &format!(
+                "done in {secs:.0} s: final loss {:.5}{} -> {}",
+                l.losses.total,
+                if l.val_e_a.is_finite() {
+                    format!(", validation E_a {:.3}°", l.val_e_a)
+                } else {
+                    String::new()
+                },
+                a.out.display()
+            ),
+        ),
+        None => say(
+            quiet,
+            &format!("nothing left to train -> {}", a.out.display()),
+        ),
+    }
+    Ok(())
+}
