@@ -107,78 +107,7 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
             model,
             opts,
             backend,
-        } => {
-            let gpu = match backend {
-                Backend::Cpu => None,
-                Backend::Gpu => Some(GpuDenoiser::with_own_device(model)?),
-                Backend::Auto => match GpuDenoiser::with_own_device(model) {
-                    // A software rasteriser (lavapipe, llvmpipe, WARP) is several times slower
-                    // than the CPU reference: auto only takes real GPUs.
-                    Ok(g) if g.is_software() => {
-                        say(quiet, &format!("note: only a software GPU ({}) is available; the CPU reference is faster (force it with --backend gpu)", g.adapter().unwrap_or_default()));
-                        None
-                    }
-                    Ok(g) => Some(g),
-                    Err(e) => {
-                        say(
-                            quiet,
-                            &format!("warning: {e}; falling back to the CPU reference"),
-                        );
-                        None
-                    }
-                },
-            };
-            match gpu {
-                Some(mut g) => {
-                    say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
-                    let pb = spinner(quiet, format!("FCL on the GPU, {nf} faces"));
-                    let prepared = g.prepare_owned(&loaded.mesh)?;
-                    let t1 = Instant::now();
-                    let r = g.denoise_prepared(&loaded.mesh, &prepared, opts);
-                    pb.finish_and_clear();
-                    let r = r?;
-                    let gpu_s = t1.elapsed().as_secs_f64();
-                    let ran = if opts.auto_passes {
-                        g.last_pass_noise_deg().len()
-                    } else {
-                        opts.passes
-                    };
-                    let flops = prepared.flops_per_pass * ran as f64;
-                    let s = format!(
-                        "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
-                        model.config.name,
-                        prepared.patches * ran,
-                        ran,
-                        auto_note(opts, g.last_pass_noise_deg()),
-                        prepared.chunks(),
-                        t.elapsed().as_secs_f64(),
-                        gpu_s,
-                        flops / gpu_s / 1e9
-                    );
-                    (r, s)
-                }
-                None => {
-                    let pb = bar(quiet, nf * opts.passes);
-                    pb.set_message("FCL on the CPU");
-                    let (r, st) = cpu::denoise(&loaded.mesh, &topo, model, opts, &|done, _| {
-                        pb.set_position(done as u64)
-                    });
-                    pb.finish_and_clear();
-                    let s = format!(
-                        "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
-                        model.config.name,
-                        st.faces,
-                        st.patches,
-                        st.pass_noise_deg.len(),
-                        auto_note(opts, &st.pass_noise_deg),
-                        st.seconds,
-                        st.network_seconds,
-                        st.gflops()
-                    );
-                    (r, s)
-                }
-            }
-        }
+        } => fcl(&loaded.mesh, &topo, model, opts, *backend, quiet)?,
     };
     let written = loaded.write(&result.positions, out)?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
@@ -193,4 +122,88 @@ fn auto_note(opts: &DenoiseOptions, noise_deg: &[f64]) -> String {
     }
     let est: Vec<String> = noise_deg.iter().map(|d| format!("{d:.1}°")).collect();
     format!(" (auto: predicted noise {})", est.join(" → "))
+}
+
+/// FCL on the backend asked for (auto: a hardware GPU, else the CPU): the result and its
+/// one-line summary.
+fn fcl(
+    mesh: &crate::Mesh,
+    topo: &crate::Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    backend: Backend,
+    quiet: bool,
+) -> Result<(crate::Mesh, String)> {
+    let t = Instant::now();
+    let nf = mesh.num_faces();
+    let gpu = match backend {
+        Backend::Cpu => None,
+        Backend::Gpu => Some(GpuDenoiser::with_own_device(model)?),
+        Backend::Auto => match GpuDenoiser::with_own_device(model) {
+            // A software rasteriser (lavapipe, llvmpipe, WARP) is several times slower
+            // than the CPU reference: auto only takes real GPUs.
+            Ok(g) if g.is_software() => {
+                say(quiet, &format!("note: only a software GPU ({}) is available; the CPU reference is faster (force it with --backend gpu)", g.adapter().unwrap_or_default()));
+                None
+            }
+            Ok(g) => Some(g),
+            Err(e) => {
+                say(
+                    quiet,
+                    &format!("warning: {e}; falling back to the CPU reference"),
+                );
+                None
+            }
+        },
+    };
+    match gpu {
+        Some(mut g) => {
+            say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
+            let pb = spinner(quiet, format!("FCL on the GPU, {nf} faces"));
+            let prepared = g.prepare_owned(mesh)?;
+            let t1 = Instant::now();
+            let r = g.denoise_prepared(mesh, &prepared, opts);
+            pb.finish_and_clear();
+            let r = r?;
+            let gpu_s = t1.elapsed().as_secs_f64();
+            let ran = if opts.auto_passes {
+                g.last_pass_noise_deg().len()
+            } else {
+                opts.passes
+            };
+            let flops = prepared.flops_per_pass * ran as f64;
+            let s = format!(
+                "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
+                model.config.name,
+                prepared.patches * ran,
+                ran,
+                auto_note(opts, g.last_pass_noise_deg()),
+                prepared.chunks(),
+                t.elapsed().as_secs_f64(),
+                gpu_s,
+                flops / gpu_s / 1e9
+            );
+            Ok((r, s))
+        }
+        None => {
+            let pb = bar(quiet, nf * opts.passes);
+            pb.set_message("FCL on the CPU");
+            let (r, st) = cpu::denoise(mesh, topo, model, opts, &|done, _| {
+                pb.set_position(done as u64)
+            });
+            pb.finish_and_clear();
+            let s = format!(
+                "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
+                model.config.name,
+                st.faces,
+                st.patches,
+                st.pass_noise_deg.len(),
+                auto_note(opts, &st.pass_noise_deg),
+                st.seconds,
+                st.network_seconds,
+                st.gflops()
+            );
+            Ok((r, s))
+        }
+    }
 }

@@ -4,139 +4,20 @@ use super::common::*;
 use super::{TrainArgs, TrainBackend};
 use crate::net::{Config, Precision};
 use crate::noise::NoiseSpec;
+use crate::train::{data, trainer};
 use crate::{io, Error, Result};
 use indicatif::ProgressBar;
+use std::path::Path;
 use std::time::Instant;
 
 /// Runs `fcl-gpu train`.
 pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
-    use crate::train::{data, trainer};
     let (ckpt, csv) = trainer::side_paths(&a.out);
-    let mut state = match &a.resume {
-        Some(p) => {
-            let s = trainer::load_checkpoint(p)?;
-            say(
-                quiet,
-                &format!(
-                    "resuming {} at stage {}, epoch {} (its settings: {:?})",
-                    p.display(),
-                    s.stage + 1,
-                    s.epoch,
-                    s.train
-                ),
-            );
-            s
-        }
-        None => {
-            for p in [&a.out, &ckpt, &csv] {
-                if p.exists() && !a.force {
-                    return Err(Error::Invalid(format!(
-                        "{} already exists (use --force, or --resume {})",
-                        p.display(),
-                        ckpt.display()
-                    )));
-                }
-            }
-            if a.epochs.len() != 3 {
-                return Err(Error::Invalid(
-                    "--epochs takes three numbers: stage 1, 2, 3".into(),
-                ));
-            }
-            let tc = trainer::TrainConfig {
-                epochs: [a.epochs[0], a.epochs[1], a.epochs[2]],
-                batch: a.batch.max(1),
-                lr: a.lr,
-                halve_at: a.halve_at.clone(),
-                warmup: a.warmup,
-                samples_per_mesh: a.samples.max(1),
-                seed: a.seed,
-                levels: Vec::new(),
-            };
-            trainer::start(Config::from_name_or_file(&a.config)?, tc)?
-        }
-    };
-    let mut levels: Vec<NoiseSpec> = a.levels.clone();
-    levels.extend(a.impulsive.iter().map(|&p| NoiseSpec {
-        gaussian: 0.0,
-        impulsive: p,
-        ..Default::default()
-    }));
-    if state.train.levels.is_empty() {
-        if a.resume.is_some() {
-            say(quiet, "note: this checkpoint does not record its noise levels (written before they were stored): training on --levels/--impulsive as given");
-        }
-        state.train.levels = levels.iter().map(|l| l.to_string()).collect();
-    } else {
-        // A resume trains on the noise the run started with, whatever the flags say.
-        levels = state
-            .train
-            .levels
-            .iter()
-            .map(|l| l.parse::<NoiseSpec>().map_err(Error::Invalid))
-            .collect::<Result<_>>()?;
-    }
+    let mut state = start_or_resume(&a, &ckpt, &csv, quiet)?;
+    let levels = noise_levels(&a, &mut state, quiet)?;
     let cfg = state.model.config.clone();
-    let mut files = list_meshes(&a.data)?;
-    if files.is_empty() {
-        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
-    }
-    files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
-    if levels.is_empty() {
-        return Err(Error::Invalid(
-            "no noise levels (--levels / --impulsive)".into(),
-        ));
-    }
-    let seed = state.train.seed;
-    let pb = bar(quiet, files.len());
-    let mut inst = Vec::new();
-    let mut val = Vec::new();
-    for (i, f) in files.iter().enumerate() {
-        let name = stem(f);
-        pb.set_message(format!("preparing {name}"));
-        let clean = io::read(f)?.mesh;
-        if a.holdout.contains(&name) {
-            if a.no_val {
-            } else if clean.num_faces() > a.val_max_faces {
-                say(
-                    quiet,
-                    &format!(
-                        "note: validation skips {name} ({} faces > --val-max-faces {})",
-                        clean.num_faces(),
-                        a.val_max_faces
-                    ),
-                );
-            } else {
-                val.push(data::validation_pair(clean, seed));
-            }
-        } else {
-            inst.extend(data::instances(&name, i, &clean, &levels, seed, &cfg));
-        }
-        pb.inc(1);
-    }
-    pb.finish_and_clear();
-    if inst.is_empty() {
-        return Err(Error::Invalid(
-            "no training meshes left after --holdout/--only".into(),
-        ));
-    }
-    let mut engine = match a.backend {
-        TrainBackend::Cpu => trainer::Engine::Cpu,
-        TrainBackend::Gpu => {
-            let ctx = crate::gpu::GpuContext::new()?;
-            if ctx.info.device_type == wgpu::DeviceType::Cpu {
-                say(
-                    quiet,
-                    &format!(
-                        "note: training on a software GPU ({}); the CPU backend is faster there",
-                        ctx.info.name
-                    ),
-                );
-            } else {
-                say(quiet, &format!("training on {}", ctx.describe()));
-            }
-            trainer::Engine::gpu(ctx, &state)?
-        }
-    };
+    let (inst, val) = training_data(&a, &levels, &state, quiet)?;
+    let mut engine = engine(&a, &state, quiet)?;
     say(quiet, &format!("training '{}' on {} noisy meshes ({} levels), validating on {} meshes; checkpoint {}, log {}", cfg.name, inst.len(), levels.len(), val.len(), ckpt.display(), csv.display()));
     if a.resume.is_none() || !csv.exists() {
         io::write_atomic(&csv, format!("{}\n", trainer::CSV_HEADER).as_bytes())?;
@@ -209,4 +90,162 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
         ),
     }
     Ok(())
+}
+
+/// A fresh training state from the flags, or the checkpoint `--resume` names.
+fn start_or_resume(
+    a: &TrainArgs,
+    ckpt: &Path,
+    csv: &Path,
+    quiet: bool,
+) -> Result<trainer::TrainState> {
+    Ok(match &a.resume {
+        Some(p) => {
+            let s = trainer::load_checkpoint(p)?;
+            say(
+                quiet,
+                &format!(
+                    "resuming {} at stage {}, epoch {} (its settings: {:?})",
+                    p.display(),
+                    s.stage + 1,
+                    s.epoch,
+                    s.train
+                ),
+            );
+            s
+        }
+        None => {
+            for p in [a.out.as_path(), ckpt, csv] {
+                if p.exists() && !a.force {
+                    return Err(Error::Invalid(format!(
+                        "{} already exists (use --force, or --resume {})",
+                        p.display(),
+                        ckpt.display()
+                    )));
+                }
+            }
+            if a.epochs.len() != 3 {
+                return Err(Error::Invalid(
+                    "--epochs takes three numbers: stage 1, 2, 3".into(),
+                ));
+            }
+            let tc = trainer::TrainConfig {
+                epochs: [a.epochs[0], a.epochs[1], a.epochs[2]],
+                batch: a.batch.max(1),
+                lr: a.lr,
+                halve_at: a.halve_at.clone(),
+                warmup: a.warmup,
+                samples_per_mesh: a.samples.max(1),
+                seed: a.seed,
+                levels: Vec::new(),
+            };
+            trainer::start(Config::from_name_or_file(&a.config)?, tc)?
+        }
+    })
+}
+
+/// The noise levels to train on: the flags' for a new run, the recorded ones on a resume.
+fn noise_levels(
+    a: &TrainArgs,
+    state: &mut trainer::TrainState,
+    quiet: bool,
+) -> Result<Vec<NoiseSpec>> {
+    let mut levels: Vec<NoiseSpec> = a.levels.clone();
+    levels.extend(a.impulsive.iter().map(|&p| NoiseSpec {
+        gaussian: 0.0,
+        impulsive: p,
+        ..Default::default()
+    }));
+    if state.train.levels.is_empty() {
+        if a.resume.is_some() {
+            say(quiet, "note: this checkpoint does not record its noise levels (written before they were stored): training on --levels/--impulsive as given");
+        }
+        state.train.levels = levels.iter().map(|l| l.to_string()).collect();
+    } else {
+        // A resume trains on the noise the run started with, whatever the flags say.
+        levels = state
+            .train
+            .levels
+            .iter()
+            .map(|l| l.parse::<NoiseSpec>().map_err(Error::Invalid))
+            .collect::<Result<_>>()?;
+    }
+    Ok(levels)
+}
+
+/// Training instances of every mesh not held out, and the held-out validation pairs.
+#[allow(clippy::type_complexity)]
+fn training_data(
+    a: &TrainArgs,
+    levels: &[NoiseSpec],
+    state: &trainer::TrainState,
+    quiet: bool,
+) -> Result<(Vec<data::Instance>, Vec<(crate::Mesh, crate::Mesh)>)> {
+    let cfg = state.model.config.clone();
+    let mut files = list_meshes(&a.data)?;
+    if files.is_empty() {
+        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
+    }
+    files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
+    if levels.is_empty() {
+        return Err(Error::Invalid(
+            "no noise levels (--levels / --impulsive)".into(),
+        ));
+    }
+    let seed = state.train.seed;
+    let pb = bar(quiet, files.len());
+    let mut inst = Vec::new();
+    let mut val = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let name = stem(f);
+        pb.set_message(format!("preparing {name}"));
+        let clean = io::read(f)?.mesh;
+        if a.holdout.contains(&name) {
+            if a.no_val {
+            } else if clean.num_faces() > a.val_max_faces {
+                say(
+                    quiet,
+                    &format!(
+                        "note: validation skips {name} ({} faces > --val-max-faces {})",
+                        clean.num_faces(),
+                        a.val_max_faces
+                    ),
+                );
+            } else {
+                val.push(data::validation_pair(clean, seed));
+            }
+        } else {
+            inst.extend(data::instances(&name, i, &clean, &levels, seed, &cfg));
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    if inst.is_empty() {
+        return Err(Error::Invalid(
+            "no training meshes left after --holdout/--only".into(),
+        ));
+    }
+    Ok((inst, val))
+}
+
+/// The engine `--backend` asks for.
+fn engine(a: &TrainArgs, state: &trainer::TrainState, quiet: bool) -> Result<trainer::Engine> {
+    Ok(match a.backend {
+        TrainBackend::Cpu => trainer::Engine::Cpu,
+        TrainBackend::Gpu => {
+            let ctx = crate::gpu::GpuContext::new()?;
+            if ctx.info.device_type == wgpu::DeviceType::Cpu {
+                say(
+                    quiet,
+                    &format!(
+                        "note: training on a software GPU ({}); the CPU backend is faster there",
+                        ctx.info.name
+                    ),
+                );
+            } else {
+                say(quiet, &format!("training on {}", ctx.describe()));
+            }
+            trainer::Engine::gpu(ctx, &state)?
+        }
+    })
 }

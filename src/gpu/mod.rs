@@ -10,6 +10,7 @@ pub mod kernels;
 pub mod layout;
 pub mod network;
 pub mod ops;
+mod probes;
 pub mod trainer;
 pub mod weights;
 
