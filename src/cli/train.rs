@@ -215,7 +215,7 @@ fn training_data(
                 val.push(data::validation_pair(clean, seed));
             }
         } else {
-            inst.extend(data::instances(&name, i, &clean, &levels, seed, &cfg));
+            inst.extend(data::instances(&name, i, &clean, levels, seed, &cfg));
         }
         pb.inc(1);
     }
@@ -245,7 +245,7 @@ fn engine(a: &TrainArgs, state: &trainer::TrainState, quiet: bool) -> Result<tra
             } else {
                 say(quiet, &format!("training on {}", ctx.describe()));
             }
-            trainer::Engine::gpu(ctx, &state)?
+            trainer::Engine::gpu(ctx, state)?
         }
     })
 }

@@ -443,8 +443,6 @@ pub fn sim_bwd(ds: &[f32], gm: &[f32], d: usize, rows: &Rows, n: usize) -> Vec<f
     dg
 }
 
-/// The three GraphConvs of a module: F = [h1, h2, h3], with their records.
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -159,11 +159,18 @@ pub fn zero_grads(model: &Model) -> Grads {
         .collect()
 }
 
+/// M_n's records: GraphConvs, pooling arg-max rows, the MLP.
+type MnRec = (StackRec, Vec<u32>, RowChainRec);
+/// The classifier's records: GraphConvs, pooling arg-max rows, FC records and outputs.
+type ClsRec = (StackRec, Vec<u32>, Vec<LinCache>, Vec<Vec<f32>>);
+/// M_g's records: GraphConvs, the MLP, the similarity FCs' records and outputs.
+type MgRec = (StackRec, RowChainRec, Vec<LinCache>, Vec<Vec<f32>>);
+
 /// The recorded forward of the modules a stage runs.
 struct Forward {
-    mn: Option<(StackRec, Vec<u32>, RowChainRec)>,
-    cls: Option<(StackRec, Vec<u32>, Vec<LinCache>, Vec<Vec<f32>>)>,
-    mg: Option<(StackRec, RowChainRec, Vec<LinCache>, Vec<Vec<f32>>)>,
+    mn: Option<MnRec>,
+    cls: Option<ClsRec>,
+    mg: Option<MgRec>,
 }
 
 impl Forward {
@@ -248,8 +255,8 @@ fn losses(
             let s: f32 = e.iter().sum();
             let y = t.labels[p] as usize;
             l.cls += ((s.ln() + m - z[y]) as f64) / b as f64;
-            for k in 0..CATEGORIES {
-                let sm = e[k] / s;
+            for (k, ek) in e.iter().enumerate() {
+                let sm = ek / s;
                 d.dlogits[p * CATEGORIES + k] = w_cls * (sm - if k == y { 1.0 } else { 0.0 }) / bf;
             }
         }

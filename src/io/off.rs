@@ -92,6 +92,27 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
             Some((no, toks.by_ref().take(take).map(|(_, t)| t).collect()))
         }))
     };
+    let (positions, spans) = read_vertices(&mut stream, nv)?;
+    let faces = read_faces(&mut stream, nf, nv)?;
+    Ok((
+        RawMesh {
+            positions,
+            faces,
+            groups: None,
+        },
+        OffSource {
+            bytes: bytes.to_vec(),
+            spans,
+        },
+    ))
+}
+
+/// `nv` vertex records: positions and the byte spans of their coordinates.
+#[allow(clippy::type_complexity)]
+fn read_vertices<'a>(
+    stream: &mut dyn Iterator<Item = Record<'a>>,
+    nv: u64,
+) -> Result<(Vec<Vec3>, Vec<[Range<usize>; 3]>)> {
     let mut positions = Vec::with_capacity(nv as usize);
     let mut spans = Vec::with_capacity(nv as usize);
     for k in 0..nv {
@@ -105,6 +126,15 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
         positions.push(Vec3::from_array(v));
         spans.push([0, 1, 2].map(|c| t[c].span.clone()));
     }
+    Ok((positions, spans))
+}
+
+/// `nf` face records, fanned into triangles, indices checked against `nv`.
+fn read_faces<'a>(
+    stream: &mut dyn Iterator<Item = Record<'a>>,
+    nf: u64,
+    nv: u64,
+) -> Result<Vec<[u32; 3]>> {
     let mut faces = Vec::new();
     let mut poly = Vec::new();
     for k in 0..nf {
@@ -129,17 +159,7 @@ pub fn read(bytes: &[u8]) -> Result<(RawMesh, OffSource)> {
         }
         text::fan(&poly, &mut faces);
     }
-    Ok((
-        RawMesh {
-            positions,
-            faces,
-            groups: None,
-        },
-        OffSource {
-            bytes: bytes.to_vec(),
-            spans,
-        },
-    ))
+    Ok(faces)
 }
 
 impl OffSource {

@@ -100,7 +100,70 @@ pub struct PlySource {
     old_normals: Vec<Vec3>,
 }
 
+/// What the header says: the elements, binary or ASCII, where the data starts.
+struct Header {
+    elements: Vec<Element>,
+    binary: bool,
+    body: usize,
+}
+
+/// Where the vertex element keeps what the reader needs.
+struct VertexProps {
+    /// Index of the vertex element.
+    vi: usize,
+    /// Property indices of x, y, z.
+    xyz: [usize; 3],
+    /// Property indices of float nx, ny, nz, when present.
+    nxyz: Option<[usize; 3]>,
+    /// Number of vertices.
+    nv: u64,
+}
+
+/// What the data records hold.
+struct Records {
+    verts: Vertices,
+    faces: Vec<[u32; 3]>,
+}
+
+/// Reads a PLY file (ASCII or binary little-endian): positions, faces (fanned), and where
+/// every coordinate and normal lives for the byte-preserving rewrite.
 pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySource)> {
+    let Header {
+        elements,
+        binary,
+        body,
+    } = header(bytes)?;
+    let vp = vertex_props(&elements, warnings)?;
+    check_sizes(bytes, &elements, &vp, binary, body)?;
+    let el = &elements[vp.vi];
+    let xyz_types = vp.xyz.map(|i| el.props[i].ty);
+    let normal_types = vp
+        .nxyz
+        .map_or([Scalar::F32; 3], |n| n.map(|i| el.props[i].ty));
+    let Records { verts, faces } = if binary {
+        read_binary(bytes, body, &elements, &vp)?
+    } else {
+        read_ascii(bytes, body, &elements, &vp)?
+    };
+    Ok((
+        RawMesh {
+            positions: verts.positions,
+            faces,
+            groups: None,
+        },
+        PlySource {
+            bytes: bytes.to_vec(),
+            binary,
+            slots: verts.slots,
+            xyz_types,
+            normal_slots: verts.normal_slots,
+            normal_types,
+            old_normals: verts.old_normals,
+        },
+    ))
+}
+
+fn header(bytes: &[u8]) -> Result<Header> {
     let start = text::bom_len(bytes);
     let end = find(bytes, b"end_header")
         .ok_or_else(|| Error::Format("not a PLY file (no end_header)".into()))?;
@@ -170,6 +233,14 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
         body += 1;
     }
     body += 1;
+    Ok(Header {
+        elements,
+        binary,
+        body,
+    })
+}
+
+fn vertex_props(elements: &[Element], warnings: &mut Vec<String>) -> Result<VertexProps> {
     let vi = elements
         .iter()
         .position(|e| e.name == "vertex")
@@ -185,7 +256,6 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
         return Err(Error::Format("PLY vertex element lacks x, y or z".into()));
     }
     let xyz = xyz.map(Option::unwrap);
-    let xyz_types = xyz.map(|i| elements[vi].props[i].ty);
     let nxyz = ["nx", "ny", "nz"].map(|n| {
         elements[vi]
             .props
@@ -204,8 +274,23 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
         }
         _ => None,
     };
-    let normal_types = nxyz.map_or([Scalar::F32; 3], |n| n.map(|i| elements[vi].props[i].ty));
-    let nv = elements[vi].count;
+    Ok(VertexProps {
+        vi,
+        xyz,
+        nxyz,
+        nv: elements[vi].count,
+    })
+}
+
+/// Refuses counts the file cannot hold before anything is allocated for them.
+fn check_sizes(
+    bytes: &[u8],
+    elements: &[Element],
+    vp: &VertexProps,
+    binary: bool,
+    body: usize,
+) -> Result<()> {
+    let nv = vp.nv;
     check_alloc(nv, 12 + 24, "vertices")?;
     if let Some(f) = elements.iter().find(|e| e.name == "face") {
         check_alloc(f.count, 12, "faces")?;
@@ -229,162 +314,161 @@ pub fn read(bytes: &[u8], warnings: &mut Vec<String>) -> Result<(RawMesh, PlySou
             bytes.len().saturating_sub(body)
         )));
     }
+    Ok(())
+}
+
+fn read_binary(
+    bytes: &[u8],
+    body: usize,
+    elements: &[Element],
+    vp: &VertexProps,
+) -> Result<Records> {
+    let VertexProps { vi, xyz, nxyz, nv } = *vp;
     let mut verts = Vertices::with_capacity(nv as usize);
     let mut faces = Vec::new();
     let mut poly = Vec::new();
-    let mut face_records = 0u64;
-    if binary {
-        let mut o = body;
-        let need = |o: usize, n: usize| {
-            if o.checked_add(n).is_none_or(|e| e > bytes.len()) {
-                Err(Error::Format("truncated PLY data".into()))
-            } else {
-                Ok(())
-            }
-        };
-        for (ei, el) in elements.iter().enumerate() {
-            if el.props.is_empty() {
-                continue; // records of no bytes: nothing to read, however many
-            }
-            for _ in 0..el.count {
-                let mut rec = [0..0, 0..0, 0..0];
-                let mut vals = [0f64; 3];
-                let mut nrec = [0..0, 0..0, 0..0];
-                let mut nvals = [0f64; 3];
-                poly.clear();
-                for (pi, p) in el.props.iter().enumerate() {
-                    match p.list {
-                        None => {
-                            need(o, p.ty.size())?;
-                            if ei == vi {
-                                if let Some(k) = xyz.iter().position(|&x| x == pi) {
-                                    rec[k] = o..o + p.ty.size();
-                                    vals[k] = p.ty.read(&bytes[o..]);
-                                }
-                                if let Some(k) = nxyz.and_then(|n| n.iter().position(|&x| x == pi))
-                                {
-                                    nrec[k] = o..o + p.ty.size();
-                                    nvals[k] = p.ty.read(&bytes[o..]);
-                                }
-                            }
-                            o += p.ty.size();
-                        }
-                        Some(ct) => {
-                            need(o, ct.size())?;
-                            let n = ct.read(&bytes[o..]).max(0.0) as usize;
-                            o += ct.size();
-                            need(o, n.saturating_mul(p.ty.size()))?;
-                            if el.name == "face" && is_index_list(&p.name) {
-                                for k in 0..n {
-                                    poly.push(index(p.ty.read(&bytes[o + k * p.ty.size()..]), nv)?);
-                                }
-                            }
-                            o += n * p.ty.size();
-                        }
-                    }
-                }
-                if ei == vi {
-                    let normal = nxyz.is_some().then_some((nrec, nvals));
-                    verts.push((rec, vals), normal);
-                } else if el.name == "face" {
-                    face_records += 1;
-                    text::fan(&poly, &mut faces);
-                }
-            }
+    let mut o = body;
+    let need = |o: usize, n: usize| {
+        if o.checked_add(n).is_none_or(|e| e > bytes.len()) {
+            Err(Error::Format("truncated PLY data".into()))
+        } else {
+            Ok(())
         }
-    } else {
-        let mut recs = text::lines(bytes, body.min(bytes.len()))
-            .filter(|l| !l.text.iter().all(u8::is_ascii_whitespace));
-        for (ei, el) in elements.iter().enumerate() {
-            for k in 0..el.count {
-                let line = recs.next().ok_or_else(|| {
-                    Error::Format(format!(
-                        "truncated: only {k} of {} '{}' records",
-                        el.count, el.name
-                    ))
-                })?;
-                let li = line.no;
-                let toks: Vec<text::Token> = line.tokens(false).collect();
-                let mut ti = 0;
-                let tok = |ti: usize| {
-                    let t = toks.get(ti).ok_or_else(|| {
-                        Error::Format(format!("PLY data line {li}: too few values"))
-                    })?;
-                    text::str_of(t.text).parse::<f64>().map_err(|_| {
-                        Error::Format(format!(
-                            "PLY data line {li}: '{}' is not a number",
-                            text::str_of(t.text)
-                        ))
-                    })
-                };
-                let mut rec = [0..0, 0..0, 0..0];
-                let mut vals = [0f64; 3];
-                let mut nrec = [0..0, 0..0, 0..0];
-                let mut nvals = [0f64; 3];
-                poly.clear();
-                for (pi, p) in el.props.iter().enumerate() {
-                    match p.list {
-                        None => {
-                            let v = tok(ti)?;
-                            if ei == vi {
-                                if let Some(k) = xyz.iter().position(|&x| x == pi) {
-                                    rec[k] = toks[ti].span.clone();
-                                    vals[k] = v;
-                                }
-                                if let Some(k) = nxyz.and_then(|n| n.iter().position(|&x| x == pi))
-                                {
-                                    nrec[k] = toks[ti].span.clone();
-                                    nvals[k] = v;
-                                }
+    };
+    for (ei, el) in elements.iter().enumerate() {
+        if el.props.is_empty() {
+            continue; // records of no bytes: nothing to read, however many
+        }
+        for _ in 0..el.count {
+            let mut rec = [0..0, 0..0, 0..0];
+            let mut vals = [0f64; 3];
+            let mut nrec = [0..0, 0..0, 0..0];
+            let mut nvals = [0f64; 3];
+            poly.clear();
+            for (pi, p) in el.props.iter().enumerate() {
+                match p.list {
+                    None => {
+                        need(o, p.ty.size())?;
+                        if ei == vi {
+                            if let Some(k) = xyz.iter().position(|&x| x == pi) {
+                                rec[k] = o..o + p.ty.size();
+                                vals[k] = p.ty.read(&bytes[o..]);
                             }
-                            ti += 1;
+                            if let Some(k) = nxyz.and_then(|n| n.iter().position(|&x| x == pi)) {
+                                nrec[k] = o..o + p.ty.size();
+                                nvals[k] = p.ty.read(&bytes[o..]);
+                            }
                         }
-                        Some(_) => {
-                            let n = tok(ti)?;
-                            ti += 1;
-                            if !(n >= 0.0 && n <= (toks.len() - ti) as f64) {
-                                return Err(Error::Format(format!(
-                                    "PLY data line {li}: a list of {n} values on a line of {} values",
-                                    toks.len()
-                                )));
+                        o += p.ty.size();
+                    }
+                    Some(ct) => {
+                        need(o, ct.size())?;
+                        let n = ct.read(&bytes[o..]).max(0.0) as usize;
+                        o += ct.size();
+                        need(o, n.saturating_mul(p.ty.size()))?;
+                        if el.name == "face" && is_index_list(&p.name) {
+                            for k in 0..n {
+                                poly.push(index(p.ty.read(&bytes[o + k * p.ty.size()..]), nv)?);
                             }
-                            let n = n as usize;
-                            if el.name == "face" && is_index_list(&p.name) {
-                                for k in 0..n {
-                                    poly.push(index(tok(ti + k)?, nv)?);
-                                }
-                            }
-                            ti += n;
                         }
+                        o += n * p.ty.size();
                     }
                 }
-                if ei == vi {
-                    let normal = nxyz.is_some().then_some((nrec, nvals));
-                    verts.push((rec, vals), normal);
-                } else if el.name == "face" {
-                    face_records += 1;
-                    text::fan(&poly, &mut faces);
-                }
+            }
+            if ei == vi {
+                let normal = nxyz.is_some().then_some((nrec, nvals));
+                verts.push((rec, vals), normal);
+            } else if el.name == "face" {
+                text::fan(&poly, &mut faces);
             }
         }
     }
-    let _ = face_records;
-    Ok((
-        RawMesh {
-            positions: verts.positions,
-            faces,
-            groups: None,
-        },
-        PlySource {
-            bytes: bytes.to_vec(),
-            binary,
-            slots: verts.slots,
-            xyz_types,
-            normal_slots: verts.normal_slots,
-            normal_types,
-            old_normals: verts.old_normals,
-        },
-    ))
+    Ok(Records { verts, faces })
+}
+
+fn read_ascii(
+    bytes: &[u8],
+    body: usize,
+    elements: &[Element],
+    vp: &VertexProps,
+) -> Result<Records> {
+    let VertexProps { vi, xyz, nxyz, nv } = *vp;
+    let mut verts = Vertices::with_capacity(nv as usize);
+    let mut faces = Vec::new();
+    let mut poly = Vec::new();
+    let mut recs = text::lines(bytes, body.min(bytes.len()))
+        .filter(|l| !l.text.iter().all(u8::is_ascii_whitespace));
+    for (ei, el) in elements.iter().enumerate() {
+        for k in 0..el.count {
+            let line = recs.next().ok_or_else(|| {
+                Error::Format(format!(
+                    "truncated: only {k} of {} '{}' records",
+                    el.count, el.name
+                ))
+            })?;
+            let li = line.no;
+            let toks: Vec<text::Token> = line.tokens(false).collect();
+            let mut ti = 0;
+            let tok = |ti: usize| {
+                let t = toks
+                    .get(ti)
+                    .ok_or_else(|| Error::Format(format!("PLY data line {li}: too few values")))?;
+                text::str_of(t.text).parse::<f64>().map_err(|_| {
+                    Error::Format(format!(
+                        "PLY data line {li}: '{}' is not a number",
+                        text::str_of(t.text)
+                    ))
+                })
+            };
+            let mut rec = [0..0, 0..0, 0..0];
+            let mut vals = [0f64; 3];
+            let mut nrec = [0..0, 0..0, 0..0];
+            let mut nvals = [0f64; 3];
+            poly.clear();
+            for (pi, p) in el.props.iter().enumerate() {
+                match p.list {
+                    None => {
+                        let v = tok(ti)?;
+                        if ei == vi {
+                            if let Some(k) = xyz.iter().position(|&x| x == pi) {
+                                rec[k] = toks[ti].span.clone();
+                                vals[k] = v;
+                            }
+                            if let Some(k) = nxyz.and_then(|n| n.iter().position(|&x| x == pi)) {
+                                nrec[k] = toks[ti].span.clone();
+                                nvals[k] = v;
+                            }
+                        }
+                        ti += 1;
+                    }
+                    Some(_) => {
+                        let n = tok(ti)?;
+                        ti += 1;
+                        if !(n >= 0.0 && n <= (toks.len() - ti) as f64) {
+                            return Err(Error::Format(format!(
+                                "PLY data line {li}: a list of {n} values on a line of {} values",
+                                toks.len()
+                            )));
+                        }
+                        let n = n as usize;
+                        if el.name == "face" && is_index_list(&p.name) {
+                            for k in 0..n {
+                                poly.push(index(tok(ti + k)?, nv)?);
+                            }
+                        }
+                        ti += n;
+                    }
+                }
+            }
+            if ei == vi {
+                let normal = nxyz.is_some().then_some((nrec, nvals));
+                verts.push((rec, vals), normal);
+            } else if el.name == "face" {
+                text::fan(&poly, &mut faces);
+            }
+        }
+    }
+    Ok(Records { verts, faces })
 }
 
 /// The vertex records read so far: positions and normals with where each value lives.

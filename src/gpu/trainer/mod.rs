@@ -451,23 +451,7 @@ fn allocate(
     cap_patches: usize,
 ) -> (BTreeMap<String, Layer>, Buffers, Architecture) {
     let z = |label: &str, n: usize| scratch(d, label, n);
-    let mut layers = BTreeMap::new();
-    for spec in PackedLayer::all(&cfg) {
-        let nw = spec.rows() * spec.kp;
-        let nb = spec.rows();
-        let l = Layer {
-            w: z(&spec.name, nw),
-            b: z(&spec.name, nb),
-            gw: z("gw", nw),
-            gb: z("gb", nb),
-            mw: z("mw", nw),
-            vw: z("vw", nw),
-            mb: z("mb", nb),
-            vb: z("vb", nb),
-            spec,
-        };
-        layers.insert(l.spec.name.clone(), l);
-    }
+    let layers = layer_buffers(d, cfg);
     let (r, p) = (cap_rows, cap_patches);
     let module = |stack: &GcStack, xw: usize, dense: Vec<usize>, per_row: usize| {
         let ys = dense
@@ -545,4 +529,27 @@ fn allocate(
         mg,
     };
     (layers, bufs, arch)
+}
+
+/// Parameters, gradients and Adam moments of every layer, in the packed layout.
+fn layer_buffers(d: &wgpu::Device, cfg: &Config) -> BTreeMap<String, Layer> {
+    let z = |label: &str, n: usize| scratch(d, label, n);
+    let mut layers = BTreeMap::new();
+    for spec in PackedLayer::all(cfg) {
+        let nw = spec.rows() * spec.kp;
+        let nb = spec.rows();
+        let l = Layer {
+            w: z(&spec.name, nw),
+            b: z(&spec.name, nb),
+            gw: z("gw", nw),
+            gb: z("gb", nb),
+            mw: z("mw", nw),
+            vw: z("vw", nw),
+            mb: z("mb", nb),
+            vb: z("vb", nb),
+            spec,
+        };
+        layers.insert(l.spec.name.clone(), l);
+    }
+    layers
 }

@@ -17,6 +17,12 @@ use base64::Engine;
 use glam::Vec3;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+use uri::{data_uri, resolve_uri};
+
+mod uri;
+mod write;
+
+pub use write::{glb_bytes, write_plain};
 
 /// Where each element of an accessor lives: (buffer, byte offset).
 type Slots = Vec<(usize, usize)>;
@@ -157,6 +163,58 @@ pub fn read(
             format!("invalid glTF: {m}")
         })
     })?;
+    let (buffers, externals, has_bin_chunk) = load_buffers(&g, base)?;
+    let geo = read_primitives(&g.document, &buffers, warnings)?;
+    let Geometry {
+        positions,
+        normals,
+        file_pos,
+        groups,
+        old_normals,
+        faces,
+        skipped,
+    } = geo;
+    if skipped > 0 {
+        warnings.push(format!(
+            "{skipped} point/line primitives are not triangles: kept in the output, not denoised"
+        ));
+    }
+    // Every slot's buffer, once: the set a rewrite changes.
+    let mut data_buffers: Vec<usize> = positions
+        .iter()
+        .flat_map(|p| &p.slots)
+        .chain(normals.iter().flat_map(|n| &n.slots))
+        .map(|s| s.0)
+        .collect();
+    data_buffers.sort_unstable();
+    data_buffers.dedup();
+    Ok((
+        RawMesh {
+            positions: file_pos,
+            faces,
+            groups: Some(groups),
+        },
+        GltfSource {
+            json_text: json_text.to_vec(),
+            json,
+            buffers,
+            has_bin_chunk,
+            positions,
+            normals,
+            old_normals,
+            data_buffers,
+            externals,
+            base: base.map(Path::to_path_buf),
+        },
+    ))
+}
+
+/// Every buffer's bytes (the GLB chunk, `data:` URIs, files inside the asset's folder) and
+/// the external files referenced; whether buffer 0 is the GLB chunk.
+fn load_buffers(
+    g: &gltf::Gltf,
+    base: Option<&Path>,
+) -> Result<(Vec<Vec<u8>>, Vec<External>, bool)> {
     let mut has_bin_chunk = false;
     let mut buffers = Vec::new();
     let mut externals = Vec::new();
@@ -204,6 +262,57 @@ pub fn read(
             }
         }
     }
+    Ok((buffers, externals, has_bin_chunk))
+}
+
+/// Appends the triangles of a primitive drawn as `mode` (offset by `first`); false for
+/// points and lines.
+fn triangles(
+    mode: gltf::mesh::Mode,
+    indices: &[u32],
+    first: u32,
+    faces: &mut Vec<[u32; 3]>,
+) -> bool {
+    use gltf::mesh::Mode;
+    let off = |i: u32| first + i;
+    match mode {
+        Mode::Triangles => {
+            for t in indices.chunks_exact(3) {
+                faces.push([off(t[0]), off(t[1]), off(t[2])]);
+            }
+        }
+        Mode::TriangleStrip => {
+            for i in 0..indices.len().saturating_sub(2) {
+                let (a, b) = if i % 2 == 0 { (i, i + 1) } else { (i + 1, i) };
+                faces.push([off(indices[a]), off(indices[b]), off(indices[i + 2])]);
+            }
+        }
+        Mode::TriangleFan => {
+            for i in 1..indices.len().saturating_sub(1) {
+                faces.push([off(indices[0]), off(indices[i]), off(indices[i + 1])]);
+            }
+        }
+        _ => return false,
+    }
+    true
+}
+
+/// The triangles of every mesh primitive, with the accessors they read.
+struct Geometry {
+    positions: Vec<PositionAccessor>,
+    normals: Vec<NormalAccessor>,
+    file_pos: Vec<Vec3>,
+    groups: Vec<u32>,
+    old_normals: Vec<Vec3>,
+    faces: Vec<[u32; 3]>,
+    skipped: usize,
+}
+
+fn read_primitives(
+    doc: &gltf::Document,
+    buffers: &[Vec<u8>],
+    warnings: &mut Vec<String>,
+) -> Result<Geometry> {
     let mut positions: Vec<PositionAccessor> = Vec::new();
     let mut normals: Vec<NormalAccessor> = Vec::new();
     let mut file_pos = Vec::new();
@@ -211,7 +320,7 @@ pub fn read(
     let mut old_normals = Vec::new();
     let mut faces = Vec::new();
     let mut skipped = 0;
-    for mesh in g.document.meshes() {
+    for mesh in doc.meshes() {
         for prim in mesh.primitives() {
             let Some(pa) = prim.get(&gltf::Semantic::Positions) else {
                 continue;
@@ -219,10 +328,10 @@ pub fn read(
             let pi = match positions.iter().position(|p| p.accessor == pa.index()) {
                 Some(i) => i,
                 None => {
-                    let slots = vec3_slots(&pa, &buffers, "POSITION")?;
+                    let slots = vec3_slots(&pa, buffers, "POSITION")?;
                     let first = file_pos.len();
                     for &slot in &slots {
-                        file_pos.push(read_vec3(&buffers, slot));
+                        file_pos.push(read_vec3(buffers, slot));
                         groups.push(mesh.index() as u32);
                         old_normals.push(Vec3::ZERO);
                     }
@@ -237,7 +346,7 @@ pub fn read(
             let first = positions[pi].first;
             let count = positions[pi].slots.len();
             let indices: Vec<u32> = match prim.indices() {
-                Some(ia) => read_indices(&buffers, &ia)?,
+                Some(ia) => read_indices(buffers, &ia)?,
                 None => (0..count as u32).collect(),
             };
             if let Some(&bad) = indices.iter().find(|&&i| i as usize >= count) {
@@ -246,34 +355,16 @@ pub fn read(
                     mesh.index()
                 )));
             }
-            use gltf::mesh::Mode;
             let before = faces.len();
-            let off = |i: u32| first as u32 + i;
-            match prim.mode() {
-                Mode::Triangles => {
-                    for t in indices.chunks_exact(3) {
-                        faces.push([off(t[0]), off(t[1]), off(t[2])]);
-                    }
-                }
-                Mode::TriangleStrip => {
-                    for i in 0..indices.len().saturating_sub(2) {
-                        let (a, b) = if i % 2 == 0 { (i, i + 1) } else { (i + 1, i) };
-                        faces.push([off(indices[a]), off(indices[b]), off(indices[i + 2])]);
-                    }
-                }
-                Mode::TriangleFan => {
-                    for i in 1..indices.len().saturating_sub(1) {
-                        faces.push([off(indices[0]), off(indices[i]), off(indices[i + 1])]);
-                    }
-                }
-                _ => skipped += 1,
+            if !triangles(prim.mode(), &indices, first as u32, &mut faces) {
+                skipped += 1;
             }
             if faces.len() > before {
                 if let Some(na) = prim.get(&gltf::Semantic::Normals) {
-                    match vec3_slots(&na, &buffers, "NORMAL") {
+                    match vec3_slots(&na, buffers, "NORMAL") {
                         Ok(slots) if slots.len() == count => {
                             for (k, &slot) in slots.iter().enumerate() {
-                                old_normals[first + k] = read_vec3(&buffers, slot);
+                                old_normals[first + k] = read_vec3(buffers, slot);
                             }
                             if !normals.iter().any(|n| n.accessor == na.index()) {
                                 let has_bounds = na.min().is_some() || na.max().is_some();
@@ -294,125 +385,15 @@ pub fn read(
             }
         }
     }
-    if skipped > 0 {
-        warnings.push(format!(
-            "{skipped} point/line primitives are not triangles: kept in the output, not denoised"
-        ));
-    }
-    // Every slot's buffer, once: the set a rewrite changes.
-    let mut data_buffers: Vec<usize> = positions
-        .iter()
-        .flat_map(|p| &p.slots)
-        .chain(normals.iter().flat_map(|n| &n.slots))
-        .map(|s| s.0)
-        .collect();
-    data_buffers.sort_unstable();
-    data_buffers.dedup();
-    Ok((
-        RawMesh {
-            positions: file_pos,
-            faces,
-            groups: Some(groups),
-        },
-        GltfSource {
-            json_text: json_text.to_vec(),
-            json,
-            buffers,
-            has_bin_chunk,
-            positions,
-            normals,
-            old_normals,
-            data_buffers,
-            externals,
-            base: base.map(Path::to_path_buf),
-        },
-    ))
-}
-
-/// The bytes of a `data:` URI, or `None` for any other URI.
-fn data_uri(uri: &str) -> Result<Option<Vec<u8>>> {
-    let Some(rest) = uri.strip_prefix("data:") else {
-        return Ok(None);
-    };
-    let (_, data) = rest
-        .split_once(";base64,")
-        .ok_or_else(|| Error::Unsupported("a data: URI that is not base64".into()))?;
-    base64::engine::general_purpose::STANDARD
-        .decode(data)
-        .map(Some)
-        .map_err(|e| Error::Format(format!("bad base64 buffer: {e}")))
-}
-
-/// Decodes `%XX` escapes of a URI reference.
-fn percent_decode(uri: &str) -> Option<String> {
-    let b = uri.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%' {
-            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
-        }
-    }
-    String::from_utf8(out).ok()
-}
-
-/// Percent-encodes a file name for use as a relative URI.
-fn percent_encode(name: &str) -> String {
-    let mut s = String::with_capacity(name.len());
-    for &c in name.as_bytes() {
-        if c.is_ascii_alphanumeric() || b"-._~".contains(&c) {
-            s.push(c as char);
-        } else {
-            s.push_str(&format!("%{c:02X}"));
-        }
-    }
-    s
-}
-
-/// Resolves a relative URI against the asset's folder: (relative path, path on disk).
-///
-/// Only paths that stay inside the folder are allowed — no scheme, no absolute path, no `..`,
-/// no symbolic link leading out — so a crafted document cannot make us read (and copy into
-/// our output) any other file on the machine.
-fn resolve_uri(uri: &str, base: Option<&Path>) -> Result<(PathBuf, PathBuf)> {
-    let refuse = |why: &str| {
-        Err(Error::Invalid(format!(
-            "refusing the URI '{uri}': {why}; a glTF may only reference files inside its own folder, or data: URIs"
-        )))
-    };
-    let Some(decoded) = percent_decode(uri) else {
-        return refuse("it is not a valid percent-encoded URI");
-    };
-    let scheme = decoded
-        .split_once(':')
-        .is_some_and(|(s, _)| !s.is_empty() && !s.contains(['/', '\\']));
-    if scheme {
-        return refuse("it names a scheme or a drive");
-    }
-    if decoded.starts_with(['/', '\\']) || decoded.contains('\0') {
-        return refuse("it is an absolute path");
-    }
-    let parts: Vec<&str> = decoded.split(['/', '\\']).collect();
-    if parts.contains(&"..") {
-        return refuse("it climbs out of the folder with '..'");
-    }
-    let rel: PathBuf = parts
-        .iter()
-        .filter(|p| !p.is_empty() && **p != ".")
-        .collect();
-    let base = base.unwrap_or(Path::new("."));
-    let path = base.join(&rel);
-    if let (Ok(real), Ok(real_base)) = (path.canonicalize(), base.canonicalize()) {
-        if !real.starts_with(&real_base) {
-            return refuse("it is a link leading out of the folder");
-        }
-    }
-    Ok((rel, path))
+    Ok(Geometry {
+        positions,
+        normals,
+        file_pos,
+        groups,
+        old_normals,
+        faces,
+        skipped,
+    })
 }
 
 /// Checked span of `count` elements of `elem` bytes, `stride` apart, from byte `first`,
@@ -553,229 +534,4 @@ fn write_vec3(buffers: &mut [Vec<u8>], (b, at): (usize, usize), v: Vec3) {
 /// double precision (the Khronos validator) and one rounding to f32 both see the exact value.
 fn json_vec3(v: Vec3) -> String {
     format!("[{},{},{}]", v.x as f64, v.y as f64, v.z as f64)
-}
-
-impl GltfSource {
-    /// Side files a `.gltf` output at `path` would create: one `.bin` per rewritten binary
-    /// buffer, and copies of referenced files when the output goes to another folder.
-    pub fn side_files(&self, path: &Path, glb: bool) -> Vec<PathBuf> {
-        let mut v: Vec<PathBuf> = if glb {
-            Vec::new()
-        } else {
-            self.written_buffers(false)
-                .into_iter()
-                .filter(|&b| !self.is_data_uri(b))
-                .map(|b| self.side_file(path, b))
-                .collect()
-        };
-        v.extend(self.copies(path, glb).into_iter().map(|(to, _)| to));
-        v
-    }
-
-    /// The files the document references (for the check that an output never replaces one).
-    pub fn referenced_files(&self) -> impl Iterator<Item = &Path> {
-        self.externals.iter().map(|e| e.path.as_path())
-    }
-
-    /// Buffers the output must carry anew: those holding positions or normals, and for a
-    /// `.gltf` written from a `.glb` the binary chunk, which needs a file of its own.
-    fn written_buffers(&self, glb: bool) -> Vec<usize> {
-        let mut v = self.data_buffers.clone();
-        if self.has_bin_chunk && !glb && !v.contains(&0) {
-            v.insert(0, 0);
-        }
-        v
-    }
-
-    /// External files the output keeps referencing, to copy when it goes to another folder:
-    /// (destination, source).
-    fn copies(&self, path: &Path, glb: bool) -> Vec<(PathBuf, PathBuf)> {
-        let out_dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-        let out_dir = out_dir.unwrap_or(Path::new("."));
-        let in_dir = self.base.as_deref().unwrap_or(Path::new("."));
-        let same = match (out_dir.canonicalize(), in_dir.canonicalize()) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => out_dir == in_dir,
-        };
-        if same {
-            return Vec::new();
-        }
-        let written = self.written_buffers(glb);
-        self.externals
-            .iter()
-            .filter(|e| {
-                e.buffer
-                    .is_none_or(|b| !(written.contains(&b) || glb && b == 0))
-            })
-            .map(|e| (out_dir.join(&e.rel), e.path.clone()))
-            .collect()
-    }
-
-    fn is_data_uri(&self, b: usize) -> bool {
-        self.json["buffers"][b]["uri"]
-            .as_str()
-            .is_some_and(|u| u.starts_with("data:"))
-    }
-
-    fn side_file(&self, path: &Path, b: usize) -> PathBuf {
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
-        let name = if self.written_buffers(false).len() == 1 {
-            format!("{stem}.bin")
-        } else {
-            format!("{stem}.{b}.bin")
-        };
-        path.with_file_name(name)
-    }
-
-    pub fn write(
-        &self,
-        loaded: &LoadedMesh,
-        new_mesh: &Mesh,
-        path: &Path,
-        glb: bool,
-    ) -> Result<Vec<(PathBuf, Vec<u8>)>> {
-        use super::json_splice::{Edit, Seg};
-        let mut buffers = self.buffers.clone();
-        let mut edits = Vec::new();
-        let file_pos = loaded.scatter(&new_mesh.positions);
-        let bounds = |vals: &mut dyn Iterator<Item = Vec3>| {
-            let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-            for p in vals {
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
-            (lo, hi)
-        };
-        let mut set_bounds = |accessor: usize, (lo, hi): (Vec3, Vec3)| {
-            let at = vec![Seg::Key("accessors"), Seg::Index(accessor)];
-            edits.push(Edit::Set(at.clone(), "min", json_vec3(lo)));
-            edits.push(Edit::Set(at, "max", json_vec3(hi)));
-        };
-        for pa in &self.positions {
-            for (k, &slot) in pa.slots.iter().enumerate() {
-                write_vec3(&mut buffers, slot, file_pos[pa.first + k]);
-            }
-            set_bounds(
-                pa.accessor,
-                bounds(&mut (0..pa.slots.len()).map(|k| file_pos[pa.first + k])),
-            );
-        }
-        if !self.normals.is_empty() {
-            let n = split_vertex_normals(loaded, new_mesh, &self.old_normals);
-            for na in &self.normals {
-                let first = self.positions[na.position].first;
-                for (k, &slot) in na.slots.iter().enumerate() {
-                    write_vec3(&mut buffers, slot, n[first + k]);
-                }
-                if na.has_bounds {
-                    set_bounds(
-                        na.accessor,
-                        bounds(&mut (0..na.slots.len()).map(|k| n[first + k])),
-                    );
-                }
-            }
-        }
-        let mut files = Vec::new();
-        for b in self.written_buffers(glb) {
-            if glb && b == 0 {
-                continue; // goes into the GLB binary chunk
-            }
-            let at = vec![Seg::Key("buffers"), Seg::Index(b)];
-            let uri = if self.is_data_uri(b) || glb {
-                let data = base64::engine::general_purpose::STANDARD.encode(&buffers[b]);
-                format!("data:application/octet-stream;base64,{data}")
-            } else {
-                let side = self.side_file(path, b);
-                let name = side.file_name().unwrap().to_string_lossy().into_owned();
-                files.push((side, buffers[b].clone()));
-                percent_encode(&name)
-            };
-            edits.push(Edit::Set(at, "uri", serde_json::to_string(&uri).unwrap()));
-        }
-        if glb && !buffers.is_empty() && !self.has_bin_chunk {
-            // Buffer 0 becomes the binary chunk.
-            edits.push(Edit::Remove(
-                vec![Seg::Key("buffers"), Seg::Index(0)],
-                "uri",
-            ));
-        }
-        for (to, from) in self.copies(path, glb) {
-            files.push((to, super::read_file(&from)?));
-        }
-        let json = super::json_splice::apply(&self.json_text, &edits)
-            .ok_or_else(|| Error::Format("could not locate the glTF fields to rewrite".into()))?;
-        let main = if glb {
-            let bin = buffers.first().cloned().unwrap_or_default();
-            glb_bytes(json, if buffers.is_empty() { None } else { Some(&bin) })
-        } else {
-            json
-        };
-        files.insert(0, (path.to_path_buf(), main));
-        Ok(files)
-    }
-}
-
-/// A GLB container around JSON text and an optional binary chunk (each padded to 4 bytes).
-pub fn glb_bytes(mut j: Vec<u8>, bin: Option<&[u8]>) -> Vec<u8> {
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    let mut b = bin.map(<[u8]>::to_vec);
-    if let Some(b) = &mut b {
-        while !b.len().is_multiple_of(4) {
-            b.push(0);
-        }
-    }
-    let total = 12 + 8 + j.len() + b.as_ref().map_or(0, |b| 8 + b.len());
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    if let Some(b) = b {
-        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&b);
-    }
-    out
-}
-
-/// A minimal glTF of one mesh (positions + u32 indices); `.gltf` embeds its buffer as a data URI.
-pub fn write_plain(mesh: &Mesh, glb: bool) -> Vec<u8> {
-    let mut bin: Vec<u8> = bytemuck::cast_slice(&mesh.positions).to_vec();
-    let pos_len = bin.len();
-    bin.extend_from_slice(bytemuck::cast_slice(&mesh.faces));
-    let (lo, hi) = mesh.bbox();
-    let mut buffer = json!({ "byteLength": bin.len() });
-    if !glb {
-        let data = base64::engine::general_purpose::STANDARD.encode(&bin);
-        buffer["uri"] = json!(format!("data:application/octet-stream;base64,{data}"));
-    }
-    let doc = json!({
-        "asset": { "version": "2.0", "generator": "fcl-gpu" },
-        "scene": 0,
-        "scenes": [{ "nodes": [0] }],
-        "nodes": [{ "mesh": 0 }],
-        "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 }, "indices": 1 }] }],
-        "buffers": [buffer],
-        "bufferViews": [
-            { "buffer": 0, "byteOffset": 0, "byteLength": pos_len, "target": 34962 },
-            { "buffer": 0, "byteOffset": pos_len, "byteLength": bin.len() - pos_len, "target": 34963 }
-        ],
-        "accessors": [
-            { "bufferView": 0, "componentType": 5126, "count": mesh.num_vertices(), "type": "VEC3",
-              "min": lo.to_array(), "max": hi.to_array() },
-            { "bufferView": 1, "componentType": 5125, "count": mesh.num_faces() * 3, "type": "SCALAR" }
-        ]
-    });
-    if glb {
-        glb_bytes(
-            serde_json::to_vec(&doc).expect("JSON values serialize"),
-            Some(&bin),
-        )
-    } else {
-        serde_json::to_vec_pretty(&doc).expect("JSON values serialize")
-    }
 }
