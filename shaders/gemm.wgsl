@@ -19,10 +19,10 @@ struct Params {
 @group(0) @binding(5) var<storage, read> row_patch: array<u32>;
 @group(0) @binding(6) var<storage, read_write> y: array<f32>;
 
-@compute @workgroup_size(8, 8)
+@compute @workgroup_size(GEMM_WG, GEMM_WG)
 fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: vec3<u32>) {
-    let o0 = (wg.x * 8u + l.x) * 4u;
-    let r0 = (wg.y * 8u + l.y) * 8u;
+    let o0 = (wg.x * GEMM_WG + l.x) * 4u;
+    let r0 = (wg.y * GEMM_WG + l.y) * GEMM_THREAD_ROWS;
     if o0 >= p.out || r0 >= p.rows {
         return;
     }

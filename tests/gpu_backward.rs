@@ -9,9 +9,10 @@ use fcl_gpu::cpu::training::zero_grads;
 use fcl_gpu::gpu::grad_ops::{
     adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
 };
-use fcl_gpu::gpu::kernels::{Kernels, Program};
+use fcl_gpu::gpu::kernels::{Kernels, Program, LOSS_EXTRA};
 use fcl_gpu::gpu::{read_back, GpuContext};
 use fcl_gpu::net::Act;
+use fcl_gpu::net::CATEGORIES;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::rng::Rng;
 use fcl_gpu::train::adam::{AdamConfig, AdamState};
@@ -426,7 +427,10 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
             p1: 0,
         };
         let (wnb, wgb, lgb) = (buf(&c, wn), buf(&c, wg), buf(&c, lg));
-        let (dwn, po) = (buf(&c, &vec![0.0; nr]), buf(&c, &vec![0.0; b * (n + 7)]));
+        let (dwn, po) = (
+            buf(&c, &vec![0.0; nr]),
+            buf(&c, &vec![0.0; b * (n + LOSS_EXTRA)]),
+        );
         let mut enc = c.device.create_command_encoder(&Default::default());
         {
             let mut pass = Program::new();
@@ -438,14 +442,14 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
         c.queue.submit([enc.finish()]);
         (
             read_back(&c.device, &c.queue, &dwn, nr).unwrap(),
-            read_back(&c.device, &c.queue, &po, b * (n + 7)).unwrap(),
+            read_back(&c.device, &c.queue, &po, b * (n + LOSS_EXTRA)).unwrap(),
         )
     };
     let total = |stage: Stage, po: &[f32]| -> f64 {
         let (w_mn, w_cls, w_norm) = stage.loss_weights();
         (0..b)
             .map(|q| {
-                let o = q * (n + 7) + n;
+                let o = q * (n + LOSS_EXTRA) + n;
                 (w_mn * po[o] + w_cls * po[o + 1] + w_norm * po[o + 2]) as f64 / b as f64
             })
             .sum()
@@ -481,7 +485,7 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
             a[q * n + j] -= 2.0 * h;
             let lm = total(stage, &run(stage, &wn_rows, &a, &out.logits).1);
             let num = ((lp - lm) / (2.0 * h as f64)) as f32;
-            let got = po[q * (n + 7) + j];
+            let got = po[q * (n + LOSS_EXTRA) + j];
             assert!(
                 (got - num).abs() <= 1e-3 + 0.05 * num.abs(),
                 "{stage:?} dW^g[{q},{j}]: {got} vs {num}"
@@ -494,7 +498,7 @@ fn loss_kernel_matches_the_cpu_losses_and_its_gradients_match_finite_differences
             a[q * 4 + cc] -= 2.0 * h;
             let lm = total(stage, &run(stage, &wn_rows, &out.wg, &a).1);
             let num = ((lp - lm) / (2.0 * h as f64)) as f32;
-            let got = po[q * (n + 7) + n + 3 + cc];
+            let got = po[q * (n + LOSS_EXTRA) + n + LOSS_EXTRA - CATEGORIES + cc];
             assert!(
                 (got - num).abs() <= 1e-3 + 0.05 * num.abs(),
                 "{stage:?} dlogits[{q},{cc}]: {got} vs {num}"

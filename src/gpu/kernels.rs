@@ -17,6 +17,14 @@ pub const WG: u32 = 64;
 /// In-patch adjacency packs four slots in bytes; this byte means "no neighbour".
 pub const NO_SLOT: u32 = 255;
 
+/// `gemm.wgsl`'s workgroup is GEMM_WG × GEMM_WG threads, each computing
+/// [`GEMM_THREAD_ROWS`] rows × [`GEMM_THREAD_OUTS`] outputs (its register blocking).
+pub const GEMM_WG: u32 = 8;
+/// Rows per GEMM thread.
+pub const GEMM_THREAD_ROWS: u32 = 8;
+/// Outputs per GEMM thread (one vec4).
+pub const GEMM_THREAD_OUTS: u32 = 4;
+
 /// Floats per patch after the N W^g gradients in `loss_grads.wgsl`'s output: three losses,
 /// then the [`CATEGORIES`] logit gradients.
 pub const LOSS_EXTRA: usize = 3 + CATEGORIES;
@@ -33,7 +41,9 @@ pub fn prelude() -> String {
          const ACT_LRELU: u32 = {}u;\n\
          const ACT_SIGMOID: u32 = {}u;\n\
          const CATEGORIES: u32 = {CATEGORIES}u;\n\
-         const LOSS_EXTRA: u32 = {LOSS_EXTRA}u;\n",
+         const LOSS_EXTRA: u32 = {LOSS_EXTRA}u;\n\
+         const GEMM_WG: u32 = {GEMM_WG}u;\n\
+         const GEMM_THREAD_ROWS: u32 = {GEMM_THREAD_ROWS}u;\n",
         crate::patch::EMPTY,
         Act::Linear.code(),
         Act::LRelu.code(),

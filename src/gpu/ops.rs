@@ -1,7 +1,7 @@
 //! GPU ops of the network, each the port of a function in `cpu::ops` (the GEMM with fused
 //! bias, per-patch addend and activation; GraphConv's neighbour-max parameters).
 
-use super::kernels::{Kernel, Kernels, Program};
+use super::kernels::{Kernel, Kernels, Program, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_WG};
 use crate::net::Act;
 
 /// Parameter block of `gemm.wgsl`.
@@ -123,8 +123,11 @@ pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: 
         p1: 0,
     };
     let (u, rp) = g.u.map_or((dummy, dummy), |u| (u.0, u.2));
-    // gemm.wgsl: 8 × 8 threads, each 8 rows × 4 outputs.
-    let groups = ((g.out as u32).div_ceil(32), (g.rows as u32).div_ceil(64), 1);
+    let groups = (
+        (g.out as u32).div_ceil(GEMM_WG * GEMM_THREAD_OUTS),
+        (g.rows as u32).div_ceil(GEMM_WG * GEMM_THREAD_ROWS),
+        1,
+    );
     k.dispatch(
         d,
         pass,

@@ -14,7 +14,9 @@ pub struct DenoiseOptions {
     /// Vertex update iterations K after each pass (default 10: chosen on the validation
     /// split, see docs/training.md; the spec's default is 20).
     pub vertex_iters: usize,
-    /// Patches per network chunk (bounds memory on any mesh size).
+    /// Patches per network chunk on the CPU backend (bounds memory on any mesh size). The GPU
+    /// sizes its chunks from the device's binding limits when it prepares a mesh instead
+    /// (`GpuDenoiser::set_max_chunk_patches` caps them), so it does not read this field.
     pub chunk: usize,
     /// Tangential relaxation rounds after each pass's vertex update: each moves vertices
     /// half-way to their neighbours' mean within the tangent plane, then re-runs the vertex
