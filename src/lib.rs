@@ -2,11 +2,13 @@
 //!
 //! The crate is organised by stage: [`mesh`] and [`topology`] hold the mesh and its adjacency,
 //! [`io`] reads and writes mesh files without losing what else the file holds, [`noise`]
-//! synthesises test data, [`metrics`] scores a result, [`filter`] has the classic bilateral
-//! normal filter and the vertex update every method shares. The FCL method: [`features`]
-//! (mean filter, a^M, labels, targets), [`patch`] (spec §1 patches), [`model`] (configs and
-//! weights), [`cpu`] (the reference network and pipeline) and [`gpu`] (the same pipeline as
-//! WGSL kernels, with [`gpu::GpuDenoiser`] for embedding in a renderer).
+//! synthesises test data, [`metrics`] scores a result, [`filter`] has the classic filters (BNF,
+//! Taubin) and the vertex update every method shares. The FCL method: [`features`] (mean
+//! filter, a^M, labels, targets), [`patch`] (spec §1 patches), [`net`] (what both backends
+//! share: configs, weights, the architecture as data, options, training stages), [`cpu`] (the
+//! reference network, its backward and the pipeline), [`gpu`] (the same as WGSL kernels, with
+//! [`gpu::GpuDenoiser`] for embedding in a renderer) and [`train`] (the three-stage trainer).
+//! The method contract is docs/spec.md; deviations are docs/method.md.
 
 #[cfg(feature = "cli")]
 pub mod cli;

@@ -1,4 +1,4 @@
-//! The CPU backend: the reference network ([`forward`]), its building blocks ([`ops`]), the
+//! The CPU backend: the reference network ([`forward()`], module [`mod@forward`]), its building blocks ([`ops`]), the
 //! training forward and hand-derived backward ([`grad_ops`], [`training`]), and the whole
 //! denoise pipeline ([`denoise`]). Every WGSL kernel is tested against the functions here.
 
