@@ -165,43 +165,36 @@ pub fn read(
     })?;
     let (buffers, externals, has_bin_chunk) = load_buffers(&g, base)?;
     let geo = read_primitives(&g.document, &buffers, warnings)?;
-    let Geometry {
-        positions,
-        normals,
-        file_pos,
-        groups,
-        old_normals,
-        faces,
-        skipped,
-    } = geo;
-    if skipped > 0 {
+    if geo.skipped > 0 {
         warnings.push(format!(
-            "{skipped} point/line primitives are not triangles: kept in the output, not denoised"
+            "{} point/line primitives are not triangles: kept in the output, not denoised",
+            geo.skipped
         ));
     }
     // Every slot's buffer, once: the set a rewrite changes.
-    let mut data_buffers: Vec<usize> = positions
+    let mut data_buffers: Vec<usize> = geo
+        .positions
         .iter()
         .flat_map(|p| &p.slots)
-        .chain(normals.iter().flat_map(|n| &n.slots))
+        .chain(geo.normals.iter().flat_map(|n| &n.slots))
         .map(|s| s.0)
         .collect();
     data_buffers.sort_unstable();
     data_buffers.dedup();
     Ok((
         RawMesh {
-            positions: file_pos,
-            faces,
-            groups: Some(groups),
+            positions: geo.file_pos,
+            faces: geo.faces,
+            groups: Some(geo.groups),
         },
         GltfSource {
             json_text: json_text.to_vec(),
             json,
             buffers,
             has_bin_chunk,
-            positions,
-            normals,
-            old_normals,
+            positions: geo.positions,
+            normals: geo.normals,
+            old_normals: geo.old_normals,
             data_buffers,
             externals,
             base: base.map(Path::to_path_buf),
