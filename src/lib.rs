@@ -10,6 +10,7 @@
 //! [`gpu::GpuDenoiser`] for embedding in a renderer) and [`train`] (the three-stage trainer).
 //! The method contract is docs/spec.md; deviations are docs/method.md.
 
+pub mod batch;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod cpu;

@@ -511,3 +511,88 @@ fn taubin_denoise_and_eval_with_noise_kinds() {
     assert!(text.contains("| iso:0.2+imp:0.1 | all 2 |"), "{text}");
     assert!(!text.contains("FCL"), "{text}");
 }
+
+/// Folder mode: three meshes, one broken — two outputs, one error line, a non-zero exit; a
+/// second run skips the two; `--shard` parts partition the list.
+#[test]
+fn denoise_a_folder_goes_on_past_a_broken_mesh_and_skips_existing_outputs() {
+    let dir = common::tempdir();
+    let scans = dir.path().join("scans");
+    std::fs::create_dir_all(scans.join("sub")).unwrap();
+    write_sample(&scans, "a.obj");
+    write_sample(&scans.join("sub"), "b.ply");
+    std::fs::write(scans.join("broken.off"), "OFF\n3 1 0\n0 0 0\n").unwrap();
+    let out = dir.path().join("out");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "denoise",
+            scans.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--method",
+            "taubin",
+        ];
+        args.extend_from_slice(extra);
+        common::bin().args(&args).output().unwrap()
+    };
+    let r = run(&[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success(), "a failed mesh fails the run");
+    assert!(
+        out.join("a.obj").exists() && out.join("sub/b.ply").exists(),
+        "{err}"
+    );
+    assert!(!out.join("broken.off").exists());
+    let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(
+        errors.len(),
+        2,
+        "one line for the mesh, one for the run: {err}"
+    );
+    assert!(errors[0].contains("broken.off"), "{err}");
+    assert!(err.contains("2 denoised, 0 skipped, 1 failed"), "{err}");
+
+    let before = std::fs::read(out.join("a.obj")).unwrap();
+    let r = run(&[]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("0 denoised, 2 skipped, 1 failed"), "{err}");
+    assert_eq!(std::fs::read(out.join("a.obj")).unwrap(), before);
+
+    // Shards: each mesh in exactly one part.
+    let mut seen = Vec::new();
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let r = run(&["--shard", &shard, "--force"]);
+        let err = String::from_utf8_lossy(&r.stderr).into_owned();
+        for name in ["a.obj", "sub/b.ply", "broken.off"] {
+            if err.lines().any(|l| l.starts_with(&format!("| {name} |"))) {
+                seen.push(name.to_string());
+            }
+        }
+    }
+    seen.sort();
+    assert_eq!(seen, ["a.obj", "broken.off", "sub/b.ply"]);
+}
+
+/// Without an output folder results sit beside their inputs, and a second pass over the folder
+/// does not take them for inputs.
+#[test]
+fn denoise_a_folder_in_place_ignores_its_own_outputs() {
+    let dir = common::tempdir();
+    write_sample(dir.path(), "a.obj");
+    write_sample(dir.path(), "b.obj");
+    let run = || {
+        common::bin()
+            .args(["denoise", dir.path().to_str().unwrap(), "--method", "bnf"])
+            .output()
+            .unwrap()
+    };
+    let r = run();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(dir.path().join("a-denoised.obj").exists());
+    let r = run();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("0 denoised, 2 skipped, 0 failed"), "{err}");
+    assert!(!dir.path().join("a-denoised-denoised.obj").exists());
+}

@@ -14,6 +14,7 @@ use std::time::Instant;
 pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
     let DenoiseArgs {
         input,
+        shard,
         output,
         method,
         backend,
@@ -26,7 +27,6 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
         steps,
         vertex_iters,
     } = a;
-    let out = output.unwrap_or_else(|| default_output(&input, "denoised"));
     let job = match method {
         Method::Bnf => Job::Bnf(BnfParams {
             normal_iters,
@@ -56,11 +56,19 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
             }
         }
     };
-    denoise(&input, &out, job, force, quiet)
+    let single = input.len() == 1 && !input[0].is_dir() && shard.is_none();
+    if single {
+        let out = output.unwrap_or_else(|| default_output(&input[0], "denoised"));
+        let mut gpu = job.gpu(quiet)?;
+        let (_, summary) = denoise(&input[0], &out, &job, gpu.as_mut(), force, quiet)?;
+        say(quiet, &summary);
+        return Ok(());
+    }
+    super::batch::run(&input, output.as_deref(), shard, &job, force, quiet)
 }
 
 /// What `denoise` runs.
-enum Job {
+pub(super) enum Job {
     Bnf(BnfParams),
     Taubin(TaubinParams),
     Fcl {
@@ -70,7 +78,25 @@ enum Job {
     },
 }
 
-fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Result<()> {
+impl Job {
+    /// The GPU denoiser this job runs on, if any (made once, shared by every mesh of a batch).
+    pub(super) fn gpu(&self, quiet: bool) -> Result<Option<GpuDenoiser>> {
+        match self {
+            Job::Fcl { model, backend, .. } => pick_gpu(model, *backend, quiet),
+            _ => Ok(None),
+        }
+    }
+}
+
+/// Denoises one file into `out`: (faces, the one-line summary naming what was written).
+pub(super) fn denoise(
+    input: &Path,
+    out: &Path,
+    job: &Job,
+    gpu: Option<&mut GpuDenoiser>,
+    force: bool,
+    quiet: bool,
+) -> Result<(usize, String)> {
     // Cheap checks first, so a bad output path fails before any work.
     io::Format::from_path(out)?;
     refuse_existing(out, force)?;
@@ -82,7 +108,7 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
     }
     let t = Instant::now();
     let nf = loaded.mesh.num_faces();
-    let (result, summary) = match &job {
+    let (result, summary) = match job {
         Job::Bnf(params) => {
             let pb = spinner(quiet, format!("bilateral normal filtering, {nf} faces"));
             let r = filter::bnf_with(&loaded.mesh, &topo, params);
@@ -103,16 +129,11 @@ fn denoise(input: &Path, out: &Path, job: Job, force: bool, quiet: bool) -> Resu
             );
             (r, s)
         }
-        Job::Fcl {
-            model,
-            opts,
-            backend,
-        } => fcl(&loaded.mesh, &topo, model, opts, *backend, quiet)?,
+        Job::Fcl { model, opts, .. } => fcl(&loaded.mesh, &topo, model, opts, gpu, quiet)?,
     };
     let written = loaded.write(&result.positions, out)?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-    say(quiet, &format!("{summary} -> {}", names.join(", ")));
-    Ok(())
+    Ok((nf, format!("{summary} -> {}", names.join(", "))))
 }
 
 /// With `--passes auto`, the noise estimates that decided the pass count.
@@ -124,18 +145,8 @@ fn auto_note(opts: &DenoiseOptions, noise_deg: &[f64]) -> String {
     format!(" (auto: predicted noise {})", est.join(" → "))
 }
 
-/// FCL on the backend asked for (auto: a hardware GPU, else the CPU): the result and its
-/// one-line summary.
-fn fcl(
-    mesh: &crate::Mesh,
-    topo: &crate::Topology,
-    model: &Model,
-    opts: &DenoiseOptions,
-    backend: Backend,
-    quiet: bool,
-) -> Result<(crate::Mesh, String)> {
-    let t = Instant::now();
-    let nf = mesh.num_faces();
+/// The GPU `backend` asks for: `auto` takes a hardware GPU and otherwise none (the CPU).
+fn pick_gpu(model: &Model, backend: Backend, quiet: bool) -> Result<Option<GpuDenoiser>> {
     let gpu = match backend {
         Backend::Cpu => None,
         Backend::Gpu => Some(GpuDenoiser::with_own_device(model)?),
@@ -156,9 +167,25 @@ fn fcl(
             }
         },
     };
+    if let Some(g) = &gpu {
+        say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
+    }
+    Ok(gpu)
+}
+
+/// FCL on `gpu`, or on the CPU without one: the result and its one-line summary.
+fn fcl(
+    mesh: &crate::Mesh,
+    topo: &crate::Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    gpu: Option<&mut GpuDenoiser>,
+    quiet: bool,
+) -> Result<(crate::Mesh, String)> {
+    let t = Instant::now();
+    let nf = mesh.num_faces();
     match gpu {
-        Some(mut g) => {
-            say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
+        Some(g) => {
             let pb = spinner(quiet, format!("FCL on the GPU, {nf} faces"));
             let prepared = g.prepare_owned(mesh)?;
             let t1 = Instant::now();

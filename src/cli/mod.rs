@@ -1,6 +1,7 @@
 //! The `fcl-gpu` command line, a thin layer over the library: the argument types here, one
 //! file per command, shared helpers (progress, messages, output checks) in `common`.
 
+mod batch;
 mod common;
 mod denoise;
 mod eval;
@@ -169,7 +170,7 @@ pub enum TrainBackend {
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Remove noise from a mesh file.
+    /// Remove noise from mesh files (one file, several, or folders).
     Denoise(DenoiseArgs),
     /// Add synthetic noise to a mesh (spec §6).
     Noise(NoiseArgs),
@@ -193,11 +194,18 @@ pub enum Command {
 /// Arguments of `fcl-gpu denoise`.
 #[derive(clap::Args, Debug)]
 pub struct DenoiseArgs {
-    /// Input mesh (.glb, .gltf, .obj, .ply, .off, .stl).
-    pub input: PathBuf,
-    /// Output path (default: `<stem>-denoised.<ext>` beside the input).
+    /// Input meshes (.glb, .gltf, .obj, .ply, .off, .stl) or folders (walked recursively).
+    #[arg(required = true)]
+    pub input: Vec<PathBuf>,
+    /// Output path (one file: default `<stem>-denoised.<ext>` beside the input); with
+    /// several inputs or a folder, an output folder that keeps relative paths (default: each
+    /// result beside its input).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Only part `i` of `n` of the sorted list of meshes (`0/4` … `3/4`): every mesh falls in
+    /// exactly one part, for job arrays (see docs/batch.md).
+    #[arg(long)]
+    pub shard: Option<crate::batch::Shard>,
     /// Denoising method.
     #[arg(long, value_enum, default_value_t = Method::Fcl)]
     pub method: Method,
