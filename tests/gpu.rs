@@ -233,10 +233,7 @@ fn encode_on_a_host_device_moves_a_strided_vertex_buffer_like_denoise() {
             | wgpu::BufferUsages::COPY_SRC,
     });
     let den = GpuDenoiser::new(device, queue, &model).unwrap();
-    let layout = VertexLayout {
-        offset: 8,
-        stride: (stride * 4) as u64,
-    };
+    let layout = VertexLayout::interleaved(8, (stride * 4) as u64);
     let prepared = den.prepare(&m, &vb, layout).unwrap();
     let mut enc = device.create_command_encoder(&Default::default());
     den.encode(&mut enc, &prepared, &opts).unwrap();
@@ -250,12 +247,69 @@ fn encode_on_a_host_device_moves_a_strided_vertex_buffer_like_denoise() {
         assert_eq!(got, *w, "vertex {i}");
     }
     // A bad layout is an error a host can match, not a GPU fault.
-    let bad = VertexLayout {
-        offset: 2,
-        stride: 32,
-    };
+    let bad = VertexLayout::interleaved(2, 32);
     assert!(matches!(
         den.prepare(&m, &vb, bad),
+        Err(fcl_gpu::Error::VertexBuffer(_))
+    ));
+}
+
+/// A renderer's buffer split at seams (several copies of one welded vertex) with normals:
+/// every copy gets the denoised position and the new surface's area-weighted normal; the
+/// other attributes stay.
+#[test]
+fn encode_on_a_seam_split_buffer_moves_every_copy_and_rewrites_normals() {
+    let model = Model::init(Config::tiny(), 5).unwrap();
+    let Some(mut own) = gpu(&model) else { return };
+    let m = noisy_cube(5, 9);
+    let want = own.denoise(&m, &DenoiseOptions::default()).unwrap();
+    let want_n = want.vertex_normals();
+    // Every vertex once, then a second copy of every third one (as a UV seam would give).
+    let mut map: Vec<u32> = (0..m.num_vertices() as u32).collect();
+    map.extend((0..m.num_vertices() as u32).step_by(3));
+    map.reverse(); // copies in any order
+    let stride = 8usize; // [pos(3) | normal(3) | uv(2)]
+    let mut data = vec![0.0f32; stride * map.len()];
+    for (i, &v) in map.iter().enumerate() {
+        data[i * stride..i * stride + 3].copy_from_slice(&m.positions[v as usize].to_array());
+        data[i * stride + 6] = i as f32; // uv, must survive
+    }
+    use wgpu::util::DeviceExt;
+    let device = own.device().clone();
+    let vb = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("split vertices"),
+        contents: bytemuck::cast_slice(&data),
+        usage: wgpu::BufferUsages::VERTEX
+            | wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC,
+    });
+    let layout = VertexLayout::interleaved(0, (stride * 4) as u64).with_normals(12);
+    let den = GpuDenoiser::new(&device, own.queue(), &model).unwrap();
+    let prepared = den.prepare_split(&m, &vb, layout, &map).unwrap();
+    let mut enc = device.create_command_encoder(&Default::default());
+    den.encode(&mut enc, &prepared, &DenoiseOptions::default())
+        .unwrap();
+    own.queue().submit([enc.finish()]);
+    let out: Vec<f32> = fcl_gpu::gpu::read_back(&device, own.queue(), &vb, data.len()).unwrap();
+    for (i, &v) in map.iter().enumerate() {
+        let o = &out[i * stride..(i + 1) * stride];
+        assert_eq!(
+            Vec3::from_slice(&o[..3]),
+            want.positions[v as usize],
+            "copy {i}"
+        );
+        let n = Vec3::from_slice(&o[3..6]);
+        assert!(
+            (n - want_n[v as usize]).length() < 1e-4,
+            "normal of copy {i}: {n} vs {}",
+            want_n[v as usize]
+        );
+        assert_eq!(o[6], i as f32, "uv of copy {i}");
+    }
+    // A map that leaves a mesh vertex without a copy is an error a host can match.
+    let without_1: Vec<u32> = map.iter().copied().filter(|&v| v != 1).collect();
+    assert!(matches!(
+        den.prepare_split(&m, &vb, layout, &without_1),
         Err(fcl_gpu::Error::VertexBuffer(_))
     ));
 }

@@ -3,7 +3,7 @@
 //! command encoder, no hidden submit.
 
 use super::geometry::{self, GeometryScratch, MeshBuffers};
-use super::kernels::{params4, Kernel, Kernels, Program};
+use super::kernels::{params4, HostParams, Kernel, Kernels, Program};
 use super::layout::ChunkLayout;
 use super::network::{self, FaceInputs, NetScratch};
 use super::weights::GpuWeights;
@@ -13,21 +13,45 @@ use crate::{patch, Error, Mesh, Result, Topology};
 use glam::Vec3;
 use std::sync::Arc;
 
-/// Where the positions sit in a host's vertex buffer: `offset + i · stride` bytes, three f32.
+/// Where the positions (and optionally normals) sit in a host's vertex buffer: vertex i's
+/// position is three f32 at `offset + i · stride` bytes, its normal at `normal_offset + i ·
+/// stride`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct VertexLayout {
     /// Byte offset of vertex 0's position (multiple of 4).
     pub offset: u64,
     /// Bytes from one vertex to the next (multiple of 4, at least 12).
     pub stride: u64,
+    /// Byte offset of vertex 0's normal, when the denoiser should rewrite the normals (the
+    /// area-weighted normals of the new surface) so lighting follows the new shape; `None`
+    /// leaves them as they are (stale after a denoise).
+    pub normal_offset: Option<u64>,
 }
 
 impl VertexLayout {
-    /// Tightly packed xyz.
+    /// Tightly packed xyz, no normals.
     pub const PACKED: Self = Self {
         offset: 0,
         stride: 12,
+        normal_offset: None,
     };
+
+    /// Interleaved vertices: the position at `offset` bytes of a `stride`-byte vertex.
+    pub const fn interleaved(offset: u64, stride: u64) -> Self {
+        Self {
+            offset,
+            stride,
+            normal_offset: None,
+        }
+    }
+
+    /// The same layout with the normals at `normal_offset` rewritten by every denoise.
+    pub const fn with_normals(self, normal_offset: u64) -> Self {
+        Self {
+            normal_offset: Some(normal_offset),
+            ..self
+        }
+    }
 }
 
 /// A mesh's topology, patch layout, scratch buffers and recorded dispatches on the GPU, made
@@ -43,6 +67,11 @@ pub struct Prepared {
     noise_sum: wgpu::Buffer,
     target: wgpu::Buffer,
     layout: VertexLayout,
+    /// Vertices in the host buffer (more than the mesh's where copies are split at seams).
+    host_vertices: usize,
+    /// Host copy of each welded vertex (gather), welded vertex of each host copy (scatter).
+    first_copy: wgpu::Buffer,
+    host_map: wgpu::Buffer,
     programs: Programs,
     /// Patches (one per face).
     pub patches: usize,
@@ -300,17 +329,24 @@ impl GpuDenoiser {
         Ok((chunks, flops))
     }
 
-    /// Checks that `positions` can hold `vertices` positions laid out as `layout`.
+    /// Checks that `positions` can hold `vertices` positions (and normals) laid out as `layout`.
     fn check_target(positions: &wgpu::Buffer, layout: VertexLayout, vertices: usize) -> Result<()> {
+        let n_off = layout.normal_offset.unwrap_or(layout.offset);
         if !layout.offset.is_multiple_of(4)
+            || !n_off.is_multiple_of(4)
             || !layout.stride.is_multiple_of(4)
             || layout.stride < 12
         {
             return Err(Error::VertexBuffer(format!(
-                "vertex layout {layout:?}: offset and stride must be multiples of 4, stride ≥ 12"
+                "vertex layout {layout:?}: offsets and stride must be multiples of 4, stride ≥ 12"
             )));
         }
-        let need = layout.offset + layout.stride * (vertices.max(1) as u64 - 1) + 12;
+        if layout.normal_offset.is_some() && layout.offset.abs_diff(n_off) < 12 {
+            return Err(Error::VertexBuffer(format!(
+                "vertex layout {layout:?}: the normal overlaps the position"
+            )));
+        }
+        let need = layout.offset.max(n_off) + layout.stride * (vertices.max(1) as u64 - 1) + 12;
         if positions.size() < need {
             return Err(Error::VertexBuffer(format!(
                 "the vertex buffer holds {} bytes, {need} needed for {vertices} vertices",
@@ -328,13 +364,48 @@ impl GpuDenoiser {
     /// Uploads `mesh`'s connectivity and patch layout, sized into chunks, makes every scratch
     /// buffer and records every dispatch, all bound to the host's vertex buffer `positions`
     /// (laid out as `layout`, `STORAGE` usage), which [`Self::encode`] then moves in place.
+    ///
+    /// Host vertex i is the mesh's vertex i. For a buffer whose vertices are split copies of
+    /// the mesh's (seams), see [`Self::prepare_split`].
     pub fn prepare(
         &self,
         mesh: &Mesh,
         positions: &wgpu::Buffer,
         layout: VertexLayout,
     ) -> Result<Prepared> {
-        Self::check_target(positions, layout, mesh.num_vertices())?;
+        let identity: Vec<u32> = (0..mesh.num_vertices() as u32).collect();
+        self.prepare_split(mesh, positions, layout, &identity)
+    }
+
+    /// [`Self::prepare`] for a host buffer whose vertex i is a copy of the mesh's vertex
+    /// `host_to_mesh[i]` — the split-at-seams vertices a glTF loader gives, with `mesh` the
+    /// welded mesh ([`crate::io::LoadedMesh::file_to_mesh`] is this map for a file). Every
+    /// copy receives the result; every mesh vertex needs at least one copy.
+    pub fn prepare_split(
+        &self,
+        mesh: &Mesh,
+        positions: &wgpu::Buffer,
+        layout: VertexLayout,
+        host_to_mesh: &[u32],
+    ) -> Result<Prepared> {
+        Self::check_target(positions, layout, host_to_mesh.len())?;
+        let nv = mesh.num_vertices();
+        let mut first = vec![u32::MAX; nv];
+        for (i, &v) in host_to_mesh.iter().enumerate() {
+            let slot = first.get_mut(v as usize).ok_or_else(|| {
+                Error::VertexBuffer(format!(
+                    "host vertex {i} maps to mesh vertex {v}, the mesh has {nv}"
+                ))
+            })?;
+            if *slot == u32::MAX {
+                *slot = i as u32;
+            }
+        }
+        if let Some(v) = first.iter().position(|&f| f == u32::MAX) {
+            return Err(Error::VertexBuffer(format!(
+                "mesh vertex {v} has no copy in the host buffer"
+            )));
+        }
         let topo = Topology::new(mesh);
         let (chunks, flops) = self.chunk_layouts(mesh, &topo)?;
         let max_rows = chunks.iter().map(|c| c.rows).max().unwrap_or(0);
@@ -349,6 +420,9 @@ impl GpuDenoiser {
             chunks,
             target: positions.clone(),
             layout,
+            host_vertices: host_to_mesh.len(),
+            first_copy: storage(d, "first_copy", &first),
+            host_map: storage(d, "host_map", host_to_mesh),
             programs: Programs {
                 load: Program::new(),
                 network: [Program::new(), Program::new()],
@@ -374,20 +448,22 @@ impl GpuDenoiser {
         let (k, d, cfg) = (&*self.kernels, &self.device, &self.config);
         let (m, g, s) = (&p.mesh, &p.geo, &p.net);
         let v = m.vertices;
-        let io = params4(
-            v as u32,
-            (p.layout.offset / 4) as u32,
-            (p.layout.stride / 4) as u32,
-            0,
-        );
+        let host = |count: usize| HostParams {
+            count: count as u32,
+            offset: (p.layout.offset / 4) as u32,
+            stride: (p.layout.stride / 4) as u32,
+            normal_offset: (p.layout.normal_offset.unwrap_or(0) / 4) as u32,
+            has_normals: p.layout.normal_offset.is_some() as u32,
+            pad: [0; 3],
+        };
         let side = [&p.pos, &g.pos_b];
         let mut load = Program::new();
         k.dispatch_1d(
             d,
             &mut load,
-            Kernel::PositionsLoad,
-            &io,
-            &[&p.target, side[0]],
+            Kernel::HostGather,
+            bytemuck::bytes_of(&host(v)),
+            &[&p.target, side[0], &p.first_copy],
             v,
         );
         let per_side = |i: usize| {
@@ -430,10 +506,10 @@ impl GpuDenoiser {
             k.dispatch_1d(
                 d,
                 &mut store,
-                Kernel::PositionsStore,
-                &io,
-                &[&p.target, side[i]],
-                v,
+                Kernel::HostScatter,
+                bytemuck::bytes_of(&host(p.host_vertices)),
+                &[&p.target, side[i], &p.host_map, &m.tri, &m.vf_off, &m.vf],
+                p.host_vertices,
             );
             (net, step, store)
         };
@@ -509,7 +585,10 @@ impl GpuDenoiser {
     ) -> Result<Mesh> {
         let host = &prepared.target;
         let need = wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
-        if prepared.layout != VertexLayout::PACKED || !host.usage().contains(need) {
+        if prepared.layout != VertexLayout::PACKED
+            || prepared.host_vertices != prepared.vertices()
+            || !host.usage().contains(need)
+        {
             return Err(Error::VertexBuffer(
                 "denoise_prepared needs a packed vertex buffer with COPY_DST and COPY_SRC (use prepare_owned)".into(),
             ));

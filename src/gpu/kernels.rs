@@ -109,6 +109,10 @@ pub const SOURCES: &[(&str, &str)] = &[
         "centre_noise",
         include_str!("../../shaders/centre_noise.wgsl"),
     ),
+    (
+        "host_vertices",
+        include_str!("../../shaders/host_vertices.wgsl"),
+    ),
 ];
 
 /// The full source of kernel file `name`: generated constants, common helpers, the file.
@@ -148,6 +152,24 @@ pub struct KernelDecl {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Params4(pub [u32; 4]);
+
+/// Parameter block of `host_vertices.wgsl`: the host buffer's layout in floats.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct HostParams {
+    /// Welded vertices (gather) or host vertices (scatter).
+    pub count: u32,
+    /// Float offset of vertex 0's position.
+    pub offset: u32,
+    /// Floats from one vertex to the next.
+    pub stride: u32,
+    /// Float offset of vertex 0's normal.
+    pub normal_offset: u32,
+    /// Whether normals are written (scatter).
+    pub has_normals: u32,
+    /// Padding.
+    pub pad: [u32; 3],
+}
 
 /// Four u32 parameters as bytes.
 pub fn params4(a: u32, b: u32, c: u32, d: u32) -> [u8; 16] {
@@ -193,10 +215,12 @@ kernels! {
     VertexUpdate = "vertex_update": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite];
     /// a^M from noisy and mean-filtered normals.
     Angle = "angle": "main", Params4, [Read, Read, ReadWrite];
-    /// Host vertex buffer (strided) → packed positions.
+    /// Strided positions → packed (the mean filter's copy of the current positions).
     PositionsLoad = "positions_io": "load", Params4, [ReadWrite, ReadWrite];
-    /// Packed positions → host vertex buffer.
-    PositionsStore = "positions_io": "store", Params4, [ReadWrite, ReadWrite];
+    /// One host copy per welded vertex → packed positions.
+    HostGather = "host_vertices": "gather", HostParams, [ReadWrite, ReadWrite, Read];
+    /// Packed positions (and vertex normals) → every host copy.
+    HostScatter = "host_vertices": "scatter", HostParams, [ReadWrite, ReadWrite, Read, Read, Read, Read];
     /// Per-patch local frames.
     PatchFrame = "patch_frame": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
     /// Per-row input features in the patch frame.
