@@ -219,11 +219,11 @@ impl GpuDenoiser {
         self.own.as_ref().map(|c| c.describe())
     }
 
-    /// Whether the denoiser's own device is a CPU (software) adapter such as lavapipe.
+    /// Whether the device (its own or the host's) is a CPU (software) adapter such as
+    /// lavapipe, where one `encode` of a large mesh keeps the queue busy for minutes and the
+    /// CPU backend is faster.
     pub fn is_software(&self) -> bool {
-        self.own
-            .as_ref()
-            .is_some_and(|c| c.info.device_type == wgpu::DeviceType::Cpu)
+        self.device.adapter_info().device_type == wgpu::DeviceType::Cpu
     }
 
     /// Turns GPU timing of [`Self::denoise_prepared`] on or off; returns whether the device
