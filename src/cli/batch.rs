@@ -3,7 +3,7 @@
 //! meshes in parallel when the work runs on the CPU, and a summary table at the end.
 
 use super::common::*;
-use super::denoise::{denoise, Job};
+use super::denoise::{denoise, GpuSlot, Job};
 use crate::batch::{self, Item, Shard};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -50,8 +50,8 @@ pub fn run(
     }
     let pb = bar(quiet, items.len());
     pb.set_message("meshes");
-    let mut gpu = job.gpu(quiet)?;
-    let one = |item: &Item, gpu: Option<&mut crate::gpu::GpuDenoiser>| {
+    let gpu = job.gpu(quiet)?;
+    let one = |item: &Item, gpu: &mut GpuSlot| {
         let out = batch::output_path(item, outdir, "denoised");
         let r = if out.exists() && !force {
             Outcome::Skipped
@@ -81,14 +81,17 @@ pub fn run(
         pb.inc(1);
         r
     };
-    let outcomes: Vec<Outcome> = match gpu.as_mut() {
+    let outcomes: Vec<Outcome> = match gpu {
         // One device: meshes in turn.
-        Some(g) => items.iter().map(|i| one(i, Some(&mut *g))).collect(),
+        Some(g) => {
+            let mut slot = GpuSlot::ready(Some(g));
+            items.iter().map(|i| one(i, &mut slot)).collect()
+        }
         None => {
             let slots: Vec<Mutex<Option<Outcome>>> =
                 items.iter().map(|_| Mutex::new(None)).collect();
             items.par_iter().zip(&slots).for_each(|(i, s)| {
-                *s.lock().unwrap() = Some(one(i, None));
+                *s.lock().unwrap() = Some(one(i, &mut GpuSlot::ready(None)));
             });
             slots
                 .into_iter()

@@ -59,8 +59,9 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
     let single = input.len() == 1 && !input[0].is_dir() && shard.is_none();
     if single {
         let out = output.unwrap_or_else(|| default_output(&input[0], "denoised"));
-        let mut gpu = job.gpu(quiet)?;
-        let (_, summary) = denoise(&input[0], &out, &job, gpu.as_mut(), force, quiet)?;
+        // The GPU is opened only once the input has loaded: a bad file fails first, alone.
+        let mut gpu = GpuSlot::pending();
+        let (_, summary) = denoise(&input[0], &out, &job, &mut gpu, force, quiet)?;
         say(quiet, &summary);
         return Ok(());
     }
@@ -88,12 +89,34 @@ impl Job {
     }
 }
 
+/// The GPU a job runs on: opened on first use, or given.
+pub(super) struct GpuSlot(Option<Option<GpuDenoiser>>);
+
+impl GpuSlot {
+    /// Opened (or found absent) when a mesh first needs it.
+    pub(super) fn pending() -> Self {
+        Self(None)
+    }
+
+    /// Already decided.
+    pub(super) fn ready(gpu: Option<GpuDenoiser>) -> Self {
+        Self(Some(gpu))
+    }
+
+    fn get(&mut self, job: &Job, quiet: bool) -> Result<Option<&mut GpuDenoiser>> {
+        if self.0.is_none() {
+            self.0 = Some(job.gpu(quiet)?);
+        }
+        Ok(self.0.as_mut().and_then(|g| g.as_mut()))
+    }
+}
+
 /// Denoises one file into `out`: (faces, the one-line summary naming what was written).
 pub(super) fn denoise(
     input: &Path,
     out: &Path,
     job: &Job,
-    gpu: Option<&mut GpuDenoiser>,
+    gpu: &mut GpuSlot,
     force: bool,
     quiet: bool,
 ) -> Result<(usize, String)> {
@@ -129,7 +152,10 @@ pub(super) fn denoise(
             );
             (r, s)
         }
-        Job::Fcl { model, opts, .. } => fcl(&loaded.mesh, &topo, model, opts, gpu, quiet)?,
+        Job::Fcl { model, opts, .. } => {
+            let g = gpu.get(job, quiet)?;
+            fcl(&loaded.mesh, &topo, model, opts, g, quiet)?
+        }
     };
     let written = loaded.write(&result.positions, out)?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
