@@ -25,6 +25,7 @@ pub mod net;
 pub mod noise;
 pub mod patch;
 pub mod procedural;
+pub mod render;
 pub mod rng;
 pub mod topology;
 pub mod train;

@@ -7,6 +7,7 @@ mod denoise;
 mod eval;
 mod model;
 mod noise;
+mod render;
 mod train;
 
 pub use common::default_output;
@@ -180,6 +181,9 @@ pub enum Command {
     /// folder pairs with X.* and X-*.* in the denoised one). Synthesis: `--clean DIR --noise
     /// 0.1,0.2` noises every clean mesh, denoises it with each method and prints a table.
     Eval(EvalArgs),
+    /// Draw a mesh as a PNG (headless GPU; lavapipe is fine), optionally coloured by its
+    /// per-face normal error against a clean mesh.
+    Render(RenderArgs),
     /// Train an FCL model on clean meshes (spec §6's three stages).
     Train(TrainArgs),
     /// Draw the loss curves of a training CSV as a PNG.
@@ -325,6 +329,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Noise(a) => noise::run(a, quiet),
         Command::Eval(a) => eval::run(a, quiet),
         Command::Train(a) => train::run(a, quiet),
+        Command::Render(a) => render::run(a, quiet),
         Command::Plot(a) => model::plot(a, quiet),
         Command::Model(m) => model::run(m, quiet),
         Command::Info => {
@@ -332,4 +337,32 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// Arguments of `fcl-gpu render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// Mesh to draw.
+    pub input: PathBuf,
+    /// Output PNG.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Width and height in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub size: u32,
+    /// View: iso, front, back, left, right, top, bottom, or AZ,EL in degrees.
+    #[arg(long, default_value = "iso", allow_hyphen_values = true)]
+    pub view: crate::render::View,
+    /// Smooth shading (area-weighted vertex normals) instead of flat faces.
+    #[arg(long)]
+    pub smooth: bool,
+    /// Colour each face by its normal-angle error against this clean mesh (same faces).
+    #[arg(long)]
+    pub clean: Option<PathBuf>,
+    /// Top of the error scale in degrees (with --clean).
+    #[arg(long, default_value_t = 30.0)]
+    pub max_deg: f32,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    pub force: bool,
 }

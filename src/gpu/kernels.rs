@@ -497,7 +497,7 @@ mod tests {
             .unwrap()
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n.ends_with(".wgsl") && n != "common.wgsl")
+            .filter(|n| n.ends_with(".wgsl") && n != "common.wgsl" && n != "render.wgsl")
             .collect();
         on_disk.sort();
         let mut listed: Vec<String> = SOURCES.iter().map(|(n, _)| format!("{n}.wgsl")).collect();
@@ -509,6 +509,16 @@ mod tests {
         for (name, _) in SOURCES {
             parse(name);
         }
+        // The picture shader (crate::render) is a render pipeline, not a kernel: on its own.
+        let src = crate::render::SHADER;
+        let module = naga::front::wgsl::parse_str(src)
+            .unwrap_or_else(|e| panic!("render.wgsl: {}", e.emit_to_string(src)));
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("render.wgsl: {}", e.emit_to_string(src)));
     }
 
     /// Each declaration matches its WGSL: the entry point exists, the uniform at binding 0 has
