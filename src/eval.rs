@@ -65,6 +65,25 @@ pub fn synthetic(
     fcl: Option<(&Model, &DenoiseOptions)>,
     progress: &dyn Fn(&str, &str),
 ) -> Result<Vec<EvalRow>> {
+    synthetic_with(meshes, specs, methods, fcl, progress, None)
+}
+
+/// What [`synthetic_with`] hands over per (mesh, noise): mesh name, noise spec string, the
+/// clean mesh and every method's result.
+pub type PairResults<'a> = (&'a str, &'a str, &'a Mesh, &'a [(EvalMethod, Mesh)]);
+
+/// A receiver of [`PairResults`].
+pub type PairSink<'a> = &'a mut dyn FnMut(PairResults) -> Result<()>;
+
+/// [`synthetic`], also handing every (mesh, noise) pair's results to `on_pair` (for pictures).
+pub fn synthetic_with(
+    meshes: &[(String, Mesh)],
+    specs: &[NoiseSpec],
+    methods: &[EvalMethod],
+    fcl: Option<(&Model, &DenoiseOptions)>,
+    progress: &dyn Fn(&str, &str),
+    mut on_pair: Option<PairSink>,
+) -> Result<Vec<EvalRow>> {
     let mut rows = Vec::new();
     for (name, clean) in meshes {
         let topo = Topology::new(clean);
@@ -72,6 +91,7 @@ pub fn synthetic(
             let label = spec.to_string();
             progress(name, &label);
             let noisy = noise::add_noise(clean, spec);
+            let mut kept = Vec::new();
             for &m in methods {
                 let mut passes = None;
                 let out = match m {
@@ -94,6 +114,12 @@ pub fn synthetic(
                     scores: metrics::evaluate(&out, clean)?,
                     passes,
                 });
+                if on_pair.is_some() {
+                    kept.push((m, out));
+                }
+            }
+            if let Some(f) = on_pair.as_mut() {
+                f((name, &label, clean, &kept))?;
             }
         }
     }

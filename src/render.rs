@@ -419,3 +419,50 @@ pub fn color_bar(img: &mut Image, max_deg: f32) {
         text(img, x0 + bw + 2 * scale, y, &label, scale);
     }
 }
+
+/// A contact sheet: the top row shows each result then the clean mesh (smooth shading), the
+/// row below each result's per-face error heat map (blue 0°, red ≥ `max_deg`, with a colour
+/// bar on the last), `size` pixels a tile.
+pub fn contact_sheet(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    clean: &Mesh,
+    results: &[&Mesh],
+    size: u32,
+    view: View,
+    max_deg: f32,
+) -> Result<Image> {
+    let cols = results.len() as u32 + 1;
+    let mut sheet = Image {
+        width: cols * size,
+        height: 2 * size,
+        rgba: [BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 255]
+            .repeat((cols * 2 * size * size) as usize),
+    };
+    let shaded = results.iter().copied().chain([clean]);
+    for (i, m) in shaded.enumerate() {
+        let img = render(device, queue, m, size, view, Shading::Smooth, None)?;
+        blit(&mut sheet, &img, i as u32 * size, 0);
+    }
+    for (i, m) in results.iter().enumerate() {
+        let colors: Vec<[f32; 3]> = face_errors_deg(m, clean)?
+            .iter()
+            .map(|&e| heat(e, max_deg))
+            .collect();
+        let mut img = render(device, queue, m, size, view, Shading::Flat, Some(&colors))?;
+        if i + 1 == results.len() {
+            color_bar(&mut img, max_deg);
+        }
+        blit(&mut sheet, &img, i as u32 * size, size);
+    }
+    Ok(sheet)
+}
+
+fn blit(dst: &mut Image, src: &Image, x0: u32, y0: u32) {
+    for y in 0..src.height {
+        let s = 4 * (y * src.width) as usize;
+        let d = 4 * ((y0 + y) * dst.width + x0) as usize;
+        dst.rgba[d..d + 4 * src.width as usize]
+            .copy_from_slice(&src.rgba[s..s + 4 * src.width as usize]);
+    }
+}

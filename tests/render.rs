@@ -120,3 +120,43 @@ fn the_render_command_writes_a_png() {
         .unwrap();
     assert!(!r.status.success());
 }
+
+#[test]
+fn eval_pictures_writes_one_contact_sheet_per_mesh_and_noise() {
+    if ctx().is_none() {
+        return;
+    }
+    let dir = common::tempdir();
+    let clean = dir.path().join("clean");
+    std::fs::create_dir_all(&clean).unwrap();
+    fcl_gpu::io::write_mesh(&procedural::sphere(2), &clean.join("ball.obj")).unwrap();
+    let pics = dir.path().join("pics");
+    let r = common::bin()
+        .args([
+            "eval",
+            "--clean",
+            clean.to_str().unwrap(),
+            "--noise",
+            "0.2,iso:0.2",
+        ])
+        .args([
+            "--methods",
+            "noisy,bnf",
+            "--pictures",
+            pics.to_str().unwrap(),
+            "-q",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for name in ["ball-normal_0.2.png", "ball-iso_0.2.png"] {
+        let f = std::fs::File::open(pics.join(name)).unwrap_or_else(|_| panic!("{name}"));
+        let info = png::Decoder::new(std::io::BufReader::new(f))
+            .read_info()
+            .unwrap()
+            .info()
+            .clone();
+        // Two methods and the clean mesh across, pictures over heat maps.
+        assert_eq!((info.width, info.height), (3 * 320, 2 * 320), "{name}");
+    }
+}

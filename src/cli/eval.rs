@@ -25,6 +25,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         no_fcl,
         passes,
         vertex_iters,
+        pictures,
     } = a;
     if let Some(d) = denoised {
         return eval_pairs(&d, &clean, quiet);
@@ -52,7 +53,15 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
             ..Default::default()
         });
     }
-    eval_synth(&clean, &specs, &methods, &only, fcl.as_ref(), quiet)
+    eval_synth(
+        &clean,
+        &specs,
+        &methods,
+        &only,
+        fcl.as_ref(),
+        pictures.as_deref(),
+        quiet,
+    )
 }
 
 fn eval_pairs(denoised: &Path, clean: &Path, quiet: bool) -> Result<()> {
@@ -115,6 +124,7 @@ fn eval_synth(
     methods: &[EvalMethod],
     only: &[String],
     fcl: Option<&(Model, DenoiseOptions)>,
+    pictures: Option<&Path>,
     quiet: bool,
 ) -> Result<()> {
     let mut files = if clean.is_dir() {
@@ -141,7 +151,34 @@ fn eval_synth(
         .map(|f| Ok((stem(f), io::read(f)?.mesh)))
         .collect::<Result<Vec<_>>>()?;
     let pb = bar(quiet, meshes.len() * specs.len());
-    let rows = eval::synthetic(
+    let ctx = pictures
+        .map(|_| crate::gpu::GpuContext::new())
+        .transpose()?;
+    let mut sheet = |(mesh, noise, clean, results): eval::PairResults| -> Result<()> {
+        let (Some(dir), Some(ctx)) = (pictures, ctx.as_ref()) else {
+            return Ok(());
+        };
+        let meshes: Vec<&crate::Mesh> = results.iter().map(|(_, m)| m).collect();
+        let view = "iso".parse().expect("a preset");
+        let img =
+            crate::render::contact_sheet(&ctx.device, &ctx.queue, clean, &meshes, 320, view, 30.0)?;
+        let name: String = format!("{mesh}-{noise}")
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        io::write_atomic(
+            &dir.join(format!("{name}.png")),
+            &super::render::png_bytes(&img)?,
+        )
+    };
+    let rows = eval::synthetic_with(
         &meshes,
         specs,
         methods,
@@ -150,7 +187,24 @@ fn eval_synth(
             pb.set_message(format!("{mesh} {noise}"));
             pb.inc(1);
         },
+        pictures
+            .is_some()
+            .then_some(&mut sheet as &mut dyn FnMut(eval::PairResults) -> Result<()>),
     )?;
+    if let Some(dir) = pictures {
+        say(
+            quiet,
+            &format!(
+                "contact sheets in {} (columns: {} then clean; heat maps below, 0–30°)",
+                dir.display(),
+                methods
+                    .iter()
+                    .map(|m| m.label())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        );
+    }
     pb.finish_and_clear();
     let kinds = if clean.is_dir() {
         mesh_kinds(clean)

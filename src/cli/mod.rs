@@ -309,6 +309,11 @@ pub struct EvalArgs {
     /// FCL vertex iterations per pass (with --model).
     #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS)]
     pub vertex_iters: usize,
+    /// Write a contact sheet per mesh and noise into this folder (synthesis mode): each
+    /// method's result then the clean mesh, their error heat maps below (needs a GPU adapter;
+    /// lavapipe is fine).
+    #[arg(long)]
+    pub pictures: Option<PathBuf>,
 }
 
 /// Arguments of `fcl-gpu plot`.

@@ -56,7 +56,8 @@ pub fn run(a: RenderArgs, quiet: bool) -> Result<()> {
     Ok(())
 }
 
-fn png_bytes(img: &render::Image) -> Result<Vec<u8>> {
+/// A PNG of `img`.
+pub(super) fn png_bytes(img: &render::Image) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     let mut enc = png::Encoder::new(&mut out, img.width, img.height);
     enc.set_color(png::ColorType::Rgba);
