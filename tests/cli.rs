@@ -424,7 +424,7 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     let err = String::from_utf8_lossy(&r.stderr);
     if fcl_gpu::gpu::GpuContext::new().is_err() {
         assert!(std::env::var("FCL_REQUIRE_GPU").as_deref() != Ok("1"));
-        eprintln!("\n*** SKIPPED: train --backend gpu (no GPU adapter) ***\n");
+        common::skip("train --backend gpu (no GPU adapter)");
         assert_eq!(r.status.code(), Some(1), "{err}");
         return;
     }

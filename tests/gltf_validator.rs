@@ -39,7 +39,7 @@ fn validator() -> Option<PathBuf> {
         std::env::var("FCL_REQUIRE_VALIDATOR").as_deref() != Ok("1"),
         "{msg}"
     );
-    eprintln!("\n*** SKIPPED: {msg} ***\n");
+    common::skip(&msg);
     None
 }
 

@@ -5,6 +5,33 @@ pub mod gltf_doc;
 
 use std::path::PathBuf;
 
+/// Reports a skipped test loudly and records it in `<target>/tmp/test-skips.txt`, which
+/// `.ci/run` prints after the tests (a skip never passes silently).
+pub fn skip(reason: &str) {
+    eprintln!("\n*** SKIPPED: {reason} ***\n");
+    let exe = std::env::current_exe().ok();
+    let bin = exe
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    // Test binaries are named `<test>-<hash>`.
+    let bin = bin
+        .rsplit_once('-')
+        .map_or(bin.as_str(), |(b, _)| b)
+        .to_string();
+    let test = std::thread::current().name().unwrap_or("?").to_string();
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("test-skips.txt");
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+    {
+        use std::io::Write;
+        let _ = writeln!(f, "{bin} {test}: {reason}");
+    }
+}
+
 /// `../shared` beside the repository, or `None` with a loud message (a user's fresh clone has none).
 pub fn shared_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("FCL_SHARED")
@@ -13,10 +40,10 @@ pub fn shared_dir() -> Option<PathBuf> {
     if dir.join("data/train").is_dir() {
         Some(dir)
     } else {
-        eprintln!(
-            "\n*** SKIPPED: {} not found: this test needs the shared training meshes (set FCL_SHARED) ***\n",
+        skip(&format!(
+            "{} not found: this test needs the shared training meshes (set FCL_SHARED)",
             dir.display()
-        );
+        ));
         None
     }
 }
@@ -95,7 +122,7 @@ pub fn gpu_or_skip<T>(r: fcl_gpu::Result<T>) -> Option<T> {
             if std::env::var("FCL_REQUIRE_GPU").as_deref() == Ok("1") {
                 panic!("FCL_REQUIRE_GPU=1 but no GPU: {e}");
             }
-            eprintln!("\n*** SKIPPED: no GPU adapter ({e}) ***\n");
+            skip(&format!("no GPU adapter ({e})"));
             None
         }
     }
