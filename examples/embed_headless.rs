@@ -10,7 +10,7 @@ use fcl_gpu::glam::{Mat4, Vec3};
 use fcl_gpu::gpu::{GpuDenoiser, VertexLayout};
 use fcl_gpu::net::{DenoiseOptions, Model};
 use fcl_gpu::wgpu::{self, util::DeviceExt};
-use fcl_gpu::{noise, procedural, Mesh};
+use fcl_gpu::{noise, procedural, render, Mesh};
 use std::path::Path;
 
 const SIZE: u32 = 256;
@@ -63,42 +63,14 @@ struct Renderer {
 
 impl Renderer {
     fn new(d: &wgpu::Device, mvp: Mat4) -> Self {
-        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: None,
-            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-        });
         let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let pipeline = d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: None,
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: (STRIDE * 4) as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attrs,
-                })],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::TextureFormat::Rgba8Unorm.into())],
-            }),
-            primitive: Default::default(),
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: wgpu::TextureFormat::Depth32Float,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        let layout = wgpu::VertexBufferLayout {
+            array_stride: (STRIDE * 4) as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &attrs,
+        };
+        // The crate's picture pipeline (colour + depth targets) with this host's shader.
+        let pipeline = render::mesh_pipeline(d, SHADER, layout);
         let ubuf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: None,
             contents: bytemuck::cast_slice(&mvp.to_cols_array()),
@@ -112,7 +84,7 @@ impl Renderer {
                 resource: ubuf.as_entire_binding(),
             }],
         });
-        let depth = texture(d, wgpu::TextureFormat::Depth32Float).create_view(&Default::default());
+        let depth = texture(d, render::DEPTH_FORMAT).create_view(&Default::default());
         Self {
             pipeline,
             bind,
@@ -128,7 +100,7 @@ impl Renderer {
         vb: &wgpu::Buffer,
         n: u32,
     ) -> wgpu::Texture {
-        let target = texture(d, wgpu::TextureFormat::Rgba8Unorm);
+        let target = texture(d, render::COLOR_FORMAT);
         let view = target.create_view(&Default::default());
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -177,38 +149,10 @@ fn texture(d: &wgpu::Device, format: wgpu::TextureFormat) -> wgpu::Texture {
 }
 
 /// Grey levels of a drawn texture.
-fn read(d: &wgpu::Device, q: &wgpu::Queue, t: &wgpu::Texture) -> Vec<u8> {
-    let buf = d.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size: (SIZE * SIZE * 4) as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut enc = d.create_command_encoder(&Default::default());
-    enc.copy_texture_to_buffer(
-        t.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buf,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(SIZE * 4),
-                rows_per_image: None,
-            },
-        },
-        t.size(),
-    );
-    q.submit([enc.finish()]);
-    buf.slice(..)
-        .map_async(wgpu::MapMode::Read, |r| r.expect("map"));
-    d.poll(wgpu::PollType::wait_indefinitely()).expect("poll");
-    let px = buf
-        .slice(..)
-        .get_mapped_range()
-        .expect("mapped")
-        .chunks_exact(4)
-        .map(|p| p[0])
-        .collect();
-    px
+fn read(d: &wgpu::Device, q: &wgpu::Queue, t: &wgpu::Texture) -> fcl_gpu::Result<Vec<u8>> {
+    let enc = d.create_command_encoder(&Default::default());
+    let img = render::read_texture(d, q, enc, t, SIZE)?;
+    Ok(img.rgba.chunks_exact(4).map(|p| p[0]).collect())
 }
 
 fn write_png(path: &Path, grey: &[u8]) {
@@ -288,6 +232,7 @@ pub fn run(out: &Path) -> fcl_gpu::Result<Report> {
         source: e,
     })?;
     let [b, a, c] = [&before, &after, &truth].map(|t| read(&device, &queue, t));
+    let [b, a, c] = [b?, a?, c?];
     for (name, px) in [("before.png", &b), ("after.png", &a), ("clean.png", &c)] {
         write_png(&out.join(name), px);
     }

@@ -9,6 +9,11 @@ use wgpu::util::DeviceExt;
 /// The render shader (vertex and fragment stages).
 pub const SHADER: &str = include_str!("../shaders/render.wgsl");
 
+/// Colour target format of every picture.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// Depth format of every picture.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
 /// Floats per vertex: position, normal, colour.
 const VERTEX_FLOATS: usize = 9;
 
@@ -257,33 +262,48 @@ fn camera(mesh: &Mesh, view: View) -> (Mat4, Vec3) {
 }
 
 fn pipeline(device: &wgpu::Device) -> wgpu::RenderPipeline {
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("render"),
-        source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-    });
     let attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+    mesh_pipeline(
+        device,
+        SHADER,
+        wgpu::VertexBufferLayout {
+            array_stride: (VERTEX_FLOATS * 4) as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &attrs,
+        },
+    )
+}
+
+/// A triangle pipeline drawing into [`COLOR_FORMAT`] with a [`DEPTH_FORMAT`] depth test, from
+/// WGSL `shader` with entry points `vs` and `fs` and one vertex buffer laid out as `vertices`
+/// (what `render` uses; a host drawing its own buffer can take it too).
+pub fn mesh_pipeline(
+    device: &wgpu::Device,
+    shader: &str,
+    vertices: wgpu::VertexBufferLayout,
+) -> wgpu::RenderPipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("mesh picture"),
+        source: wgpu::ShaderSource::Wgsl(shader.into()),
+    });
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("render"),
+        label: Some("mesh picture"),
         layout: None,
         vertex: wgpu::VertexState {
             module: &module,
             entry_point: Some("vs"),
             compilation_options: Default::default(),
-            buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: (VERTEX_FLOATS * 4) as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &attrs,
-            })],
+            buffers: &[Some(vertices)],
         },
         fragment: Some(wgpu::FragmentState {
             module: &module,
             entry_point: Some("fs"),
             compilation_options: Default::default(),
-            targets: &[Some(wgpu::TextureFormat::Rgba8Unorm.into())],
+            targets: &[Some(COLOR_FORMAT.into())],
         }),
         primitive: Default::default(),
         depth_stencil: Some(wgpu::DepthStencilState {
-            format: wgpu::TextureFormat::Depth32Float,
+            format: DEPTH_FORMAT,
             depth_write_enabled: Some(true),
             depth_compare: Some(wgpu::CompareFunction::Less),
             stencil: Default::default(),
@@ -295,7 +315,9 @@ fn pipeline(device: &wgpu::Device) -> wgpu::RenderPipeline {
     })
 }
 
-fn read_texture(
+/// Copies a drawn [`COLOR_FORMAT`] texture of `size` × `size` pixels out (submitting `enc`
+/// first, with the copy at its end) and waits for it.
+pub fn read_texture(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     mut enc: wgpu::CommandEncoder,
