@@ -66,31 +66,31 @@ fn walk(dir: &Path, skip: Option<&Path>, out: &mut Vec<PathBuf>) -> Result<()> {
         let meta = std::fs::symlink_metadata(&p).map_err(|e| Error::io(&p, e))?;
         if meta.is_dir() {
             walk(&p, skip, out)?;
-        } else if io::Format::from_path(&p).is_ok() && p.is_file() {
+        } else if is_mesh_file(&p) {
             out.push(p);
         }
     }
     Ok(())
 }
 
+/// Whether `p` is a regular file with a mesh extension.
+pub fn is_mesh_file(p: &Path) -> bool {
+    p.is_file() && io::Format::from_path(p).is_ok()
+}
+
+/// `<stem>-<tag>.<ext>` beside `input` (a command's default output).
+pub fn default_output(input: &Path, tag: &str) -> PathBuf {
+    let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
+    let ext = input.extension().and_then(|s| s.to_str()).unwrap_or("obj");
+    input.with_file_name(format!("{stem}-{tag}.{ext}"))
+}
+
 /// Where the result of `item` goes: `outdir/rel` when an output folder is given (same file
-/// name, same sub-folders), else `<stem>-<tag>.<ext>` beside the input.
+/// name, same sub-folders), else [`default_output`] beside the input.
 pub fn output_path(item: &Item, outdir: Option<&Path>, tag: &str) -> PathBuf {
     match outdir {
         Some(d) => d.join(&item.rel),
-        None => {
-            let stem = item
-                .input
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("mesh");
-            let ext = item
-                .input
-                .extension()
-                .and_then(|s| s.to_str())
-                .unwrap_or("obj");
-            item.input.with_file_name(format!("{stem}-{tag}.{ext}"))
-        }
+        None => default_output(&item.input, tag),
     }
 }
 

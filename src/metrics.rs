@@ -44,17 +44,27 @@ pub fn angle_error(denoised: &Mesh, clean: &Mesh) -> (f64, usize) {
     angle_error_normals(&a, &b)
 }
 
+/// The angle between two face normals in degrees, `None` when either is zero (a degenerate
+/// face).
+pub fn normal_angle_deg(x: Vec3, y: Vec3) -> Option<f64> {
+    if x == Vec3::ZERO || y == Vec3::ZERO {
+        return None;
+    }
+    // atan2 of |a×b| and a·b stays accurate near 0°, where acos of an f32 dot does not.
+    let (x, y) = (x.as_dvec3(), y.as_dvec3());
+    Some(x.cross(y).length().atan2(x.dot(y)).to_degrees())
+}
+
 /// E_a for given normal sets (zero normals are degenerate faces and are skipped).
 pub fn angle_error_normals(a: &[Vec3], b: &[Vec3]) -> (f64, usize) {
     let mut sum = 0.0f64;
     let mut n = 0usize;
-    for (x, y) in a.iter().zip(b) {
-        if *x == Vec3::ZERO || *y == Vec3::ZERO {
-            continue;
-        }
-        // atan2 of |a×b| and a·b stays accurate near 0°, where acos of an f32 dot does not.
-        let (x, y) = (x.as_dvec3(), y.as_dvec3());
-        sum += x.cross(y).length().atan2(x.dot(y)).to_degrees();
+    for d in a
+        .iter()
+        .zip(b)
+        .filter_map(|(&x, &y)| normal_angle_deg(x, y))
+    {
+        sum += d;
         n += 1;
     }
     (if n > 0 { sum / n as f64 } else { 0.0 }, a.len() - n)

@@ -112,7 +112,8 @@ pub fn heat(deg: f32, max_deg: f32) -> [f32; 3] {
     [0, 1, 2].map(|i| a[i] + (b[i] - a[i]) * f)
 }
 
-/// Per-face normal-angle errors of `mesh` against `clean` (same faces), in degrees.
+/// Per-face normal-angle errors of `mesh` against `clean` (same faces), in degrees (E_a's
+/// per-face angle; 0 for degenerate faces).
 pub fn face_errors_deg(mesh: &Mesh, clean: &Mesh) -> Result<Vec<f32>> {
     if mesh.faces != clean.faces {
         return Err(Error::Invalid(
@@ -123,7 +124,7 @@ pub fn face_errors_deg(mesh: &Mesh, clean: &Mesh) -> Result<Vec<f32>> {
         .face_normals()
         .iter()
         .zip(clean.face_normals())
-        .map(|(a, b)| a.dot(b).clamp(-1.0, 1.0).acos().to_degrees())
+        .map(|(&a, b)| crate::metrics::normal_angle_deg(a, b).unwrap_or(0.0) as f32)
         .collect())
 }
 

@@ -7,13 +7,6 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// `<stem>-<tag>.<ext>` beside `input`.
-pub fn default_output(input: &Path, tag: &str) -> PathBuf {
-    let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
-    let ext = input.extension().and_then(|s| s.to_str()).unwrap_or("obj");
-    input.with_file_name(format!("{stem}-{tag}.{ext}"))
-}
-
 pub(super) fn spinner(quiet: bool, msg: impl Into<String>) -> ProgressBar {
     if quiet {
         return ProgressBar::hidden();
@@ -47,18 +40,13 @@ pub(super) fn check_outputs(loaded: &LoadedMesh, out: &Path, force: bool) -> Res
     for p in loaded.outputs_for(out) {
         // Covers the input file itself and every file it references.
         loaded.check_not_input(&p)?;
-        if p.exists() && !force {
-            return Err(Error::Invalid(format!(
-                "{} already exists (use --force to overwrite)",
-                p.display()
-            )));
-        }
+        refuse_existing(&p, force)?;
     }
     Ok(())
 }
 
 pub(super) fn is_mesh(p: &Path) -> bool {
-    p.is_file() && io::Format::from_path(p).is_ok()
+    crate::batch::is_mesh_file(p)
 }
 
 pub(super) fn list_meshes(dir: &Path) -> Result<Vec<PathBuf>> {

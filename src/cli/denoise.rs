@@ -58,7 +58,7 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
     };
     let single = input.len() == 1 && !input[0].is_dir() && shard.is_none();
     if single {
-        let out = output.unwrap_or_else(|| default_output(&input[0], "denoised"));
+        let out = output.unwrap_or_else(|| crate::batch::default_output(&input[0], "denoised"));
         // The GPU is opened only once the input has loaded: a bad file fails first, alone.
         let mut gpu = GpuSlot::pending();
         let (_, summary) = denoise(&input[0], &out, &job, &mut gpu, force, quiet)?;

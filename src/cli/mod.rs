@@ -10,7 +10,7 @@ mod noise;
 mod render;
 mod train;
 
-pub use common::default_output;
+pub use crate::batch::default_output;
 
 use crate::eval::EvalMethod;
 use crate::filter::{BnfParams, TaubinParams};

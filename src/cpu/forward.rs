@@ -4,7 +4,8 @@
 //! patch and broadcast, which does less work than the nominal count.
 
 use super::ops::{
-    broadcast_rows, gather_features, gemm_xwt, graph_conv, linear, pool, similarity, Rows,
+    broadcast_rows, gather_features, gemm_xwt, graph_conv, linear, pool, similarity, write_columns,
+    Rows,
 };
 use crate::net::{Architecture, Chain, Dense, GcStack, Model, Param, CATEGORIES};
 use crate::patch::PatchBatch;
@@ -69,18 +70,12 @@ fn gc_stack(model: &Model, s: &GcStack, batch: &PatchBatch, rows: &Rows) -> (Vec
     let n = rows.len();
     let slope = model.config.slope;
     let mut x = gather_features(batch, rows, s.features);
-    let mut hs = Vec::with_capacity(3);
-    for l in &s.layers {
-        x = graph_conv(model, &l.id.name(), &x, n, l.input, &rows.adj, slope);
-        hs.push(x.clone());
-    }
-    let (fw, off, w) = (s.face_width(), s.offsets(), s.widths());
+    let (fw, off) = (s.face_width(), s.offsets());
     let mut f = vec![0.0f32; n * fw];
-    f.chunks_mut(fw).enumerate().for_each(|(r, out)| {
-        for i in 0..3 {
-            out[off[i]..off[i] + w[i]].copy_from_slice(&hs[i][r * w[i]..(r + 1) * w[i]]);
-        }
-    });
+    for (i, l) in s.layers.iter().enumerate() {
+        x = graph_conv(model, &l.id.name(), &x, n, l.input, &rows.adj, slope);
+        write_columns(&mut f, fw, off[i], &x, l.out);
+    }
     (f, x)
 }
 

@@ -285,6 +285,14 @@ impl Rows {
     }
 }
 
+/// Writes the `width`-wide rows of `h` into columns `off..off + width` of the `fw`-wide rows of
+/// `f` (a face-wise concatenation F = [h1, h2, h3]).
+pub fn write_columns(f: &mut [f32], fw: usize, off: usize, h: &[f32], width: usize) {
+    f.chunks_mut(fw)
+        .zip(h.chunks(width))
+        .for_each(|(out, row)| out[off..off + width].copy_from_slice(row));
+}
+
 /// Gathers the first `width` features of every valid slot into stacked rows.
 pub fn gather_features(batch: &PatchBatch, rows: &Rows, width: usize) -> Vec<f32> {
     let mut x = Vec::with_capacity(rows.len() * width);

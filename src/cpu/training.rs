@@ -6,7 +6,7 @@ use super::grad_ops::{
     gc_bwd, gc_fwd, lin_bwd, lin_fwd, pool_bwd, pool_fwd, sim_bwd, sim_fwd, split_bwd, split_fwd,
     GcCache, Grads, LinCache, SplitCache,
 };
-use super::ops::{gather_features, Rows};
+use super::ops::{gather_features, write_columns, Rows};
 use crate::net::{Act, Architecture, Chain, GcStack, Losses, Model, Stage, Targets, CATEGORIES};
 use crate::patch::PatchBatch;
 
@@ -20,15 +20,12 @@ struct StackRec {
 fn stack_fwd(model: &Model, s: &GcStack, batch: &PatchBatch, rows: &Rows) -> StackRec {
     let n = rows.len();
     let mut x = gather_features(batch, rows, s.features);
-    let (fw, off, w) = (s.face_width(), s.offsets(), s.widths());
+    let (fw, off) = (s.face_width(), s.offsets());
     let mut f = vec![0.0; n * fw];
     let mut caches = Vec::with_capacity(3);
     for (i, l) in s.layers.iter().enumerate() {
         let (h, c) = gc_fwd(model, &l.id.name(), &x, n, l.input, &rows.adj);
-        for r in 0..n {
-            f[r * fw + off[i]..r * fw + off[i] + w[i]]
-                .copy_from_slice(&h[r * w[i]..(r + 1) * w[i]]);
-        }
+        write_columns(&mut f, fw, off[i], &h, l.out);
         caches.push(c);
         x = h;
     }

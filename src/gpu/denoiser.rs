@@ -81,6 +81,7 @@ pub struct Prepared {
 
 /// The recorded pipeline. Positions ping-pong between two buffers (`side` 0: `pos`, 1:
 /// `geo.pos_b`); every part that reads positions is recorded for both sides.
+#[derive(Default)]
 struct Programs {
     /// Host vertex buffer → side 0.
     load: Program,
@@ -423,12 +424,8 @@ impl GpuDenoiser {
             host_vertices: host_to_mesh.len(),
             first_copy: storage(d, "first_copy", &first),
             host_map: storage(d, "host_map", host_to_mesh),
-            programs: Programs {
-                load: Program::new(),
-                network: [Program::new(), Program::new()],
-                vertex_step: [Program::new(), Program::new()],
-                store: [Program::new(), Program::new()],
-            },
+            // Recorded below, once the buffers it binds exist.
+            programs: Programs::default(),
             patches: nf,
             flops_per_pass: flops,
         };

@@ -347,11 +347,8 @@ impl Kernels {
     }
 
     fn get(&self, k: Kernel) -> &Compiled {
-        let i = Kernel::ALL
-            .iter()
-            .position(|&x| x == k)
-            .expect("every kernel is compiled");
-        &self.compiled[i]
+        // `compiled` follows `Kernel::ALL`, which lists the variants in declaration order.
+        &self.compiled[k as usize]
     }
 
     /// Records one dispatch of `kernel` into `prog`: its parameter block and bind group are
@@ -572,6 +569,13 @@ mod tests {
                 used, all,
                 "{k:?}: declared bindings unused by the entry point"
             );
+        }
+    }
+
+    #[test]
+    fn all_lists_the_kernels_in_declaration_order() {
+        for (i, &k) in Kernel::ALL.iter().enumerate() {
+            assert_eq!(k as usize, i, "{k:?}");
         }
     }
 
