@@ -58,7 +58,6 @@ fn split_vertices(m: &Mesh) -> (Vec<f32>, Vec<u32>) {
 struct Renderer {
     pipeline: wgpu::RenderPipeline,
     bind: wgpu::BindGroup,
-    depth: wgpu::TextureView,
 }
 
 impl Renderer {
@@ -70,29 +69,27 @@ impl Renderer {
             attributes: &attrs,
         };
         // The crate's picture pipeline (colour + depth targets) with this host's shader.
-        let pipeline = render::mesh_pipeline(d, SHADER, layout);
+        let pipeline = render::mesh_pipeline(d, SHADER, layout, render::COLOR_FORMAT);
         let ubuf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: None,
             contents: bytemuck::cast_slice(&mvp.to_cols_array()),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+        let entries = [wgpu::BindGroupEntry {
+            binding: 0,
+            resource: ubuf.as_entire_binding(),
+        }];
+        let layout = pipeline.get_bind_group_layout(0);
+        let desc = wgpu::BindGroupDescriptor {
             label: None,
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: ubuf.as_entire_binding(),
-            }],
-        });
-        let depth = texture(d, render::DEPTH_FORMAT).create_view(&Default::default());
-        Self {
-            pipeline,
-            bind,
-            depth,
-        }
+            layout: &layout,
+            entries: &entries,
+        };
+        let bind = d.create_bind_group(&desc);
+        Self { pipeline, bind }
     }
 
-    /// Draws `vb` into a new texture; returns the texture.
+    /// Draws `vb` into a new picture texture; returns the texture.
     fn draw(
         &self,
         d: &wgpu::Device,
@@ -100,28 +97,9 @@ impl Renderer {
         vb: &wgpu::Buffer,
         n: u32,
     ) -> wgpu::Texture {
-        let target = texture(d, render::COLOR_FORMAT);
+        let (target, depth) = render::picture_target(d, SIZE);
         let view = target.create_view(&Default::default());
-        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &view,
-                resolve_target: None,
-                depth_slice: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.depth,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            ..Default::default()
-        });
+        let mut pass = render::begin_pass(enc, &view, &depth, wgpu::Color::BLACK);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.bind, &[]);
         pass.set_vertex_buffer(0, vb.slice(..));
@@ -129,23 +107,6 @@ impl Renderer {
         drop(pass);
         target
     }
-}
-
-fn texture(d: &wgpu::Device, format: wgpu::TextureFormat) -> wgpu::Texture {
-    d.create_texture(&wgpu::TextureDescriptor {
-        label: None,
-        size: wgpu::Extent3d {
-            width: SIZE,
-            height: SIZE,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    })
 }
 
 /// Grey levels of a drawn texture.
@@ -172,8 +133,9 @@ fn mad(a: &[u8], b: &[u8]) -> f64 {
         / a.len() as f64
 }
 
-/// The whole example: pictures into `out`, differences returned.
-pub fn run(out: &Path) -> fcl_gpu::Result<Report> {
+/// The whole example: pictures into `out`, differences returned. `normals`: let the
+/// denoiser rewrite the buffer's normals (what a host wants; off only to show the difference).
+pub fn run(out: &Path, normals: bool) -> fcl_gpu::Result<Report> {
     // The host's own instance, adapter and device.
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -212,7 +174,10 @@ pub fn run(out: &Path) -> fcl_gpu::Result<Report> {
     if den.is_software() {
         eprintln!("note: software adapter: the denoise takes a while");
     }
-    let layout = VertexLayout::interleaved(0, (STRIDE * 4) as u64).with_normals(12);
+    let mut layout = VertexLayout::interleaved(0, (STRIDE * 4) as u64);
+    if normals {
+        layout = layout.with_normals(12);
+    }
     let prepared = den.prepare_split(&noisy, &vb, layout, &map)?;
 
     let mvp = Mat4::perspective_rh(0.6, 1.0, 0.1, 10.0)
@@ -227,9 +192,10 @@ pub fn run(out: &Path) -> fcl_gpu::Result<Report> {
     let truth = r.draw(&device, &mut enc, &clean_vb, n);
     queue.submit([enc.finish()]);
 
-    std::fs::create_dir_all(out).map_err(|e| fcl_gpu::Error::Io {
+    let made = std::fs::create_dir_all(out);
+    made.map_err(|source| fcl_gpu::Error::Io {
         path: out.into(),
-        source: e,
+        source,
     })?;
     let [b, a, c] = [&before, &after, &truth].map(|t| read(&device, &queue, t));
     let [b, a, c] = [b?, a?, c?];
@@ -248,7 +214,7 @@ fn main() {
     let out = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "target/embed".into());
-    match run(Path::new(&out)) {
+    match run(Path::new(&out), true) {
         Ok(r) => println!("{out}/before.png, after.png, clean.png; mean |Δ| grey: {r:?}"),
         Err(e) => {
             eprintln!("error: {e}");

@@ -167,62 +167,18 @@ pub fn render(
             resource: ubuf.as_entire_binding(),
         }],
     });
-    let tex = |format, usage| {
-        device.create_texture(&wgpu::TextureDescriptor {
-            label: None,
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage,
-            view_formats: &[],
-        })
-    };
-    let color = tex(
-        wgpu::TextureFormat::Rgba8Unorm,
-        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-    );
-    let depth = tex(
-        wgpu::TextureFormat::Depth32Float,
-        wgpu::TextureUsages::RENDER_ATTACHMENT,
-    );
+    let (color, depth) = picture_target(device, size);
     let mut enc = device.create_command_encoder(&Default::default());
     {
-        let (cv, dv) = (
-            color.create_view(&Default::default()),
-            depth.create_view(&Default::default()),
-        );
+        let cv = color.create_view(&Default::default());
         let bg = BACKGROUND.map(|c| c as f64 / 255.0);
-        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &cv,
-                resolve_target: None,
-                depth_slice: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: bg[0],
-                        g: bg[1],
-                        b: bg[2],
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &dv,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            ..Default::default()
-        });
+        let clear = wgpu::Color {
+            r: bg[0],
+            g: bg[1],
+            b: bg[2],
+            a: 1.0,
+        };
+        let mut pass = begin_pass(&mut enc, &cv, &depth, clear);
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.set_vertex_buffer(0, vb.slice(..));
@@ -248,9 +204,9 @@ fn vertices(mesh: &Mesh, shading: Shading, colors: Option<&[[f32; 3]]>) -> Vec<f
     data
 }
 
-/// An orthographic view framing the mesh's bounding sphere, and the light direction (from
-/// the camera, a little above and to the left).
-fn camera(mesh: &Mesh, view: View) -> (Mat4, Vec3) {
+/// An orthographic view (to clip space) framing the mesh's bounding sphere from `view`, and
+/// the light direction (from the camera, a little above and to the left).
+pub fn camera(mesh: &Mesh, view: View) -> (Mat4, Vec3) {
     let (lo, hi) = mesh.bbox();
     let (c, r) = ((lo + hi) * 0.5, ((hi - lo).length() * 0.5).max(1e-6));
     let (az, el) = (view.azimuth.to_radians(), view.elevation.to_radians());
@@ -272,16 +228,19 @@ fn pipeline(device: &wgpu::Device) -> wgpu::RenderPipeline {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &attrs,
         },
+        COLOR_FORMAT,
     )
 }
 
-/// A triangle pipeline drawing into [`COLOR_FORMAT`] with a [`DEPTH_FORMAT`] depth test, from
-/// WGSL `shader` with entry points `vs` and `fs` and one vertex buffer laid out as `vertices`
-/// (what `render` uses; a host drawing its own buffer can take it too).
+/// A triangle pipeline drawing into `format` (pictures use [`COLOR_FORMAT`], a window its
+/// surface's format) with a [`DEPTH_FORMAT`] depth test, from WGSL `shader` with entry points
+/// `vs` and `fs` and one vertex buffer laid out as `vertices` (what `render` uses; a host
+/// drawing its own buffer can take it too).
 pub fn mesh_pipeline(
     device: &wgpu::Device,
     shader: &str,
     vertices: wgpu::VertexBufferLayout,
+    format: wgpu::TextureFormat,
 ) -> wgpu::RenderPipeline {
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("mesh picture"),
@@ -300,7 +259,7 @@ pub fn mesh_pipeline(
             module: &module,
             entry_point: Some("fs"),
             compilation_options: Default::default(),
-            targets: &[Some(COLOR_FORMAT.into())],
+            targets: &[Some(format.into())],
         }),
         primitive: Default::default(),
         depth_stencil: Some(wgpu::DepthStencilState {
@@ -313,6 +272,76 @@ pub fn mesh_pipeline(
         multisample: Default::default(),
         multiview_mask: None,
         cache: None,
+    })
+}
+
+/// A [`COLOR_FORMAT`] texture of `size` × `size` pixels to draw a picture into (readable by
+/// [`read_texture`]) and a depth view of the same size.
+pub fn picture_target(device: &wgpu::Device, size: u32) -> (wgpu::Texture, wgpu::TextureView) {
+    let color = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("picture"),
+        size: wgpu::Extent3d {
+            width: size,
+            height: size,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: COLOR_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    (color, depth_view(device, size, size))
+}
+
+/// A [`DEPTH_FORMAT`] depth buffer of `width` × `height` (a window's, or a picture's).
+pub fn depth_view(device: &wgpu::Device, width: u32, height: u32) -> wgpu::TextureView {
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
+/// Begins a render pass into `color` and `depth`, clearing them to `clear` and 1.0 (for
+/// pipelines from [`mesh_pipeline`]).
+pub fn begin_pass<'e>(
+    enc: &'e mut wgpu::CommandEncoder,
+    color: &wgpu::TextureView,
+    depth: &wgpu::TextureView,
+    clear: wgpu::Color,
+) -> wgpu::RenderPass<'e> {
+    enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: color,
+            resolve_target: None,
+            depth_slice: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(clear),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(1.0),
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        ..Default::default()
     })
 }
 

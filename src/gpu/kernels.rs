@@ -78,7 +78,14 @@ pub const SOURCES: &[(&str, &str)] = &[
         "patch_features",
         include_str!("../../shaders/patch_features.wgsl"),
     ),
-    ("gemm", include_str!("../../shaders/gemm.wgsl")),
+    // The GEMM variants share their bindings and epilogue (gemm_io.wgsl).
+    (
+        "gemm",
+        concat!(
+            include_str!("../../shaders/gemm_io.wgsl"),
+            include_str!("../../shaders/gemm.wgsl")
+        ),
+    ),
     ("graph_max", include_str!("../../shaders/graph_max.wgsl")),
     ("pool", include_str!("../../shaders/pool.wgsl")),
     ("similarity", include_str!("../../shaders/similarity.wgsl")),
@@ -114,6 +121,9 @@ pub const SOURCES: &[(&str, &str)] = &[
         include_str!("../../shaders/host_vertices.wgsl"),
     ),
 ];
+
+/// Files that are parts of others (prepended to them in [`SOURCES`]), not kernels alone.
+pub const PARTS: &[&str] = &["gemm_io"];
 
 /// The full source of kernel file `name`: generated constants, common helpers, the file.
 pub fn source(name: &str) -> String {
@@ -495,6 +505,7 @@ mod tests {
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .filter(|n| n.ends_with(".wgsl") && n != "common.wgsl" && n != "render.wgsl")
+            .filter(|n| !PARTS.iter().any(|p| format!("{p}.wgsl") == *n))
             .collect();
         on_disk.sort();
         let mut listed: Vec<String> = SOURCES.iter().map(|(n, _)| format!("{n}.wgsl")).collect();

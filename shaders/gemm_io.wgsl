@@ -1,0 +1,38 @@
+// What every GEMM variant shares (prepended to gemm.wgsl and gemm_tiled.wgsl): the parameter
+// block, the bindings and the epilogue. y = act(x · Wᵀ + bias + u[patch(row)]) is the dense
+// product of every Linear and GraphConv; x is [rows, k] at x_stride/x_off, W is [out, k] at
+// w_stride/w_off (row-major, as stored), all in floats and multiples of 4, so both are read
+// as vec4.
+
+struct Params {
+    rows: u32, k: u32, out: u32, act: u32,
+    x_stride: u32, x_off: u32, w_stride: u32, w_off: u32,
+    y_stride: u32, y_off: u32, use_u: u32, u_stride: u32,
+    slope: f32, has_bias: u32, p0: u32, p1: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: Params;
+@group(0) @binding(1) var<storage, read> x: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> w: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> bias: array<f32>;
+@group(0) @binding(4) var<storage, read> u: array<f32>;
+@group(0) @binding(5) var<storage, read> row_patch: array<u32>;
+@group(0) @binding(6) var<storage, read_write> y: array<f32>;
+
+// Adds bias and the per-patch addend, applies the activation and stores y[r, o] (r < rows,
+// o < out: the caller checks).
+fn gemm_store(r: u32, o: u32, acc: f32) {
+    var v = acc;
+    if p.has_bias != 0u {
+        v += bias[o];
+    }
+    if p.use_u != 0u {
+        v += u[row_patch[r] * p.u_stride + o];
+    }
+    if p.act == ACT_LRELU {
+        v = lrelu(v, p.slope);
+    } else if p.act == ACT_SIGMOID {
+        v = sigmoid(v);
+    }
+    y[r * p.y_stride + p.y_off + o] = v;
+}
