@@ -312,8 +312,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     EventLoop::new()?.run_app(&mut app)?;
-    match app.error {
-        Some(e) => Err(e),
-        None => Ok(println!("viewer: {} frames drawn", app.drawn)),
+    if let Some(e) = app.error {
+        return Err(e);
     }
+    println!("viewer: {} frames drawn", app.drawn);
+    Ok(())
 }

@@ -596,3 +596,60 @@ fn denoise_a_folder_in_place_ignores_its_own_outputs() {
     assert!(err.contains("0 denoised, 2 skipped, 0 failed"), "{err}");
     assert!(!dir.path().join("a-denoised-denoised.obj").exists());
 }
+
+/// `fcl-gpu gpu-report --quick` (what scripts/gpu-report runs): one table with the report's
+/// columns, a GEMM row per kernel variant, `small` and `paper` denoises, a passing GPU = CPU
+/// check and a training row.
+#[test]
+fn gpu_report_quick_prints_its_table() {
+    if common::gpu_ctx().is_none() {
+        return;
+    }
+    let r = common::bin()
+        .args(["gpu-report", "--quick", "-q"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let header = format!("| {} |", fcl_gpu::gpu::report::COLUMNS.join(" | "));
+    assert!(out.lines().any(|l| l == header), "{out}");
+    let rows: Vec<Vec<&str>> = out
+        .lines()
+        .filter(|l| l.starts_with("| ") && *l != header)
+        .map(|l| l.trim_matches('|').split(" | ").map(str::trim).collect())
+        .collect();
+    assert!(
+        rows.iter()
+            .all(|r| r.len() == fcl_gpu::gpu::report::COLUMNS.len()),
+        "{out}"
+    );
+    for v in fcl_gpu::gpu::kernels::Variant::ALL {
+        assert!(
+            rows.iter()
+                .any(|r| r[0] == "GEMM" && r[1] == v.name() && r[5].ends_with("GFLOP/s")),
+            "{out}"
+        );
+    }
+    for cfg in ["`small`", "`paper`"] {
+        assert!(
+            rows.iter()
+                .any(|r| r[0].starts_with("denoise") && r[0].contains(cfg)),
+            "{out}"
+        );
+    }
+    assert!(
+        rows.iter()
+            .any(|r| r[0].starts_with("GPU = CPU") && r[5].starts_with("ok")),
+        "{out}"
+    );
+    assert!(
+        rows.iter()
+            .any(|r| r[0].starts_with("training") && r[5].ends_with("samples/s")),
+        "{out}"
+    );
+    assert!(out.starts_with("adapter: "), "{out}");
+}

@@ -5,12 +5,14 @@ mod common;
 
 use common::max_abs;
 use fcl_gpu::cpu;
+use fcl_gpu::gpu::kernels::{Kernels, Variant};
 use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
 use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::patch::FEAT;
 use fcl_gpu::{features, io, metrics, noise, procedural, Mesh, Topology};
 use glam::Vec3;
+use std::sync::Arc;
 
 /// A denoiser on our own device, or a loud skip (a failure under FCL_REQUIRE_GPU=1).
 fn gpu(model: &Model) -> Option<GpuDenoiser> {
@@ -119,20 +121,29 @@ fn network_matches_the_cpu_on_random_and_real_patches() {
     }
 }
 
-#[test]
-fn gemm_kernel_matches_cpu_linear_on_awkward_sizes() {
-    // A custom config whose layers exercise rows/outputs that are not multiples of the tile.
-    let cfg = Config {
+/// A custom config whose layers exercise rows/outputs that are not multiples of any tile.
+fn awkward_config() -> Config {
+    Config {
         n: 12,
         mn_gc: [4, 8, 12],
         mn_mlp: vec![20, 12, 4],
         ..Config::tiny()
-    };
+    }
+}
+
+#[test]
+fn gemm_kernel_matches_cpu_linear_on_awkward_sizes() {
+    let cfg = awkward_config();
     let model = Model::init(cfg.clone(), 8).unwrap();
     let Some(mut g) = gpu(&model) else { return };
+    check_awkward_network(&mut g, &model);
+}
+
+fn check_awkward_network(g: &mut GpuDenoiser, model: &Model) {
+    let cfg = &model.config;
     let m = procedural::octahedron(1, true);
-    let (batch, pf) = common::cpu_batch(&m, &cfg, &(0..m.num_faces() as u32).collect::<Vec<_>>());
-    let want = cpu::forward(&model, &batch);
+    let (batch, pf) = common::cpu_batch(&m, cfg, &(0..m.num_faces() as u32).collect::<Vec<_>>());
+    let want = cpu::forward(model, &batch);
     let (got, _) = g.forward_batch(&batch, &pf.normals).unwrap();
     assert!(max_abs(&got.wn, &want.wn) < 2e-5);
     assert!(max_abs(&got.coeff, &want.coeff) < 2e-5);
@@ -149,10 +160,13 @@ fn check_denoise(mesh: &Mesh, cfg: &Config, opts: &DenoiseOptions) {
 }
 
 fn check_denoise_with(model: &Model, mesh: &Mesh, opts: &DenoiseOptions) {
-    let model = model.clone();
-    let Some(mut g) = gpu(&model) else { return };
+    let Some(mut g) = gpu(model) else { return };
+    check_denoise_on(&mut g, model, mesh, opts);
+}
+
+fn check_denoise_on(g: &mut GpuDenoiser, model: &Model, mesh: &Mesh, opts: &DenoiseOptions) {
     let topo = Topology::new(mesh);
-    let (want, _) = cpu::denoise(mesh, &topo, &model, opts, &|_, _| {});
+    let (want, _) = cpu::denoise(mesh, &topo, model, opts, &|_, _| {});
     let got = g.denoise(mesh, opts).unwrap();
     let diag = mesh.bbox_diagonal();
     let worst = common::max_distance(&got.positions, &want.positions);
@@ -188,6 +202,41 @@ fn whole_denoise_matches_the_cpu() {
     );
     if let Some(m) = real_mesh() {
         check_denoise(&m, &Config::small(), &DenoiseOptions::default());
+    }
+}
+
+/// Every kernel variant (what `FCL_KERNELS` forces) against the CPU with the tolerances
+/// above: the network on awkward sizes, and whole denoises (one and two passes, and the
+/// `small` config on cow when ../shared is there, for the variants the adapter does not pick).
+#[test]
+fn every_kernel_variant_matches_the_cpu() {
+    let Some(c) = common::gpu_ctx() else { return };
+    for &v in Variant::ALL {
+        eprintln!("kernel variant {}", v.name());
+        let kernels = Arc::new(Kernels::with_variant(&c.device, v));
+        let den = |m: &Model| GpuDenoiser::with_kernels(&c.device, &c.queue, kernels.clone(), m);
+        let awkward = Model::init(awkward_config(), 8).unwrap();
+        check_awkward_network(&mut den(&awkward).unwrap(), &awkward);
+        let tiny = Model::init(Config::tiny(), 6).unwrap();
+        let two = DenoiseOptions {
+            passes: 2,
+            vertex_iters: 5,
+            ..Default::default()
+        };
+        let mut g = den(&tiny).unwrap();
+        check_denoise_on(&mut g, &tiny, &noisy_cube(6, 3), &DenoiseOptions::default());
+        check_denoise_on(&mut g, &tiny, &noisy_cube(4, 4), &two);
+        // The adapter's own variant already does this in whole_denoise_matches_the_cpu.
+        let auto = Variant::for_adapter(&c.info);
+        if let Some(m) = real_mesh().filter(|_| v != auto) {
+            let small = Model::init(Config::small(), 6).unwrap();
+            check_denoise_on(
+                &mut den(&small).unwrap(),
+                &small,
+                &m,
+                &DenoiseOptions::default(),
+            );
+        }
     }
 }
 

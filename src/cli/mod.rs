@@ -193,6 +193,20 @@ pub enum Command {
     Model(ModelCommand),
     /// List the GPU adapters wgpu can reach, with the limits that matter here.
     Info,
+    /// Measure the GPU: GEMM per kernel variant, denoises, a GPU = CPU check, training;
+    /// one table (what `scripts/gpu-report` runs).
+    GpuReport(GpuReportArgs),
+}
+
+/// Arguments of `fcl-gpu gpu-report`.
+#[derive(clap::Args, Debug)]
+pub struct GpuReportArgs {
+    /// Small sizes (well under a minute on lavapipe; what CI runs).
+    #[arg(long)]
+    pub quick: bool,
+    /// The device's fp32 peak in GFLOP/s, for the share column (a few GPUs are known).
+    #[arg(long)]
+    pub peak_gflops: Option<f64>,
 }
 
 /// Arguments of `fcl-gpu denoise`.
@@ -341,6 +355,7 @@ pub fn run(cli: Cli) -> Result<()> {
             model::info();
             Ok(())
         }
+        Command::GpuReport(a) => model::gpu_report(a, quiet),
     }
 }
 

@@ -87,6 +87,20 @@ pub fn plot(a: PlotArgs, quiet: bool) -> Result<()> {
 }
 
 /// Runs `fcl-gpu info`.
+/// `fcl-gpu gpu-report`: the table on stdout, progress on stderr.
+pub fn gpu_report(a: super::GpuReportArgs, quiet: bool) -> Result<()> {
+    let opts = gpu::report::ReportOptions {
+        quick: a.quick,
+        peak_gflops: a.peak_gflops,
+    };
+    let pb = spinner(quiet, "GPU report");
+    let report = gpu::report::run(&opts, &|what| pb.set_message(what.to_string()))?;
+    pb.finish_and_clear();
+    print!("{}", report.table());
+    Ok(())
+}
+
+/// `fcl-gpu info`: the adapters.
 pub fn info() {
     let adapters = gpu::list_adapters();
     if adapters.is_empty() {

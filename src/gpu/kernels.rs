@@ -25,6 +25,13 @@ pub const GEMM_THREAD_ROWS: u32 = 8;
 /// Outputs per GEMM thread (one vec4).
 pub const GEMM_THREAD_OUTS: u32 = 4;
 
+/// `gemm_tiled.wgsl` computes a GEMM_TILE × GEMM_TILE block of outputs per workgroup…
+pub const GEMM_TILE: u32 = 64;
+/// …with GEMM_TILE_WG × GEMM_TILE_WG threads (4 × 4 outputs each)…
+pub const GEMM_TILE_WG: u32 = 16;
+/// …staging GEMM_TILE_K columns of x and W at a time in workgroup memory.
+pub const GEMM_TILE_K: u32 = 16;
+
 /// Floats per patch after the N W^g gradients in `loss_grads.wgsl`'s output: three losses,
 /// then the [`CATEGORIES`] logit gradients.
 pub const LOSS_EXTRA: usize = 3 + CATEGORIES;
@@ -43,7 +50,10 @@ pub fn prelude() -> String {
          const CATEGORIES: u32 = {CATEGORIES}u;\n\
          const LOSS_EXTRA: u32 = {LOSS_EXTRA}u;\n\
          const GEMM_WG: u32 = {GEMM_WG}u;\n\
-         const GEMM_THREAD_ROWS: u32 = {GEMM_THREAD_ROWS}u;\n",
+         const GEMM_THREAD_ROWS: u32 = {GEMM_THREAD_ROWS}u;\n\
+         const GEMM_TILE: u32 = {GEMM_TILE}u;\n\
+         const GEMM_TILE_WG: u32 = {GEMM_TILE_WG}u;\n\
+         const GEMM_TILE_K: u32 = {GEMM_TILE_K}u;\n",
         crate::patch::EMPTY,
         Act::Linear.code(),
         Act::LRelu.code(),
@@ -84,6 +94,13 @@ pub const SOURCES: &[(&str, &str)] = &[
         concat!(
             include_str!("../../shaders/gemm_io.wgsl"),
             include_str!("../../shaders/gemm.wgsl")
+        ),
+    ),
+    (
+        "gemm_tiled",
+        concat!(
+            include_str!("../../shaders/gemm_io.wgsl"),
+            include_str!("../../shaders/gemm_tiled.wgsl")
         ),
     ),
     ("graph_max", include_str!("../../shaders/graph_max.wgsl")),
@@ -235,8 +252,10 @@ kernels! {
     PatchFrame = "patch_frame": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
     /// Per-row input features in the patch frame.
     PatchFeatures = "patch_features": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
-    /// Register-blocked GEMM with bias, per-patch addend and activation.
+    /// Register-blocked GEMM with bias, per-patch addend and activation ([`Variant::Cpu`]).
     Gemm = "gemm": "main", GemmParams, [Read, Read, Read, Read, Read, ReadWrite];
+    /// The same product tiled in workgroup memory ([`Variant::Tiled`]).
+    GemmTiled = "gemm_tiled": "main", GemmParams, [Read, Read, Read, Read, Read, ReadWrite];
     /// GraphConv's neighbour max and activation.
     GraphMax = "graph_max": "main", GraphMaxParams, [Read, Read, Read, Read, ReadWrite];
     /// The same, keeping pre-activations and arg-max rows for the backward.
@@ -283,6 +302,59 @@ pub fn groups_1d(n: usize, max_per_dim: u32) -> (u32, u32, u32) {
     }
 }
 
+/// Which form of the kernels that have several a device runs: chosen from the adapter
+/// ([`Variant::for_adapter`]) and overridable with the environment variable `FCL_KERNELS`
+/// (`auto`, or a [`Variant::name`]) for testing and measuring.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variant {
+    /// For CPU drivers such as lavapipe: the register-blocked GEMM without workgroup memory.
+    Cpu,
+    /// For GPUs: the GEMM tiled in workgroup memory.
+    Tiled,
+}
+
+impl Variant {
+    /// Every variant.
+    pub const ALL: &'static [Variant] = &[Variant::Cpu, Variant::Tiled];
+
+    /// The name `FCL_KERNELS` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Cpu => "cpu",
+            Variant::Tiled => "tiled",
+        }
+    }
+
+    /// The variant for an adapter: software rasterisers get [`Variant::Cpu`], every other
+    /// device [`Variant::Tiled`].
+    pub fn for_adapter(info: &wgpu::AdapterInfo) -> Self {
+        if info.device_type == wgpu::DeviceType::Cpu {
+            Variant::Cpu
+        } else {
+            Variant::Tiled
+        }
+    }
+
+    /// `FCL_KERNELS`'s choice: `value` unset, empty or `auto` gives `auto` (the adapter's
+    /// [`Self::for_adapter`]), a [`Self::name`] its variant, anything else an error.
+    pub fn choose(value: Option<&str>, auto: Variant) -> crate::Result<Self> {
+        match value.map(str::trim) {
+            None | Some("") | Some("auto") => Ok(auto),
+            Some(v) => Self::ALL
+                .iter()
+                .copied()
+                .find(|k| k.name() == v)
+                .ok_or_else(|| {
+                    let names: Vec<_> = Self::ALL.iter().map(|k| k.name()).collect();
+                    crate::Error::Invalid(format!(
+                        "FCL_KERNELS={v}: auto or one of {}",
+                        names.join(", ")
+                    ))
+                }),
+        }
+    }
+}
+
 struct Compiled {
     layout: wgpu::BindGroupLayout,
     pipeline: wgpu::ComputePipeline,
@@ -292,13 +364,27 @@ struct Compiled {
 /// trainers by cloning the `Arc` ([`Kernels::shared`]).
 pub struct Kernels {
     compiled: Vec<Compiled>,
+    /// The kernel forms this device runs.
+    pub variant: Variant,
     /// The device's workgroups-per-dimension limit.
     pub max_groups: u32,
 }
 
 impl Kernels {
-    /// Compiles every kernel for `device` (each WGSL file once).
+    /// Compiles every kernel for `device` (each WGSL file once), in the variant chosen for
+    /// its adapter or by `FCL_KERNELS` (an unknown value is reported on stderr and ignored).
     pub fn new(device: &wgpu::Device) -> Self {
+        let auto = Variant::for_adapter(&device.adapter_info());
+        let env = std::env::var("FCL_KERNELS").ok();
+        let variant = Variant::choose(env.as_deref(), auto).unwrap_or_else(|e| {
+            eprintln!("warning: {e}; choosing for the adapter");
+            auto
+        });
+        Self::with_variant(device, variant)
+    }
+
+    /// Compiles every kernel for `device`, running `variant`'s forms.
+    pub fn with_variant(device: &wgpu::Device, variant: Variant) -> Self {
         let modules: std::collections::HashMap<&str, wgpu::ShaderModule> = SOURCES
             .iter()
             .map(|(name, _)| {
@@ -347,6 +433,7 @@ impl Kernels {
             .collect();
         Self {
             compiled,
+            variant,
             max_groups: device.limits().max_compute_workgroups_per_dimension,
         }
     }
@@ -494,6 +581,22 @@ mod tests {
         .validate(&module)
         .unwrap_or_else(|e| panic!("{file}.wgsl: {}", e.emit_to_string(&src)));
         (module, info, src)
+    }
+
+    #[test]
+    fn kernel_variant_names_parse() {
+        for auto in Variant::ALL.iter().copied() {
+            for v in [None, Some(""), Some("auto"), Some(" auto ")] {
+                assert_eq!(Variant::choose(v, auto).unwrap(), auto);
+            }
+        }
+        for &v in Variant::ALL {
+            assert_eq!(Variant::choose(Some(v.name()), Variant::Cpu).unwrap(), v);
+        }
+        let e = Variant::choose(Some("fast"), Variant::Cpu)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cpu") && e.contains("tiled"), "{e}");
     }
 
     /// Every WGSL file parses and validates with naga, with no adapter needed.

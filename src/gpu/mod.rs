@@ -11,6 +11,7 @@ pub mod layout;
 pub mod network;
 pub mod ops;
 mod probes;
+pub mod report;
 pub mod trainer;
 pub mod weights;
 
@@ -21,7 +22,9 @@ use crate::{Error, Result};
 use std::sync::{Arc, Mutex};
 use wgpu::util::DeviceExt;
 
-/// A device of our own (for the CLI and the convenience constructor), with error capture.
+/// A device of our own (for the CLI and the convenience constructor), with error capture;
+/// clones share the device and the error log.
+#[derive(Clone)]
 pub struct GpuContext {
     /// The device.
     pub device: wgpu::Device,

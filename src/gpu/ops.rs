@@ -1,10 +1,12 @@
 //! GPU ops of the network, each the port of a function in `cpu::ops` (the GEMM with fused
 //! bias, per-patch addend and activation; GraphConv's neighbour-max parameters).
 
-use super::kernels::{Kernel, Kernels, Program, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_WG};
+use super::kernels::{
+    Kernel, Kernels, Program, Variant, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_TILE, GEMM_WG,
+};
 use crate::net::Act;
 
-/// Parameter block of `gemm.wgsl`.
+/// Parameter block of the GEMM kernels (`gemm_io.wgsl`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GemmParams {
@@ -92,7 +94,7 @@ pub struct Gemm<'a> {
     pub slope: f32,
 }
 
-/// Records one GEMM.
+/// Records one GEMM, in the form [`Kernels::variant`] names.
 pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: &wgpu::Buffer) {
     if g.rows == 0 {
         return;
@@ -123,15 +125,25 @@ pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: 
         p1: 0,
     };
     let (u, rp) = g.u.map_or((dummy, dummy), |u| (u.0, u.2));
-    let groups = (
-        (g.out as u32).div_ceil(GEMM_WG * GEMM_THREAD_OUTS),
-        (g.rows as u32).div_ceil(GEMM_WG * GEMM_THREAD_ROWS),
-        1,
-    );
+    let (out, rows) = (g.out as u32, g.rows as u32);
+    let (kernel, groups) = match k.variant {
+        Variant::Cpu => (
+            Kernel::Gemm,
+            (
+                out.div_ceil(GEMM_WG * GEMM_THREAD_OUTS),
+                rows.div_ceil(GEMM_WG * GEMM_THREAD_ROWS),
+                1,
+            ),
+        ),
+        Variant::Tiled => (
+            Kernel::GemmTiled,
+            (out.div_ceil(GEMM_TILE), rows.div_ceil(GEMM_TILE), 1),
+        ),
+    };
     k.dispatch(
         d,
         pass,
-        Kernel::Gemm,
+        kernel,
         bytemuck::bytes_of(&p),
         &[g.x, g.w, g.bias.unwrap_or(dummy), u, rp, g.y],
         groups,

@@ -1,0 +1,71 @@
+// The GEMM for real GPUs: a workgroup of GEMM_TILE_WG × GEMM_TILE_WG threads computes a
+// GEMM_TILE × GEMM_TILE block of y, staging GEMM_TILE_K-wide slices of x and W in workgroup
+// memory (transposed, so the inner loop reads vec4s of 4 rows or 4 outputs); each thread
+// accumulates a 4 × 4 block in registers. Bindings and epilogue in gemm_io.wgsl.
+
+// [k][row / 4] and [k][out / 4]: slice k of the tile, four consecutive rows (outputs) a vec4.
+var<workgroup> xs: array<vec4<f32>, GEMM_TILE_K * GEMM_TILE / 4u>;
+var<workgroup> ws: array<vec4<f32>, GEMM_TILE_K * GEMM_TILE / 4u>;
+
+// Stages vec4 number `t` of the x slice (tile row `line`, slice columns 4·c4 .. 4·c4 + 3) into
+// xs transposed, zero outside the matrix; stage_w does the same for W.
+fn stage_x(base_row: u32, k0: u32, t: u32) {
+    let line = t / (GEMM_TILE_K / 4u);
+    let c4 = t % (GEMM_TILE_K / 4u);
+    let r = base_row + line;
+    var v = vec4<f32>(0.0);
+    if r < p.rows && k0 + c4 * 4u < p.k {
+        v = x[(r * p.x_stride + p.x_off) / 4u + k0 / 4u + c4];
+    }
+    for (var j = 0u; j < 4u; j++) {
+        xs[(c4 * 4u + j) * (GEMM_TILE / 4u) + line / 4u][line % 4u] = v[j];
+    }
+}
+
+fn stage_w(base_out: u32, k0: u32, t: u32) {
+    let line = t / (GEMM_TILE_K / 4u);
+    let c4 = t % (GEMM_TILE_K / 4u);
+    let o = base_out + line;
+    var v = vec4<f32>(0.0);
+    if o < p.out && k0 + c4 * 4u < p.k {
+        v = w[(o * p.w_stride + p.w_off) / 4u + k0 / 4u + c4];
+    }
+    for (var j = 0u; j < 4u; j++) {
+        ws[(c4 * 4u + j) * (GEMM_TILE / 4u) + line / 4u][line % 4u] = v[j];
+    }
+}
+
+@compute @workgroup_size(GEMM_TILE_WG, GEMM_TILE_WG)
+fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: vec3<u32>) {
+    let base_out = wg.x * GEMM_TILE;
+    let base_row = wg.y * GEMM_TILE;
+    let t = l.y * GEMM_TILE_WG + l.x;
+    // Every thread stages GEMM_TILE * GEMM_TILE_K / 4 / (threads) vec4s of each operand.
+    let per = GEMM_TILE * GEMM_TILE_K / 4u / (GEMM_TILE_WG * GEMM_TILE_WG);
+    var acc: array<vec4<f32>, 4>;
+    for (var k0 = 0u; k0 < p.k; k0 += GEMM_TILE_K) {
+        for (var s = 0u; s < per; s++) {
+            stage_x(base_row, k0, t * per + s);
+            stage_w(base_out, k0, t * per + s);
+        }
+        workgroupBarrier();
+        for (var kk = 0u; kk < GEMM_TILE_K; kk++) {
+            let a = xs[kk * (GEMM_TILE / 4u) + l.y];
+            let b = ws[kk * (GEMM_TILE / 4u) + l.x];
+            acc[0] += a[0] * b;
+            acc[1] += a[1] * b;
+            acc[2] += a[2] * b;
+            acc[3] += a[3] * b;
+        }
+        workgroupBarrier();
+    }
+    for (var i = 0u; i < 4u; i++) {
+        let r = base_row + l.y * 4u + i;
+        for (var j = 0u; j < 4u; j++) {
+            let o = base_out + l.x * 4u + j;
+            if r < p.rows && o < p.out {
+                gemm_store(r, o, acc[i][j]);
+            }
+        }
+    }
+}

@@ -1,0 +1,333 @@
+//! One table that measures any GPU (`fcl-gpu gpu-report`, `scripts/gpu-report`): the GEMM
+//! per kernel variant with its share of the device's fp32 peak, whole denoises of procedural
+//! meshes (`small` and `paper`; GPU time from timestamps beside wall time), a GPU = CPU check
+//! with the built-in model, and training samples/s. `quick` shrinks every size so the table
+//! comes out in well under a minute on lavapipe (what CI runs); the full sizes (100k and 1M
+//! faces) are for a real GPU (on lavapipe they would take hours).
+
+use super::kernels::{Kernels, Program, Variant};
+use super::ops::{gemm, gemm_flops, Gemm};
+use super::{read_back, GpuContext, GpuDenoiser};
+use crate::net::{Act, Config, DenoiseOptions, Model, Stage};
+use crate::train::adam::{AdamConfig, AdamState};
+use crate::{cpu, metrics, noise, procedural, Error, Mesh, Result, Topology};
+use std::sync::Arc;
+use std::time::Instant;
+use wgpu::util::DeviceExt;
+
+/// The table's columns, in order.
+pub const COLUMNS: [&str; 7] = [
+    "what",
+    "kernels",
+    "size",
+    "GPU time",
+    "wall time",
+    "rate",
+    "share of fp32 peak",
+];
+
+/// What to measure.
+#[derive(Clone, Debug, Default)]
+pub struct ReportOptions {
+    /// Small sizes (CI on lavapipe).
+    pub quick: bool,
+    /// The device's fp32 peak in GFLOP/s, when the built-in list does not know it.
+    pub peak_gflops: Option<f64>,
+}
+
+/// One measured row.
+#[derive(Clone, Debug)]
+pub struct Row {
+    /// What was measured.
+    pub what: String,
+    /// Kernel variant.
+    pub kernels: String,
+    /// Problem size.
+    pub size: String,
+    /// GPU seconds from timestamps, where the device has them.
+    pub gpu_s: Option<f64>,
+    /// Wall seconds.
+    pub wall_s: f64,
+    /// The rate (GFLOP/s, faces/s, samples/s) or the check's result.
+    pub rate: String,
+    /// Achieved / peak fp32 FLOP rate, where both are known.
+    pub peak_share: Option<f64>,
+}
+
+/// The whole report.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// The adapter, as `GpuContext::describe` gives it.
+    pub adapter: String,
+    /// fp32 peak used for the shares, GFLOP/s.
+    pub peak_gflops: Option<f64>,
+    /// The rows.
+    pub rows: Vec<Row>,
+}
+
+impl Report {
+    /// The report as a Markdown table headed by the adapter.
+    pub fn table(&self) -> String {
+        let peak = self
+            .peak_gflops
+            .map_or("unknown (pass --peak-gflops)".into(), |p| {
+                format!("{p:.0} GFLOP/s")
+            });
+        let mut s = format!("adapter: {}\nfp32 peak: {peak}\n\n", self.adapter);
+        s += &format!("| {} |\n", COLUMNS.join(" | "));
+        s += &format!("|{}\n", "---|".repeat(COLUMNS.len()));
+        let secs = |t: f64| {
+            if t < 1.0 {
+                format!("{:.1} ms", t * 1e3)
+            } else {
+                format!("{t:.2} s")
+            }
+        };
+        for r in &self.rows {
+            let cells = [
+                r.what.clone(),
+                r.kernels.clone(),
+                r.size.clone(),
+                r.gpu_s.map_or("—".into(), secs),
+                secs(r.wall_s),
+                r.rate.clone(),
+                r.peak_share
+                    .map_or("—".into(), |p| format!("{:.1}%", 100.0 * p)),
+            ];
+            s += &format!("| {} |\n", cells.join(" | "));
+        }
+        s
+    }
+}
+
+/// Nominal fp32 (non-tensor) peaks of some GPUs from their data sheets, GFLOP/s, matched on
+/// the adapter name.
+fn known_peak(name: &str) -> Option<f64> {
+    let n = name.to_ascii_uppercase();
+    let table = [
+        ("H200", 66_900.0),
+        ("H100 PCIE", 51_200.0),
+        ("H100", 66_900.0),
+        ("A100", 19_500.0),
+        ("L40S", 91_600.0),
+        ("L4", 30_300.0),
+        ("RTX 4090", 82_600.0),
+    ];
+    table.iter().find(|(k, _)| n.contains(k)).map(|&(_, p)| p)
+}
+
+/// Runs every measurement on the adapter `GpuContext::new` picks; `progress` hears what runs.
+pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
+    let ctx = GpuContext::new()?;
+    let peak = opts.peak_gflops.or_else(|| known_peak(&ctx.info.name));
+    let share = |flops: f64, s: f64| peak.map(|p| flops / s / 1e9 / p);
+    let mut rows = Vec::new();
+    let auto = Variant::for_adapter(&ctx.info);
+    let gemms: &[(usize, usize, usize)] = if opts.quick {
+        &[(2048, 64, 64)]
+    } else {
+        &[(65536, 128, 128), (16384, 512, 1024)]
+    };
+    for &v in Variant::ALL {
+        let kernels = Kernels::with_variant(&ctx.device, v);
+        for &(m, k, n) in gemms {
+            progress(&format!("GEMM {m}×{k}×{n}, {} kernels", v.name()));
+            let s = gemm_seconds(&ctx, &kernels, m, k, n)?;
+            let f = gemm_flops(m, k, n);
+            rows.push(Row {
+                what: "GEMM".into(),
+                kernels: v.name().into(),
+                size: format!("{m}×{k}×{n}"),
+                gpu_s: None,
+                wall_s: s,
+                rate: format!("{:.1} GFLOP/s", f / s / 1e9),
+                peak_share: share(f, s),
+            });
+        }
+    }
+    let kernels = Arc::new(Kernels::with_variant(&ctx.device, auto));
+    // Cubes of 12 n² faces: 108 (quick; `paper` runs ~10 faces/s on lavapipe), ~100k, ~1M.
+    let sizes: &[usize] = if opts.quick { &[3] } else { &[91, 289] };
+    for cfg in [Config::small(), Config::paper()] {
+        for &n in sizes {
+            let mesh = noisy(&procedural::cube(n));
+            progress(&format!("denoise {} faces, {}", mesh.num_faces(), cfg.name));
+            rows.push(denoise_row(&ctx, &kernels, &cfg, &mesh, &share)?);
+        }
+    }
+    progress("GPU = CPU check");
+    rows.push(check_row(&ctx, &kernels, opts.quick)?);
+    progress("training");
+    rows.push(train_row(&ctx, opts.quick)?);
+    Ok(Report {
+        adapter: ctx.describe(),
+        peak_gflops: peak,
+        rows,
+    })
+}
+
+fn noisy(clean: &Mesh) -> Mesh {
+    noise::add_noise(clean, &"normal:0.2".parse().expect("a valid spec"))
+}
+
+fn storage(d: &wgpu::Device, data: &[f32]) -> wgpu::Buffer {
+    d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("report"),
+        contents: bytemuck::cast_slice(data),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+    })
+}
+
+/// Seconds of one `rows × k × out` GEMM (several replays in one submit, after a warm-up),
+/// checked against the CPU on a sample of outputs first.
+pub fn gemm_seconds(
+    ctx: &GpuContext,
+    kernels: &Kernels,
+    rows: usize,
+    k: usize,
+    out: usize,
+) -> Result<f64> {
+    let d = &ctx.device;
+    let x: Vec<f32> = (0..rows * k)
+        .map(|i| ((i * 7919) % 97) as f32 * 0.01 - 0.5)
+        .collect();
+    let w: Vec<f32> = (0..out * k)
+        .map(|i| ((i * 104729) % 89) as f32 * 0.01 - 0.4)
+        .collect();
+    let (xb, wb) = (storage(d, &x), storage(d, &w));
+    let (yb, dummy) = (storage(d, &vec![0.0; rows * out]), storage(d, &[0.0; 4]));
+    let reps = 5;
+    let mut prog = Program::new();
+    let g = Gemm {
+        x: &xb,
+        x_stride: k,
+        x_off: 0,
+        k,
+        w: &wb,
+        w_stride: k,
+        w_off: 0,
+        bias: None,
+        u: None,
+        y: &yb,
+        y_stride: out,
+        y_off: 0,
+        out,
+        rows,
+        act: Act::Linear,
+        slope: 0.2,
+    };
+    gemm(kernels, d, &mut prog, &g, &dummy);
+    let run = |times: usize| -> Result<f64> {
+        let mut enc = d.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            for _ in 0..times {
+                kernels.run(&mut pass, &prog);
+            }
+        }
+        let t = Instant::now();
+        ctx.queue.submit([enc.finish()]);
+        d.poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(e.to_string()))?;
+        Ok(t.elapsed().as_secs_f64())
+    };
+    run(1)?;
+    let y: Vec<f32> = read_back(d, &ctx.queue, &yb, rows * out)?;
+    for i in (0..rows * out).step_by((rows * out / 97).max(1)) {
+        let (r, o) = (i / out, i % out);
+        let want: f32 = (0..k).map(|j| x[r * k + j] * w[o * k + j]).sum();
+        if (y[i] - want).abs() > 1e-3 * want.abs().max(1.0) {
+            return Err(Error::Gpu(format!("GEMM y[{r},{o}] = {} ≠ {want}", y[i])));
+        }
+    }
+    Ok(run(reps)? / reps as f64)
+}
+
+fn denoise_row(
+    ctx: &GpuContext,
+    kernels: &Arc<Kernels>,
+    cfg: &Config,
+    mesh: &Mesh,
+    share: &dyn Fn(f64, f64) -> Option<f64>,
+) -> Result<Row> {
+    let model = Model::init(cfg.clone(), 1)?;
+    let mut g = GpuDenoiser::with_kernels(&ctx.device, &ctx.queue, kernels.clone(), &model)?;
+    let timed = g.set_profiling(true);
+    let prepared = g.prepare_owned(mesh)?;
+    let opts = DenoiseOptions::default();
+    let t = Instant::now();
+    g.denoise_prepared(mesh, &prepared, &opts)?;
+    let wall = t.elapsed().as_secs_f64();
+    let gpu_s = g.last_gpu_seconds().filter(|_| timed);
+    let flops = prepared.flops_per_pass * opts.passes as f64;
+    Ok(Row {
+        what: format!("denoise `{}`", cfg.name),
+        kernels: kernels.variant.name().into(),
+        size: format!("{} faces", mesh.num_faces()),
+        gpu_s,
+        wall_s: wall,
+        rate: format!("{:.0} faces/s", mesh.num_faces() as f64 / wall),
+        peak_share: share(flops, gpu_s.unwrap_or(wall)),
+    })
+}
+
+fn check_row(ctx: &GpuContext, kernels: &Arc<Kernels>, quick: bool) -> Result<Row> {
+    let model = Model::builtin();
+    let mesh = noisy(&procedural::cube(if quick { 4 } else { 40 }));
+    let mut g = GpuDenoiser::with_kernels(&ctx.device, &ctx.queue, kernels.clone(), &model)?;
+    let opts = DenoiseOptions::default();
+    let t = Instant::now();
+    let got = g.denoise(&mesh, &opts)?;
+    let wall = t.elapsed().as_secs_f64();
+    let (want, _) = cpu::denoise(&mesh, &Topology::new(&mesh), &model, &opts, &|_, _| {});
+    let deg = metrics::angle_error(&got, &want).0;
+    let verdict = if deg < 0.01 { "ok" } else { "FAILED" };
+    Ok(Row {
+        what: "GPU = CPU (built-in model)".into(),
+        kernels: kernels.variant.name().into(),
+        size: format!("{} faces", mesh.num_faces()),
+        gpu_s: None,
+        wall_s: wall,
+        rate: format!("{verdict}: normals {deg:.4}° apart (tolerance 0.01°)"),
+        peak_share: None,
+    })
+}
+
+fn train_row(ctx: &GpuContext, quick: bool) -> Result<Row> {
+    use crate::train::data::{epoch_samples, instances, make_batch};
+    let cfg = Config::small();
+    let model = Model::init(cfg.clone(), 1)?;
+    let levels = ["normal:0.2".parse().expect("a valid spec")];
+    let clean = procedural::cube(if quick { 6 } else { 32 });
+    let data = instances("cube", 0, &clean, &levels, 1, &cfg);
+    let batch = if quick { 32 } else { 512 };
+    let steps = if quick { 2 } else { 20 };
+    let samples = epoch_samples(&data, batch * (steps + 1), 1, 2, 0);
+    let batches: Vec<_> = samples
+        .chunks(batch)
+        .map(|c| make_batch(&data, c, &cfg))
+        .collect();
+    let adam = AdamState::new(&model);
+    let mut tr =
+        super::trainer::GpuTrainer::new(ctx.clone(), &model, &adam, AdamConfig::default(), batch)?;
+    let (first, rest) = batches
+        .split_first()
+        .ok_or(Error::Invalid("no batches".into()))?;
+    tr.step(&first.0, &first.1, Stage::Joint, 1e-4)?;
+    let t = Instant::now();
+    let mut n = 0;
+    for (b, tg) in rest {
+        tr.step(b, tg, Stage::Joint, 1e-4)?;
+        n += b.valid.len();
+    }
+    let wall = t.elapsed().as_secs_f64();
+    Ok(Row {
+        what: "training `small`, stage 3".into(),
+        kernels: Variant::for_adapter(&ctx.info).name().into(),
+        size: format!("{} steps of {batch}", rest.len()),
+        gpu_s: None,
+        wall_s: wall,
+        rate: format!("{:.0} samples/s", n as f64 / wall),
+        peak_share: None,
+    })
+}
