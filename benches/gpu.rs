@@ -9,89 +9,21 @@
 #![allow(missing_docs)] // criterion's macros generate undocumented items
 
 use fcl_gpu::cpu;
-use fcl_gpu::gpu::kernels::{Kernels, Program};
-use fcl_gpu::gpu::ops::{gemm, gemm_flops, Gemm};
-use fcl_gpu::gpu::{read_back, GpuContext, GpuDenoiser};
-use fcl_gpu::net::Act;
+use fcl_gpu::gpu::kernels::Kernels;
+use fcl_gpu::gpu::ops::gemm_flops;
+use fcl_gpu::gpu::{report, GpuContext, GpuDenoiser};
 use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::net::{Config, Model};
 use fcl_gpu::{io, noise, procedural, Mesh, Topology};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::time::Instant;
-use wgpu::util::DeviceExt;
-
-fn buffer(d: &wgpu::Device, data: &[f32]) -> wgpu::Buffer {
-    d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: None,
-        contents: bytemuck::cast_slice(data),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-    })
-}
 
 fn bench_gemm(ctx: &GpuContext, rows: usize, k: usize, out: usize) {
-    let d = &ctx.device;
-    let kernels = Kernels::new(d);
-    let x: Vec<f32> = (0..rows * k)
-        .map(|i| ((i * 7919) % 97) as f32 * 0.01 - 0.5)
-        .collect();
-    let w: Vec<f32> = (0..out * k)
-        .map(|i| ((i * 104729) % 89) as f32 * 0.01 - 0.4)
-        .collect();
-    let (xb, wb, yb, dummy) = (
-        buffer(d, &x),
-        buffer(d, &w),
-        buffer(d, &vec![0.0; rows * out]),
-        buffer(d, &[0.0; 4]),
-    );
-    let run = |reps: usize| {
-        let mut enc = d.create_command_encoder(&Default::default());
-        {
-            let mut pass = Program::new();
-            for _ in 0..reps {
-                gemm(
-                    &kernels,
-                    d,
-                    &mut pass,
-                    &Gemm {
-                        x: &xb,
-                        x_stride: k,
-                        x_off: 0,
-                        k,
-                        w: &wb,
-                        w_stride: k,
-                        w_off: 0,
-                        bias: None,
-                        u: None,
-                        y: &yb,
-                        y_stride: out,
-                        y_off: 0,
-                        out,
-                        rows,
-                        act: Act::Linear,
-                        slope: 0.2,
-                    },
-                    &dummy,
-                );
-            }
-            kernels.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
-        }
-        ctx.queue.submit([enc.finish()]);
-        d.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-    };
-    run(1);
-    let reps = 3;
-    let t = Instant::now();
-    run(reps);
-    let gpu_s = t.elapsed().as_secs_f64() / reps as f64;
-    // Check one output against the CPU so the figure is of a correct kernel.
-    let y: Vec<f32> = read_back(d, &ctx.queue, &yb, rows * out).unwrap();
-    let want: f32 = (0..k).map(|i| x[i] * w[i]).sum();
-    assert!(
-        (y[0] - want).abs() < 1e-3 * want.abs().max(1.0),
-        "{} vs {want}",
-        y[0]
-    );
+    // The GPU side is the report's measurement (checked against the CPU before timing).
+    let kernels = Kernels::new(&ctx.device);
+    let gpu_s = report::gemm_seconds(ctx, &kernels, rows, k, out).unwrap();
+    let (x, w) = report::gemm_operands(rows, k, out);
     // CPU: the same product with the gemm crate, rows split over the cores.
     let mut yc = vec![0.0f32; rows * out];
     let t = Instant::now();

@@ -126,3 +126,65 @@ fn a_batch_too_large_for_the_device_is_refused_with_a_hint() {
     assert!(msg.contains("--batch"), "{msg}");
     eprintln!("{msg}");
 }
+
+/// Steps after the first of a stage reuse its program (new parameters and workgroup counts
+/// only, whatever the batch size): no bind group is made; losses queued on the GPU over
+/// several steps and read once equal the per-patch mean of the losses read after each step,
+/// and both trainers end with the same weights.
+#[test]
+fn later_steps_create_nothing_and_queued_losses_match_per_step_ones() {
+    use fcl_gpu::train::data::{epoch_samples, instances, make_batch};
+    let Some(c) = common::gpu_ctx() else { return };
+    let cfg = Config::tiny();
+    let model = Model::init(cfg.clone(), 3).unwrap();
+    let levels = ["normal:0.2".parse().unwrap()];
+    let data = instances("cube", 0, &fcl_gpu::procedural::cube(4), &levels, 1, &cfg);
+    let samples = epoch_samples(&data, 70, 1, 2, 0);
+    // Batches of 16, 16, 16, 16 and 6 patches.
+    let batches: Vec<_> = samples
+        .chunks(16)
+        .map(|s| make_batch(&data, s, &cfg))
+        .collect();
+    let new = || {
+        GpuTrainer::new(
+            c.clone(),
+            &model,
+            &AdamState::new(&model),
+            AdamConfig::default(),
+            16,
+        )
+        .unwrap()
+    };
+    let (mut a, mut b) = (new(), new());
+    let (mut sum, mut patches) = (0.0, 0.0);
+    for (i, (bt, t)) in batches.iter().enumerate() {
+        let before = a.kernels().bind_groups_created();
+        let l = a.step(bt, t, Stage::Joint, 1e-3).unwrap();
+        if i > 0 {
+            assert_eq!(
+                a.kernels().bind_groups_created(),
+                before,
+                "step {i} made bind groups"
+            );
+        }
+        sum += l.total * bt.len() as f64;
+        patches += bt.len() as f64;
+        b.queue_step(bt, t, Stage::Joint, 1e-3).unwrap();
+    }
+    assert!(b
+        .queue_step(&batches[0].0, &batches[0].1, Stage::Mn, 1e-3)
+        .is_err());
+    let (queued, steps) = b.take_losses().unwrap().unwrap();
+    assert_eq!(steps, batches.len());
+    let want = sum / patches;
+    assert!(
+        (queued.total - want).abs() <= 1e-6 * want.abs(),
+        "{} vs {want}",
+        queued.total
+    );
+    let (mut ma, mut mb) = (model.clone(), model.clone());
+    let (mut sa, mut sb) = (AdamState::new(&model), AdamState::new(&model));
+    a.store(&mut ma, &mut sa).unwrap();
+    b.store(&mut mb, &mut sb).unwrap();
+    assert!(ma == mb, "the same steps give the same weights");
+}

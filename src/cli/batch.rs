@@ -50,6 +50,7 @@ pub fn run(
     }
     let pb = bar(quiet, items.len());
     pb.set_message("meshes");
+    let faces_done = std::sync::atomic::AtomicUsize::new(0);
     let gpu = job.gpu(quiet)?;
     let one = |item: &Item, gpu: &mut GpuSlot| {
         let out = batch::output_path(item, outdir, "denoised");
@@ -64,7 +65,11 @@ pub fn run(
                     std::fs::create_dir_all(p).map_err(|e| Error::io(p, e))
                 });
             match made.and_then(|_| denoise(&item.input, &out, job, gpu, force, true)) {
-                Ok((faces, _)) => Outcome::Done(faces, t.elapsed().as_secs_f64()),
+                Ok((faces, _)) => {
+                    let all = faces_done.fetch_add(faces, std::sync::atomic::Ordering::Relaxed);
+                    pb.set_message(format!("meshes, {} faces denoised", all + faces));
+                    Outcome::Done(faces, t.elapsed().as_secs_f64())
+                }
                 Err(e) => {
                     // Most errors already name their file.
                     let (msg, name) = (e.to_string(), item.input.display().to_string());

@@ -129,6 +129,7 @@ pub const SOURCES: &[(&str, &str)] = &[
     ),
     ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
     ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
+    ("loss_sum", include_str!("../../shaders/loss_sum.wgsl")),
     (
         "centre_noise",
         include_str!("../../shaders/centre_noise.wgsl"),
@@ -290,6 +291,8 @@ kernels! {
     LossGrads = "loss_grads": "main", LossParams, [Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
     /// Strided block copy (optionally accumulating, optionally broadcasting per patch).
     CopyBlock = "copy_block": "main", CopyParams, [Read, Read, ReadWrite];
+    /// A step's losses summed over its patches, added to the trainer's running total.
+    LossSum = "loss_sum": "main", Params4, [Read, ReadWrite];
 }
 
 /// Workgroup counts for `n` threads of a 1-D kernel, folded into y past 65535 groups.
@@ -364,6 +367,7 @@ struct Compiled {
 /// trainers by cloning the `Arc` ([`Kernels::shared`]).
 pub struct Kernels {
     compiled: Vec<Compiled>,
+    created: std::sync::atomic::AtomicUsize,
     /// The kernel forms this device runs.
     pub variant: Variant,
     /// The device's workgroups-per-dimension limit.
@@ -433,6 +437,7 @@ impl Kernels {
             .collect();
         Self {
             compiled,
+            created: Default::default(),
             variant,
             max_groups: device.limits().max_compute_workgroups_per_dimension,
         }
@@ -462,10 +467,22 @@ impl Kernels {
         let d = kernel.decl();
         assert_eq!(params.len(), d.params, "{kernel:?}: parameter block size");
         assert_eq!(buffers.len(), d.storage.len(), "{kernel:?}: binding count");
+        let buffers: Vec<wgpu::Buffer> = buffers.iter().map(|&b| b.clone()).collect();
+        if prog.spec {
+            prog.dispatches.push(Dispatch {
+                kernel,
+                bound: None,
+                params: params.to_vec(),
+                buffers,
+                groups,
+            });
+            return;
+        }
         let ubuf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some(d.entry),
             contents: params,
-            usage: wgpu::BufferUsages::UNIFORM,
+            // COPY_DST: `Program::update` rewrites it.
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 0,
@@ -482,11 +499,21 @@ impl Kernels {
             layout: &self.get(kernel).layout,
             entries: &entries,
         });
+        self.created
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         prog.dispatches.push(Dispatch {
             kernel,
-            bind_group,
+            bound: Some((bind_group, ubuf)),
+            params: Vec::new(),
+            buffers,
             groups,
         });
+    }
+
+    /// How many bind groups (each with its parameter block) [`Self::dispatch`] has made on
+    /// this device so far: what tests watch to prove a repeated path creates nothing.
+    pub fn bind_groups_created(&self) -> usize {
+        self.created.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// [`Self::dispatch`] for a 1-D kernel over `n` threads.
@@ -512,7 +539,11 @@ impl Kernels {
                 pass.set_pipeline(&self.get(d.kernel).pipeline);
                 last = Some(d.kernel);
             }
-            pass.set_bind_group(0, &d.bind_group, &[]);
+            let (bind_group, _) = d
+                .bound
+                .as_ref()
+                .expect("a spec program is never run: it only feeds Program::update");
+            pass.set_bind_group(0, bind_group, &[]);
             pass.dispatch_workgroups(d.groups.0, d.groups.1, d.groups.2);
         }
     }
@@ -535,24 +566,64 @@ fn layout_entry(
     }
 }
 
-/// One recorded dispatch: the kernel, its bind group (parameter block included) and its
-/// workgroup counts.
+/// One recorded dispatch: the kernel, its bind group and parameter block (none in a spec),
+/// the parameter bytes (kept by specs only), the storage buffers it binds and its workgroup
+/// counts.
 struct Dispatch {
     kernel: Kernel,
-    bind_group: wgpu::BindGroup,
+    bound: Option<(wgpu::BindGroup, wgpu::Buffer)>,
+    params: Vec<u8>,
+    buffers: Vec<wgpu::Buffer>,
     groups: (u32, u32, u32),
 }
 
-/// A recorded sequence of dispatches, built once and replayed any number of times.
+/// A recorded sequence of dispatches, built once and replayed any number of times. A
+/// program recorded with [`Program::spec`] creates nothing: it only notes the dispatches, so
+/// [`Program::update`] can carry new parameters and workgroup counts into a built program of
+/// the same shape (the training step, whose batch sizes change from step to step).
 #[derive(Default)]
 pub struct Program {
     dispatches: Vec<Dispatch>,
+    spec: bool,
 }
 
 impl Program {
     /// An empty program.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An empty spec: recording into it creates no GPU objects.
+    pub fn spec() -> Self {
+        Self {
+            spec: true,
+            ..Self::default()
+        }
+    }
+
+    /// Takes `spec`'s parameter blocks (queued with `write_buffer`, so they apply to work
+    /// submitted after this call) and workgroup counts, when `spec` records the same kernels on
+    /// the same buffers in the same order as this built program; otherwise changes nothing and
+    /// returns false (record a new program then).
+    pub fn update(&mut self, queue: &wgpu::Queue, spec: &Program) -> bool {
+        let same = !self.spec
+            && spec.spec
+            && self.dispatches.len() == spec.dispatches.len()
+            && self
+                .dispatches
+                .iter()
+                .zip(&spec.dispatches)
+                .all(|(a, b)| a.kernel == b.kernel && a.buffers == b.buffers);
+        if !same {
+            return false;
+        }
+        for (a, b) in self.dispatches.iter_mut().zip(&spec.dispatches) {
+            if let Some((_, ubuf)) = &a.bound {
+                queue.write_buffer(ubuf, 0, &b.params);
+            }
+            a.groups = b.groups;
+        }
+        true
     }
 
     /// Number of dispatches.

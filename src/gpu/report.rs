@@ -178,6 +178,17 @@ fn storage(d: &wgpu::Device, data: &[f32]) -> wgpu::Buffer {
     })
 }
 
+/// Deterministic GEMM operands: x `[rows, k]` and W `[out, k]` with entries in about ±0.5.
+pub fn gemm_operands(rows: usize, k: usize, out: usize) -> (Vec<f32>, Vec<f32>) {
+    let x = (0..rows * k)
+        .map(|i| ((i * 7919) % 97) as f32 * 0.01 - 0.5)
+        .collect();
+    let w = (0..out * k)
+        .map(|i| ((i * 104729) % 89) as f32 * 0.01 - 0.4)
+        .collect();
+    (x, w)
+}
+
 /// Seconds of one `rows × k × out` GEMM (several replays in one submit, after a warm-up),
 /// checked against the CPU on a sample of outputs first.
 pub fn gemm_seconds(

@@ -5,7 +5,7 @@ use super::arch::Module;
 use glam::Vec3;
 
 /// Which losses are trained (spec §6's three stages).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Stage {
     /// Stage 1: M_n with L_Mn.
     Mn,

@@ -203,6 +203,9 @@ impl Engine {
         }
     }
 
+    /// One step; its losses (the mean over the steps since the last losses returned, and
+    /// how many) when `read` or on the CPU, which has them anyway. The GPU engine reads
+    /// losses back only when asked, so steps queue up without waiting for the device.
     fn step(
         &mut self,
         state: &mut TrainState,
@@ -210,7 +213,8 @@ impl Engine {
         t: &Targets,
         stage: Stage,
         lr: f32,
-    ) -> Result<Losses> {
+        read: bool,
+    ) -> Result<Option<(Losses, usize)>> {
         match self {
             Self::Cpu => {
                 let (l, g) = batch_grads(&state.model, batch, t, stage);
@@ -218,12 +222,30 @@ impl Engine {
                 state
                     .adam
                     .update(&mut state.model, &stage_grads(g, stage), &cfg, lr);
-                Ok(l)
+                Ok(Some((l, 1)))
             }
-            Self::Gpu(g) => g.step(batch, t, stage, lr),
+            Self::Gpu(g) => {
+                g.queue_step(batch, t, stage, lr)?;
+                if read {
+                    g.take_losses()
+                } else {
+                    Ok(None)
+                }
+            }
+        }
+    }
+
+    /// Losses of steps not yet returned by [`Self::step`].
+    fn drain(&mut self) -> Result<Option<(Losses, usize)>> {
+        match self {
+            Self::Cpu => Ok(None),
+            Self::Gpu(g) => g.take_losses(),
         }
     }
 }
+
+/// How often the GPU engine reads its losses back (in steps).
+const READ_LOSSES_EVERY: usize = 16;
 
 fn adam_config(t: &TrainConfig) -> AdamConfig {
     AdamConfig {
@@ -321,14 +343,26 @@ pub fn train(
                     }
                 }
             });
+            let mut last = Losses::default();
+            // (x · k) / nb: for the CPU's k = 1 exactly the x / nb it always was.
+            let (k_nb, nbf) = (|l: f64, k: usize| l * k as f64, nb as f64);
+            let mut add = |l: &Losses, k: usize| {
+                sum.mn += k_nb(l.mn, k) / nbf;
+                sum.cls += k_nb(l.cls, k) / nbf;
+                sum.normal += k_nb(l.normal, k) / nbf;
+                sum.total += k_nb(l.total, k) / nbf;
+            };
             for (i, (batch, t)) in rx.iter().enumerate() {
                 let lr = warmup(lr, engine.steps(&state), state.train.warmup);
-                let l = engine.step(&mut state, &batch, &t, stage, lr)?;
-                sum.mn += l.mn / nb as f64;
-                sum.cls += l.cls / nb as f64;
-                sum.normal += l.normal / nb as f64;
-                sum.total += l.total / nb as f64;
-                on_batch(s, i + 1, nb, &l);
+                let read = (i + 1) % READ_LOSSES_EVERY == 0 || i + 1 == nb;
+                if let Some((l, k)) = engine.step(&mut state, &batch, &t, stage, lr, read)? {
+                    add(&l, k);
+                    last = l;
+                }
+                on_batch(s, i + 1, nb, &last);
+            }
+            if let Some((l, k)) = engine.drain()? {
+                add(&l, k);
             }
             Ok(())
         })?;

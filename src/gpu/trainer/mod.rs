@@ -12,7 +12,7 @@
 //! z_width` more multiply-adds than the inference form but computes the same function.
 
 use super::grad_ops::{adam, LinearBackwardScratch};
-use super::kernels::{Kernels, Program, LOSS_EXTRA};
+use super::kernels::{params4, Kernel, Kernels, Program, LOSS_EXTRA};
 use super::layout::{pack_rows, reverse_adjacency};
 use super::weights::{GpuWeights, PackedLayer};
 use super::{read_back, read_back_many, scratch, GpuContext};
@@ -23,7 +23,7 @@ use crate::net::{
 use crate::patch::{PatchBatch, FEAT};
 use crate::train::adam::{AdamConfig, AdamState};
 use crate::{Error, Result};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::sync::Arc;
 
 mod step;
@@ -98,6 +98,8 @@ struct Buffers {
     wg: wgpu::Buffer,
     dwn: wgpu::Buffer,
     patch_out: wgpu::Buffer,
+    /// Running [L_n, L_cls, L_normal, patches] since the last `take_losses`.
+    loss_acc: wgpu::Buffer,
     dwg: wgpu::Buffer,
     dlogits: wgpu::Buffer,
     dq: wgpu::Buffer,
@@ -119,6 +121,10 @@ pub struct GpuTrainer {
     cap_patches: usize,
     adam_cfg: AdamConfig,
     step: u64,
+    /// Built step programs by (stage, with Adam): later steps only rewrite their parameters.
+    programs: HashMap<(Stage, bool), Program>,
+    /// Steps whose losses sit in `loss_acc`, and their stage.
+    pending: Option<(Stage, usize)>,
 }
 
 /// Which of a step's parts to record.
@@ -180,6 +186,8 @@ impl GpuTrainer {
             cap_patches,
             adam_cfg,
             step: 0,
+            programs: HashMap::new(),
+            pending: None,
         };
         t.load(model, adam)?;
         Ok(t)
@@ -203,6 +211,11 @@ impl GpuTrainer {
     /// Adam steps taken (since the last [`Self::load`]ed state's count).
     pub fn steps(&self) -> u64 {
         self.step
+    }
+
+    /// The kernels it records with.
+    pub fn kernels(&self) -> &Kernels {
+        &self.kernels
     }
 
     /// The device this trainer runs on.
@@ -276,7 +289,51 @@ impl GpuTrainer {
         stage: Stage,
         lr: f32,
     ) -> Result<Losses> {
+        self.queue_step(batch, t, stage, lr)?;
+        Ok(self.take_losses()?.map_or_else(Losses::default, |(l, _)| l))
+    }
+
+    /// [`Self::step`] without reading anything back: the step's losses are added to a
+    /// running total on the GPU, which [`Self::take_losses`] reads (the training loop does so
+    /// every few steps). Steps of another stage than the pending ones are refused until then.
+    pub fn queue_step(
+        &mut self,
+        batch: &PatchBatch,
+        t: &Targets,
+        stage: Stage,
+        lr: f32,
+    ) -> Result<()> {
         self.run(batch, t, stage, Update::Adam(lr))
+    }
+
+    /// Mean losses per patch over the steps queued since the last call, and how many steps
+    /// that was (`None` when there were none); one small read-back.
+    pub fn take_losses(&mut self) -> Result<Option<(Losses, usize)>> {
+        let Some((stage, steps)) = self.pending.take() else {
+            return Ok(None);
+        };
+        let acc = self.read(&self.bufs.loss_acc, 4)?;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.clear_buffer(&self.bufs.loss_acc, 0, None);
+        self.ctx.queue.submit([enc.finish()]);
+        if let Some(e) = self.ctx.take_error() {
+            return Err(Error::Gpu(format!("training step: {e}")));
+        }
+        let patches = (acc[3] as f64).max(1.0);
+        let mut l = Losses::default();
+        // Report only what the stage computes, as the CPU does.
+        if stage.runs_mn() {
+            l.mn = acc[0] as f64 / patches;
+        }
+        if stage.runs_cls() {
+            l.cls = acc[1] as f64 / patches;
+        }
+        if stage.runs_mg() {
+            l.normal = acc[2] as f64 / patches;
+        }
+        let (a, c, e) = stage.loss_weights();
+        l.total = a as f64 * l.mn + c as f64 * l.cls + e as f64 * l.normal;
+        Ok(Some((l, steps)))
     }
 
     /// Losses and gradients of a batch without updating (for gradient checks): gradients of
@@ -287,7 +344,9 @@ impl GpuTrainer {
         t: &Targets,
         stage: Stage,
     ) -> Result<(Losses, Grads)> {
-        let losses = self.run(batch, t, stage, Update::GradsOnly)?;
+        self.take_losses()?;
+        self.run(batch, t, stage, Update::GradsOnly)?;
+        let losses = self.take_losses()?.map_or_else(Losses::default, |(l, _)| l);
         // Modules the stage does not run keep zero gradients, as on the CPU.
         let trained: Vec<&Layer> = self
             .layers
@@ -365,80 +424,80 @@ impl GpuTrainer {
         Ok((b, rows))
     }
 
-    fn run(
-        &mut self,
-        batch: &PatchBatch,
-        t: &Targets,
-        stage: Stage,
-        update: Update,
-    ) -> Result<Losses> {
+    fn run(&mut self, batch: &PatchBatch, t: &Targets, stage: Stage, update: Update) -> Result<()> {
+        if let Some((s, _)) = self.pending.filter(|(s, _)| *s != stage) {
+            return Err(Error::Invalid(format!(
+                "GPU trainer: take_losses after the {s:?} steps before a {stage:?} step"
+            )));
+        }
         let (b, rows) = self.upload(batch, t)?;
         if b == 0 {
-            return Ok(Losses::default());
+            return Ok(());
         }
         if let Update::Adam(_) = update {
             self.step += 1;
+        }
+        // The step's dispatches are noted first (nothing created); a program built for this
+        // stage takes their parameters, else one is built once.
+        let mut spec = Program::spec();
+        self.record(&mut spec, b, rows, stage, update);
+        let key = (stage, update != Update::GradsOnly);
+        let q = &self.ctx.queue;
+        let reused = self
+            .programs
+            .get_mut(&key)
+            .is_some_and(|p| p.update(q, &spec));
+        if !reused {
+            let mut prog = Program::new();
+            self.record(&mut prog, b, rows, stage, update);
+            self.programs.insert(key, prog);
         }
         let d = &self.ctx.device;
         let mut enc = d.create_command_encoder(&Default::default());
         // The classifier's dF is only its pooling gradient: start from zero.
         enc.clear_buffer(&self.bufs.cls.dx, 0, None);
         {
-            // Recorded into a program, then replayed: one bind group per dispatch per step.
-            let mut prog = Program::new();
-            let pass = &mut prog;
-            let s = Step {
-                k: &self.kernels,
-                d,
-                cfg: &self.cfg,
-                arch: &self.arch,
-                layers: &self.layers,
-                bf: &self.bufs,
-                b,
-                rows,
-            };
-            s.record(pass, stage);
-            if let Update::Adam(lr) = update {
-                for l in self.layers.values() {
-                    if !stage.trains_name(&l.spec.name) {
-                        continue;
-                    }
-                    let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
-                    let k = &self.kernels;
-                    let c = &self.adam_cfg;
-                    adam(k, d, pass, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step);
-                    adam(k, d, pass, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step);
-                }
-            }
             let mut cpass = enc.begin_compute_pass(&Default::default());
-            self.kernels.run(&mut cpass, &prog);
+            self.kernels.run(&mut cpass, &self.programs[&key]);
         }
         self.ctx.queue.submit([enc.finish()]);
-        let n = self.cfg.n;
-        let w = n + LOSS_EXTRA;
-        let out = self.read(&self.bufs.patch_out, b * w)?;
-        if let Some(e) = self.ctx.take_error() {
-            return Err(Error::Gpu(format!("training step: {e}")));
+        let steps = self.pending.map_or(0, |(_, n)| n);
+        self.pending = Some((stage, steps + 1));
+        Ok(())
+    }
+
+    /// Records one step (forward, losses, backward, Adam when updating, the loss sum) of a
+    /// batch of `b` patches and `rows` rows into `prog`.
+    fn record(&self, prog: &mut Program, b: usize, rows: usize, stage: Stage, update: Update) {
+        let d = &self.ctx.device;
+        let s = Step {
+            k: &self.kernels,
+            d,
+            cfg: &self.cfg,
+            arch: &self.arch,
+            layers: &self.layers,
+            bf: &self.bufs,
+            b,
+            rows,
+        };
+        s.record(prog, stage);
+        if let Update::Adam(lr) = update {
+            for l in self.layers.values() {
+                if !stage.trains_name(&l.spec.name) {
+                    continue;
+                }
+                let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
+                let k = &self.kernels;
+                let c = &self.adam_cfg;
+                adam(k, d, prog, &l.gw, &l.mw, &l.vw, &l.w, nw, c, lr, self.step);
+                adam(k, d, prog, &l.gb, &l.mb, &l.vb, &l.b, nb, c, lr, self.step);
+            }
         }
-        let mut l = Losses::default();
-        for p in 0..b {
-            l.mn += out[p * w + n] as f64 / b as f64;
-            l.cls += out[p * w + n + 1] as f64 / b as f64;
-            l.normal += out[p * w + n + 2] as f64 / b as f64;
-        }
-        // Report only what the stage computes, as the CPU does.
-        if !stage.runs_mn() {
-            l.mn = 0.0;
-        }
-        if !stage.runs_cls() {
-            l.cls = 0.0;
-        }
-        if !stage.runs_mg() {
-            l.normal = 0.0;
-        }
-        let (a, c, e) = stage.loss_weights();
-        l.total = a as f64 * l.mn + c as f64 * l.cls + e as f64 * l.normal;
-        Ok(l)
+        let w = self.cfg.n + LOSS_EXTRA;
+        let params = params4(b as u32, w as u32, self.cfg.n as u32, 0);
+        let bufs = [&self.bufs.patch_out, &self.bufs.loss_acc];
+        self.kernels
+            .dispatch(d, prog, Kernel::LossSum, &params, &bufs, (1, 1, 1));
     }
 }
 
@@ -517,6 +576,7 @@ fn allocate(
         wg: z("wg", p * cfg.n),
         dwn: z("dwn", r),
         patch_out: z("patch_out", p * (cfg.n + LOSS_EXTRA)),
+        loss_acc: z("loss_acc", 4),
         dwg: z("dwg", p * cfg.n),
         dlogits: z("dlogits", p * CATEGORIES),
         dq: z("dq", p * cfg.q_width()),
