@@ -50,7 +50,7 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: v
             if o >= p.out {
                 break;
             }
-            gemm_store(r, o, acc[i][j]);
+            gemm_store(0u, r, o, acc[i][j]);
         }
     }
 }

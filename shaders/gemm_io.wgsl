@@ -8,7 +8,11 @@ struct Params {
     rows: u32, k: u32, out: u32, act: u32,
     x_stride: u32, x_off: u32, w_stride: u32, w_off: u32,
     y_stride: u32, y_off: u32, use_u: u32, u_stride: u32,
-    slope: f32, has_bias: u32, p0: u32, p1: u32,
+    slope: f32, has_bias: u32,
+    // Split-K (gemm_tiled only): workgroup z reduces columns [z·k_chunk, (z+1)·k_chunk) and
+    // stores its partial sums at z·split_stride in y (a scratch that split_sum.wgsl adds up);
+    // 0 = no split. Splits are only used without bias, addend and activation.
+    k_chunk: u32, split_stride: u32,
 }
 
 @group(0) @binding(0) var<uniform> p: Params;
@@ -20,8 +24,8 @@ struct Params {
 @group(0) @binding(6) var<storage, read_write> y: array<f32>;
 
 // Adds bias and the per-patch addend, applies the activation and stores y[r, o] (r < rows,
-// o < out: the caller checks).
-fn gemm_store(r: u32, o: u32, acc: f32) {
+// o < out: the caller checks) at `base` floats into y.
+fn gemm_store(base: u32, r: u32, o: u32, acc: f32) {
     var v = acc;
     if p.has_bias != 0u {
         v += bias[o];
@@ -34,5 +38,5 @@ fn gemm_store(r: u32, o: u32, acc: f32) {
     } else if p.act == ACT_SIGMOID {
         v = sigmoid(v);
     }
-    y[r * p.y_stride + p.y_off + o] = v;
+    y[base + r * p.y_stride + p.y_off + o] = v;
 }

@@ -9,7 +9,7 @@ use fcl_gpu::cpu::training::zero_grads;
 use fcl_gpu::gpu::grad_ops::{
     adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
 };
-use fcl_gpu::gpu::kernels::{Kernels, Program, LOSS_EXTRA};
+use fcl_gpu::gpu::kernels::{Kernels, Program, Variant, LOSS_EXTRA};
 use fcl_gpu::gpu::{read_back, GpuContext};
 use fcl_gpu::net::Act;
 use fcl_gpu::net::CATEGORIES;
@@ -35,7 +35,15 @@ fn buf(c: &GpuContext, data: &[f32]) -> wgpu::Buffer {
 #[test]
 fn linear_backward_matches_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
-    let k = Kernels::new(&c.device);
+    for &variant in Variant::ALL {
+        let k = Kernels::with_variant(&c.device, variant);
+        linear_backward_matches_the_cpu_on(&c, &k);
+    }
+}
+
+/// On one kernel variant; the 3000-row case splits dW's reduction on the tiled kernels.
+/// Tolerance 1e-4, scaled with the rows summed for the larger cases.
+fn linear_backward_matches_the_cpu_on(c: &GpuContext, k: &Kernels) {
     let model = Model::init(Config::tiny(), 4).unwrap();
     let mut rng = Rng::new(2);
     // mn.mlp2 is [8, 16]; mn.mlp3 is the [1, 8] output layer (odd output width).
@@ -43,7 +51,16 @@ fn linear_backward_matches_the_cpu() {
         ("mn.mlp2", Act::LRelu, 37usize),
         ("mn.mlp3", Act::Sigmoid, 50),
         ("mn.mlp1", Act::Linear, 5),
+        ("mn.mlp2", Act::LRelu, 3000),
     ] {
+        let tol = 1e-4 * (rows as f32 / 50.0).max(1.0);
+        let buf = |d: &[f32]| buf(c, d);
+        if rows > 1000 {
+            let (out, kk) = (model.get(&format!("{layer}.b")).len(), 16);
+            let splits = fcl_gpu::gpu::ops::splits_for(k, out, rows.div_ceil(4) * 4, kk);
+            eprintln!("{:?}: dW of {rows} rows in {splits} splits", k.variant);
+            assert_eq!(splits > 1, k.variant == Variant::Tiled);
+        }
         let w = model.get(&format!("{layer}.w")).to_vec();
         let out = model.get(&format!("{layer}.b")).len();
         let kk = w.len() / out;
@@ -66,17 +83,11 @@ fn linear_backward_matches_the_cpu() {
         for r in 0..rows {
             xwide[r * xs + 4..r * xs + 4 + kk].copy_from_slice(&x[r * kk..(r + 1) * kk]);
         }
-        let (xb, vb, yb, dyb, wb) = (
-            buf(&c, &xwide),
-            buf(&c, &v),
-            buf(&c, &y),
-            buf(&c, &dy),
-            buf(&c, &w),
-        );
+        let (xb, vb, yb, dyb, wb) = (buf(&xwide), buf(&v), buf(&y), buf(&dy), buf(&w));
         let (dwb, dbb, dxb) = (
-            buf(&c, &vec![0.0; out * kk]),
-            buf(&c, &vec![0.0; out]),
-            buf(&c, &vec![0.0; rows * kk]),
+            buf(&vec![0.0; out * kk]),
+            buf(&vec![0.0; out]),
+            buf(&vec![0.0; rows * kk]),
         );
         let s = LinearBackwardScratch::new(&c.device, rows, kk, out);
         let gact = act;
@@ -103,7 +114,7 @@ fn linear_backward_matches_the_cpu() {
                 act: gact,
                 slope: model.config.slope,
             };
-            linear_backward(&k, &c.device, &mut pass, &l, &s);
+            linear_backward(k, &c.device, &mut pass, &l, &s);
             k.run(&mut enc.begin_compute_pass(&Default::default()), &pass);
         }
         c.queue.submit([enc.finish()]);
@@ -112,16 +123,13 @@ fn linear_backward_matches_the_cpu() {
         let dx: Vec<f32> = read_back(&c.device, &c.queue, &dxb, rows * kk).unwrap();
         assert!(c.take_error().is_none());
         assert!(
-            max_abs(&dw, &g[&format!("{layer}.w")]) < 1e-4,
+            max_abs(&dw, &g[&format!("{layer}.w")]) < tol,
             "{layer}: dW {}",
             max_abs(&dw, &g[&format!("{layer}.w")])
         );
+        assert!(max_abs(&db, &g[&format!("{layer}.b")]) < tol, "{layer}: db");
         assert!(
-            max_abs(&db, &g[&format!("{layer}.b")]) < 1e-4,
-            "{layer}: db"
-        );
-        assert!(
-            max_abs(&dx, &dx_cpu) < 1e-4,
+            max_abs(&dx, &dx_cpu) < tol,
             "{layer}: dX {}",
             max_abs(&dx, &dx_cpu)
         );

@@ -4,7 +4,7 @@
 //! losses, block copies and the Adam update. `gpu::trainer` composes them into a training step.
 
 use super::kernels::{params4, Kernel, Kernels, Program};
-use super::ops::{gemm, pad4, Gemm, GraphMaxParams};
+use super::ops::{gemm, gemm_split_k, pad4, splits_for, Gemm, GraphMaxParams, MAX_SPLITS};
 use super::scratch;
 use crate::net::Act;
 
@@ -135,6 +135,10 @@ pub struct LinearBackwardScratch {
     x_t: wgpu::Buffer,
     w_t: wgpu::Buffer,
     dv_pad: wgpu::Buffer,
+    /// Split-K partial products of dW (`MAX_SPLITS × out × k`).
+    partials: wgpu::Buffer,
+    /// The rows it was made for: dW's split count follows this capacity, not a batch's rows.
+    rows: usize,
     dummy: wgpu::Buffer,
 }
 
@@ -149,6 +153,8 @@ impl LinearBackwardScratch {
             x_t: scratch(d, "x_t", k * rp),
             w_t: scratch(d, "w_t", k * pad4(out)),
             dv_pad: scratch(d, "dv_pad", rp * pad4(out)),
+            partials: scratch(d, "dW partials", MAX_SPLITS * out * k),
+            rows,
             dummy: scratch(d, "dummy", 4),
         }
     }
@@ -247,7 +253,9 @@ pub fn linear_backward(
         act: Act::Linear,
         slope: l.slope,
     };
-    gemm(k, d, pass, &g, &s.dummy);
+    // Output `out × k` is small, the reduction runs over every row: split it on GPUs.
+    let splits = splits_for(k, out, pad4(s.rows), kk);
+    gemm_split_k(k, d, pass, &g, &s.dummy, &s.partials, splits);
     let Some(dx) = l.dx else { return };
     // dX = dv · W = dv · (Wᵀ)ᵀ, with dv's columns padded to a multiple of 4.
     transpose(k, d, pass, Strided::dense(l.w, kk), out, kk, &s.w_t, op);

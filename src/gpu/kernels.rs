@@ -130,6 +130,7 @@ pub const SOURCES: &[(&str, &str)] = &[
     ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
     ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
     ("loss_sum", include_str!("../../shaders/loss_sum.wgsl")),
+    ("split_sum", include_str!("../../shaders/split_sum.wgsl")),
     (
         "centre_noise",
         include_str!("../../shaders/centre_noise.wgsl"),
@@ -291,6 +292,8 @@ kernels! {
     LossGrads = "loss_grads": "main", LossParams, [Read, Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
     /// Strided block copy (optionally accumulating, optionally broadcasting per patch).
     CopyBlock = "copy_block": "main", CopyParams, [Read, Read, ReadWrite];
+    /// Sum of the tiled GEMM's split-K partial products.
+    SplitSum = "split_sum": "main", Params4, [Read, ReadWrite];
     /// A step's losses summed over its patches, added to the trainer's running total.
     LossSum = "loss_sum": "main", Params4, [Read, ReadWrite];
 }

@@ -2,7 +2,8 @@
 //! bias, per-patch addend and activation; GraphConv's neighbour-max parameters).
 
 use super::kernels::{
-    Kernel, Kernels, Program, Variant, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_TILE, GEMM_WG,
+    Kernel, Kernels, Program, Variant, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_TILE, GEMM_TILE_K,
+    GEMM_WG,
 };
 use crate::net::Act;
 
@@ -24,8 +25,8 @@ pub struct GemmParams {
     u_stride: u32,
     slope: f32,
     has_bias: u32,
-    p0: u32,
-    p1: u32,
+    k_chunk: u32,
+    split_stride: u32,
 }
 
 /// Parameter block of `graph_max.wgsl` (both entries) and `graph_max_backward.wgsl`.
@@ -59,6 +60,7 @@ impl GraphMaxParams {
 }
 
 /// One dense product: `y[:, y_off..y_off+out] = act(x[:, x_off..x_off+k] · W[:, w_off..w_off+k]ᵀ + b + u[patch])`.
+#[derive(Clone, Copy)]
 pub struct Gemm<'a> {
     /// Input rows.
     pub x: &'a wgpu::Buffer,
@@ -96,6 +98,69 @@ pub struct Gemm<'a> {
 
 /// Records one GEMM, in the form [`Kernels::variant`] names.
 pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: &wgpu::Buffer) {
+    record_gemm(k, d, pass, g, dummy, None);
+}
+
+/// Most partial products [`gemm_split_k`] makes (its scratch holds this many outputs).
+pub const MAX_SPLITS: usize = 16;
+
+/// How many column chunks a `rows × k × out` product is split into on the tiled kernels:
+/// enough workgroups to fill a GPU (about 256) when the output alone gives few, each chunk
+/// at least 256 columns; 1 (no split) on the other variants.
+pub fn splits_for(k: &Kernels, rows: usize, kk: usize, out: usize) -> usize {
+    if k.variant != Variant::Tiled {
+        return 1;
+    }
+    let tiles = rows.div_ceil(GEMM_TILE as usize) * out.div_ceil(GEMM_TILE as usize);
+    (256usize.div_ceil(tiles))
+        .min(kk.div_ceil(256))
+        .clamp(1, MAX_SPLITS)
+}
+
+/// A GEMM without bias, addend or activation, its reduction split into `splits` chunks
+/// (from [`splits_for`]; 1 = a plain [`gemm`]): each chunk's partial product goes to
+/// `partials` (at least `splits × rows × y_stride` floats), then `split_sum.wgsl` adds them
+/// into `g.y` (`y_off` 0). The dW products of training, whose output is small and whose
+/// reduction runs over the whole batch. The dispatches depend on `splits` and the output
+/// size only, not on `g.k`, so a recorded step takes another batch's size by
+/// `Program::update`; chunks past `g.k` are empty.
+pub fn gemm_split_k(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut Program,
+    g: &Gemm,
+    dummy: &wgpu::Buffer,
+    partials: &wgpu::Buffer,
+    splits: usize,
+) {
+    assert!(g.bias.is_none() && g.u.is_none() && g.act == Act::Linear && g.y_off == 0);
+    assert!(splits <= MAX_SPLITS);
+    if splits <= 1 || g.rows == 0 || k.variant != Variant::Tiled {
+        return gemm(k, d, pass, g, dummy);
+    }
+    let tk = GEMM_TILE_K as usize;
+    let chunk = g.k.div_ceil(splits).div_ceil(tk).max(1) * tk;
+    let n = g.rows * g.y_stride;
+    let partial = Gemm { y: partials, ..*g };
+    record_gemm(k, d, pass, &partial, dummy, Some((chunk, n, splits)));
+    k.dispatch_1d(
+        d,
+        pass,
+        Kernel::SplitSum,
+        &super::kernels::params4(n as u32, splits as u32, n as u32, 0),
+        &[partials, g.y],
+        n,
+    );
+}
+
+fn record_gemm(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut Program,
+    g: &Gemm,
+    dummy: &wgpu::Buffer,
+    split: Option<(usize, usize, usize)>,
+) {
     if g.rows == 0 {
         return;
     }
@@ -121,8 +186,8 @@ pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: 
         u_stride: g.u.map_or(0, |u| u.1 as u32),
         slope: g.slope,
         has_bias: g.bias.is_some() as u32,
-        p0: 0,
-        p1: 0,
+        k_chunk: split.map_or(0, |s| s.0 as u32),
+        split_stride: split.map_or(0, |s| s.1 as u32),
     };
     let (u, rp) = g.u.map_or((dummy, dummy), |u| (u.0, u.2));
     let (out, rows) = (g.out as u32, g.rows as u32);
@@ -137,7 +202,11 @@ pub fn gemm(k: &Kernels, d: &wgpu::Device, pass: &mut Program, g: &Gemm, dummy: 
         ),
         Variant::Tiled => (
             Kernel::GemmTiled,
-            (out.div_ceil(GEMM_TILE), rows.div_ceil(GEMM_TILE), 1),
+            (
+                out.div_ceil(GEMM_TILE),
+                rows.div_ceil(GEMM_TILE),
+                split.map_or(1, |s| s.2 as u32),
+            ),
         ),
     };
     k.dispatch(
