@@ -6,7 +6,7 @@
 struct Params { patches: u32, slot: u32, pad0: u32, pad1: u32 }
 
 @group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> wn: array<f32>;
+@group(0) @binding(1) var<storage, read> wn: array<act>;
 @group(0) @binding(2) var<storage, read> row_off: array<u32>;
 @group(0) @binding(3) var<storage, read_write> out: array<f32>;
 
@@ -16,7 +16,7 @@ var<workgroup> part: array<f32, 64>;
 fn main(@builtin(local_invocation_index) l: u32) {
     var s = 0.0;
     for (var i = l; i < p.patches; i += 64u) {
-        s += 1.0 - wn[row_off[i]];
+        s += 1.0 - f32(wn[row_off[i]]);
     }
     part[l] = s;
     workgroupBarrier();

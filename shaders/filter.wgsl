@@ -4,8 +4,8 @@
 struct Params { patches: u32, n: u32, p0: u32, p1: u32 }
 
 @group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> wn: array<f32>;
-@group(0) @binding(2) var<storage, read> wg: array<f32>;
+@group(0) @binding(1) var<storage, read> wn: array<act>;
+@group(0) @binding(2) var<storage, read> wg: array<act>;
 @group(0) @binding(3) var<storage, read> normal: array<f32>;
 @group(0) @binding(4) var<storage, read> row_off: array<u32>;
 @group(0) @binding(5) var<storage, read> row_face: array<u32>;
@@ -25,7 +25,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         var w = 0.0;
         if lo + j < hi {
             let f = row_face[lo + j];
-            w = wn[lo + j] * wg[q * p.n + j];
+            w = f32(wn[lo + j]) * f32(wg[q * p.n + j]);
             s += w * vec3<f32>(normal[3u * f], normal[3u * f + 1u], normal[3u * f + 2u]);
         }
         coeff[q * p.n + j] = w;

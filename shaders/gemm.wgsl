@@ -29,15 +29,15 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: v
     var acc6 = vec4<f32>(0.0);
     var acc7 = vec4<f32>(0.0);
     for (var t = 0u; t < kv; t++) {
-        let wm = transpose(mat4x4<f32>(w[wb[0] + t], w[wb[1] + t], w[wb[2] + t], w[wb[3] + t]));
-        acc0 += wm * x[xb[0] + t];
-        acc1 += wm * x[xb[1] + t];
-        acc2 += wm * x[xb[2] + t];
-        acc3 += wm * x[xb[3] + t];
-        acc4 += wm * x[xb[4] + t];
-        acc5 += wm * x[xb[5] + t];
-        acc6 += wm * x[xb[6] + t];
-        acc7 += wm * x[xb[7] + t];
+        let wm = transpose(mat4x4<f32>(ld_w(wb[0] + t), ld_w(wb[1] + t), ld_w(wb[2] + t), ld_w(wb[3] + t)));
+        acc0 += wm * ld_x(xb[0] + t);
+        acc1 += wm * ld_x(xb[1] + t);
+        acc2 += wm * ld_x(xb[2] + t);
+        acc3 += wm * ld_x(xb[3] + t);
+        acc4 += wm * ld_x(xb[4] + t);
+        acc5 += wm * ld_x(xb[5] + t);
+        acc6 += wm * ld_x(xb[6] + t);
+        acc7 += wm * ld_x(xb[7] + t);
     }
     var acc = array<vec4<f32>, 8>(acc0, acc1, acc2, acc3, acc4, acc5, acc6, acc7);
     for (var i = 0u; i < 8u; i++) {

@@ -16,27 +16,37 @@ struct Params {
 }
 
 @group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> x: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> w: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> bias: array<f32>;
-@group(0) @binding(4) var<storage, read> u: array<f32>;
+// Activations, weights and biases are stored as `act` (f32, or f16 in the half-precision
+// kernel set); every product and sum is f32.
+@group(0) @binding(1) var<storage, read> x: array<vec4<act>>;
+@group(0) @binding(2) var<storage, read> w: array<vec4<act>>;
+@group(0) @binding(3) var<storage, read> bias: array<act>;
+@group(0) @binding(4) var<storage, read> u: array<act>;
 @group(0) @binding(5) var<storage, read> row_patch: array<u32>;
-@group(0) @binding(6) var<storage, read_write> y: array<f32>;
+@group(0) @binding(6) var<storage, read_write> y: array<act>;
+
+fn ld_x(i: u32) -> vec4<f32> {
+    return vec4<f32>(x[i]);
+}
+
+fn ld_w(i: u32) -> vec4<f32> {
+    return vec4<f32>(w[i]);
+}
 
 // Adds bias and the per-patch addend, applies the activation and stores y[r, o] (r < rows,
 // o < out: the caller checks) at `base` floats into y.
 fn gemm_store(base: u32, r: u32, o: u32, acc: f32) {
     var v = acc;
     if p.has_bias != 0u {
-        v += bias[o];
+        v += f32(bias[o]);
     }
     if p.use_u != 0u {
-        v += u[row_patch[r] * p.u_stride + o];
+        v += f32(u[row_patch[r] * p.u_stride + o]);
     }
     if p.act == ACT_LRELU {
         v = lrelu(v, p.slope);
     } else if p.act == ACT_SIGMOID {
         v = sigmoid(v);
     }
-    y[base + r * p.y_stride + p.y_off + o] = v;
+    y[base + r * p.y_stride + p.y_off + o] = act(v);
 }

@@ -18,7 +18,7 @@ fn stage_x(base_row: u32, k0: u32, ke: u32, t: u32) {
     let r = base_row + line;
     var v = vec4<f32>(0.0);
     if r < p.rows && k0 + c4 * 4u < ke {
-        v = x[(r * p.x_stride + p.x_off) / 4u + k0 / 4u + c4];
+        v = ld_x((r * p.x_stride + p.x_off) / 4u + k0 / 4u + c4);
     }
     for (var j = 0u; j < 4u; j++) {
         xs[(c4 * 4u + j) * (GEMM_TILE / 4u) + line / 4u][line % 4u] = v[j];
@@ -31,7 +31,7 @@ fn stage_w(base_out: u32, k0: u32, ke: u32, t: u32) {
     let o = base_out + line;
     var v = vec4<f32>(0.0);
     if o < p.out && k0 + c4 * 4u < ke {
-        v = w[(o * p.w_stride + p.w_off) / 4u + k0 / 4u + c4];
+        v = ld_w((o * p.w_stride + p.w_off) / 4u + k0 / 4u + c4);
     }
     for (var j = 0u; j < 4u; j++) {
         ws[(c4 * 4u + j) * (GEMM_TILE / 4u) + line / 4u][line % 4u] = v[j];

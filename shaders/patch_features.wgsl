@@ -10,7 +10,7 @@ struct Params { rows: u32, p0: u32, p1: u32, p2: u32 }
 @group(0) @binding(4) var<storage, read> row_patch: array<u32>;
 @group(0) @binding(5) var<storage, read> row_face: array<u32>;
 @group(0) @binding(6) var<storage, read> frame: array<f32>;
-@group(0) @binding(7) var<storage, read_write> x: array<f32>;
+@group(0) @binding(7) var<storage, read_write> x: array<act>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -29,12 +29,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let n = vec3<f32>(normal[3u * f], normal[3u * f + 1u], normal[3u * f + 2u]);
     let c = (vec3<f32>(centroid[3u * f], centroid[3u * f + 1u], centroid[3u * f + 2u]) - ci) * s;
     let b = 8u * r;
-    x[b] = dot(r0, n);
-    x[b + 1u] = dot(r1, n);
-    x[b + 2u] = dot(r2, n);
-    x[b + 3u] = dot(r0, c);
-    x[b + 4u] = dot(r1, c);
-    x[b + 5u] = dot(r2, c);
-    x[b + 6u] = angle[f] / 3.14159265358979;
-    x[b + 7u] = 0.0;
+    x[b] = act(dot(r0, n));
+    x[b + 1u] = act(dot(r1, n));
+    x[b + 2u] = act(dot(r2, n));
+    x[b + 3u] = act(dot(r0, c));
+    x[b + 4u] = act(dot(r1, c));
+    x[b + 5u] = act(dot(r2, c));
+    x[b + 6u] = act(angle[f] / 3.14159265358979);
+    x[b + 7u] = act(0.0);
 }

@@ -3,9 +3,9 @@
 struct Params { patches: u32, n: u32, d: u32, p0: u32 }
 
 @group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> g: array<f32>;
+@group(0) @binding(1) var<storage, read> g: array<act>;
 @group(0) @binding(2) var<storage, read> row_off: array<u32>;
-@group(0) @binding(3) var<storage, read_write> s: array<f32>;
+@group(0) @binding(3) var<storage, read_write> s: array<act>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -21,9 +21,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let a = (lo + j) * p.d;
         let b = lo * p.d;
         for (var k = 0u; k < p.d; k++) {
-            v += g[a + k] * g[b + k];
+            v += f32(g[a + k]) * f32(g[b + k]);
         }
         v = v / f32(p.d);
     }
-    s[i] = v;
+    s[i] = act(v);
 }

@@ -641,11 +641,14 @@ fn gpu_report_quick_prints_its_table() {
             "{out}"
         );
     }
-    assert!(
-        rows.iter()
-            .any(|r| r[0].starts_with("GPU = CPU") && r[5].starts_with("ok")),
-        "{out}"
-    );
+    // lavapipe offers SHADER_F16, so CI sees both checks.
+    for check in ["GPU f32 = CPU", "GPU f16 = CPU"] {
+        assert!(
+            rows.iter()
+                .any(|r| r[0].starts_with(check) && r[5].starts_with("ok")),
+            "{out}"
+        );
+    }
     assert!(
         rows.iter()
             .any(|r| r[0].starts_with("training") && r[5].ends_with("samples/s")),

@@ -240,6 +240,49 @@ fn every_kernel_variant_matches_the_cpu() {
     }
 }
 
+/// f16 storage of activations and weights (f32 arithmetic), where the device has SHADER_F16
+/// (lavapipe does): the whole denoise with the built-in model against the CPU's f32, mean
+/// normal difference ≤ 0.05° on a procedural cube for every kernel variant, and on cow from
+/// the validation split (when ../shared is there) with the tiled kernels real GPUs run.
+#[test]
+fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
+    let Some(c) = common::gpu_ctx() else { return };
+    if !c.device.features().contains(wgpu::Features::SHADER_F16) {
+        assert!(
+            std::env::var("FCL_REQUIRE_GPU").as_deref() != Ok("1")
+                || c.info.device_type != wgpu::DeviceType::Cpu,
+            "lavapipe offers SHADER_F16: the f16 check must run in CI"
+        );
+        common::skip("the adapter has no SHADER_F16");
+        return;
+    }
+    let model = Model::builtin();
+    let mut meshes = vec![("cube", noisy_cube(10, 11))];
+    meshes.extend(real_mesh().map(|m| ("cow", m)));
+    let opts = DenoiseOptions::default();
+    for &v in Variant::ALL {
+        let k = Arc::new(Kernels::with_options(
+            &c.device,
+            v,
+            fcl_gpu::net::Precision::F16,
+        ));
+        let mut g = GpuDenoiser::with_kernels(&c.device, &c.queue, k, &model).unwrap();
+        for (name, mesh) in &meshes {
+            if *name == "cow" && v != Variant::Tiled {
+                continue;
+            }
+            let (want, _) = cpu::denoise(mesh, &Topology::new(mesh), &model, &opts, &|_, _| {});
+            let got = g.denoise(mesh, &opts).unwrap();
+            let ang = angle_between(&got, &want);
+            eprintln!(
+                "f16 {} on {name}: normals {ang:.4}° from the CPU's f32",
+                v.name()
+            );
+            assert!(ang <= 0.05, "f16 {} on {name}: {ang}°", v.name());
+        }
+    }
+}
+
 #[test]
 fn chunked_equals_unchunked() {
     let model = Model::init(Config::tiny(), 2).unwrap();

@@ -163,10 +163,16 @@ struct Timer {
 }
 
 impl GpuDenoiser {
-    /// A denoiser on the host's device and queue (compiles the kernels; see
-    /// [`Self::with_kernels`] to share one compilation).
+    /// A denoiser on the host's device and queue (compiles the kernels, storing activations
+    /// and weights as f16 on GPUs whose device has `SHADER_F16`: [`Kernels::for_inference`];
+    /// see [`Self::with_kernels`] to share one compilation).
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, model: &Model) -> Result<Self> {
-        Self::with_kernels(device, queue, Kernels::shared(device), model)
+        Self::with_kernels(
+            device,
+            queue,
+            Arc::new(Kernels::for_inference(device)),
+            model,
+        )
     }
 
     /// A denoiser using kernels already compiled for `device` (shared with other denoisers).
@@ -177,11 +183,12 @@ impl GpuDenoiser {
         model: &Model,
     ) -> Result<Self> {
         GpuWeights::check(&model.config)?;
+        let precision = kernels.precision;
         Ok(Self {
             device: device.clone(),
             queue: queue.clone(),
             kernels,
-            weights: GpuWeights::new(device, model)?,
+            weights: GpuWeights::new(device, model, precision)?,
             config: model.config.clone(),
             arch: model.config.arch(),
             own: None,

@@ -5,7 +5,7 @@
 //! and [`Program`], a recorded list of dispatches whose bind groups and parameter blocks are
 //! made once and replayed by [`Kernels::run`] with nothing allocated.
 
-use crate::net::{Act, CATEGORIES};
+use crate::net::{Act, Precision, CATEGORIES};
 use wgpu::util::DeviceExt;
 
 /// Shared WGSL helpers, prepended (after the generated constants) to every kernel.
@@ -37,10 +37,15 @@ pub const GEMM_TILE_K: u32 = 16;
 pub const LOSS_EXTRA: usize = 3 + CATEGORIES;
 
 /// The WGSL constants generated from the Rust ones: the single source of every number both
-/// sides must agree on.
-pub fn prelude() -> String {
+/// sides must agree on; and `act`, the storage type of the network's activations and weights
+/// (f32, or f16 in the half-precision kernel set, which also enables the f16 extension).
+pub fn prelude(precision: Precision) -> String {
+    let act = match precision {
+        Precision::F32 => "alias act = f32;\n",
+        Precision::F16 => "enable f16;\nalias act = f16;\n",
+    };
     format!(
-        "// Generated from Rust (gpu::kernels::prelude).\n\
+        "// Generated from Rust (gpu::kernels::prelude).\n{act}\
          const EMPTY: u32 = {:#x}u;\n\
          const WG: u32 = {WG}u;\n\
          const NO_SLOT: u32 = {NO_SLOT}u;\n\
@@ -144,14 +149,15 @@ pub const SOURCES: &[(&str, &str)] = &[
 /// Files that are parts of others (prepended to them in [`SOURCES`]), not kernels alone.
 pub const PARTS: &[&str] = &["gemm_io"];
 
-/// The full source of kernel file `name`: generated constants, common helpers, the file.
-pub fn source(name: &str) -> String {
+/// The full source of kernel file `name` for `precision`: generated constants, common
+/// helpers, the file.
+pub fn source(name: &str, precision: Precision) -> String {
     let body = SOURCES
         .iter()
         .find(|(n, _)| *n == name)
         .unwrap_or_else(|| panic!("no shader {name}"))
         .1;
-    format!("{}\n{COMMON}\n{body}", prelude())
+    format!("{}\n{COMMON}\n{body}", prelude(precision))
 }
 
 /// How a kernel uses one storage binding.
@@ -373,31 +379,65 @@ pub struct Kernels {
     created: std::sync::atomic::AtomicUsize,
     /// The kernel forms this device runs.
     pub variant: Variant,
+    /// How the network's activations and weights are stored (f32 accumulation always).
+    pub precision: Precision,
     /// The device's workgroups-per-dimension limit.
     pub max_groups: u32,
 }
 
 impl Kernels {
-    /// Compiles every kernel for `device` (each WGSL file once), in the variant chosen for
-    /// its adapter or by `FCL_KERNELS` (an unknown value is reported on stderr and ignored).
+    /// Compiles every kernel for `device` (each WGSL file once), in f32, in the variant
+    /// chosen for its adapter or by `FCL_KERNELS` (an unknown value is reported on stderr and
+    /// ignored). Training always uses these.
     pub fn new(device: &wgpu::Device) -> Self {
-        let auto = Variant::for_adapter(&device.adapter_info());
-        let env = std::env::var("FCL_KERNELS").ok();
-        let variant = Variant::choose(env.as_deref(), auto).unwrap_or_else(|e| {
-            eprintln!("warning: {e}; choosing for the adapter");
-            auto
-        });
-        Self::with_variant(device, variant)
+        Self::with_variant(device, Self::variant_for(device))
     }
 
-    /// Compiles every kernel for `device`, running `variant`'s forms.
+    /// The variant [`Self::new`] picks for `device`.
+    pub fn variant_for(device: &wgpu::Device) -> Variant {
+        let auto = Variant::for_adapter(&device.adapter_info());
+        let env = std::env::var("FCL_KERNELS").ok();
+        Variant::choose(env.as_deref(), auto).unwrap_or_else(|e| {
+            eprintln!("warning: {e}; choosing for the adapter");
+            auto
+        })
+    }
+
+    /// The kernels a denoiser on `device` uses: [`Self::new`]'s variant, with activations and
+    /// weights stored as f16 where the device has `SHADER_F16` and is not a software
+    /// rasteriser (where f16 saves nothing); `FCL_PRECISION=f32|f16` overrides (f16 only where
+    /// the device has the feature).
+    pub fn for_inference(device: &wgpu::Device) -> Self {
+        let variant = Self::variant_for(device);
+        let has_f16 = device.features().contains(wgpu::Features::SHADER_F16);
+        let software = device.adapter_info().device_type == wgpu::DeviceType::Cpu;
+        let precision = match std::env::var("FCL_PRECISION").as_deref() {
+            Ok("f16") if has_f16 => Precision::F16,
+            Ok("f16") => {
+                eprintln!("warning: FCL_PRECISION=f16 but the device has no SHADER_F16; using f32");
+                Precision::F32
+            }
+            Ok("f32") => Precision::F32,
+            _ if has_f16 && !software => Precision::F16,
+            _ => Precision::F32,
+        };
+        Self::with_options(device, variant, precision)
+    }
+
+    /// Compiles every kernel for `device`, running `variant`'s forms, in f32.
     pub fn with_variant(device: &wgpu::Device, variant: Variant) -> Self {
+        Self::with_options(device, variant, Precision::F32)
+    }
+
+    /// Compiles every kernel for `device`, running `variant`'s forms with activations and
+    /// weights stored in `precision` (f16 needs `SHADER_F16`).
+    pub fn with_options(device: &wgpu::Device, variant: Variant, precision: Precision) -> Self {
         let modules: std::collections::HashMap<&str, wgpu::ShaderModule> = SOURCES
             .iter()
             .map(|(name, _)| {
                 let m = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                     label: Some(name),
-                    source: wgpu::ShaderSource::Wgsl(source(name).into()),
+                    source: wgpu::ShaderSource::Wgsl(source(name, precision).into()),
                 });
                 (*name, m)
             })
@@ -442,6 +482,7 @@ impl Kernels {
             compiled,
             created: Default::default(),
             variant,
+            precision,
             max_groups: device.limits().max_compute_workgroups_per_dimension,
         }
     }
@@ -644,16 +685,17 @@ impl Program {
 mod tests {
     use super::*;
 
-    fn parse(file: &str) -> (naga::Module, naga::valid::ModuleInfo, String) {
-        let src = source(file);
+    fn parse(file: &str, precision: Precision) -> (naga::Module, naga::valid::ModuleInfo, String) {
+        let src = source(file, precision);
         let module = naga::front::wgsl::parse_str(&src)
-            .unwrap_or_else(|e| panic!("{file}.wgsl: {}", e.emit_to_string(&src)));
-        let info = naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::empty(),
-        )
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("{file}.wgsl: {}", e.emit_to_string(&src)));
+            .unwrap_or_else(|e| panic!("{file}.wgsl ({precision:?}): {}", e.emit_to_string(&src)));
+        let caps = match precision {
+            Precision::F32 => naga::valid::Capabilities::empty(),
+            Precision::F16 => naga::valid::Capabilities::SHADER_FLOAT16,
+        };
+        let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{file}.wgsl ({precision:?}): {}", e.emit_to_string(&src)));
         (module, info, src)
     }
 
@@ -691,8 +733,10 @@ mod tests {
             on_disk, listed,
             "every shaders/*.wgsl file is listed in SOURCES"
         );
+        // Both kernel sets: f32, and f16 storage of the activations and weights.
         for (name, _) in SOURCES {
-            parse(name);
+            parse(name, Precision::F32);
+            parse(name, Precision::F16);
         }
         // The picture shader (crate::render) is a render pipeline, not a kernel: on its own.
         let src = crate::render::SHADER;
@@ -711,9 +755,12 @@ mod tests {
     /// declared with the access the WGSL gives it (and nothing undeclared is used).
     #[test]
     fn declarations_match_the_wgsl() {
-        for &k in Kernel::ALL {
+        for (&k, precision) in Kernel::ALL
+            .iter()
+            .flat_map(|k| [(k, Precision::F32), (k, Precision::F16)])
+        {
             let d = k.decl();
-            let (module, info, _) = parse(d.file);
+            let (module, info, _) = parse(d.file, precision);
             let ep = module
                 .entry_points
                 .iter()

@@ -49,8 +49,10 @@ impl GpuContext {
         }
         let adapter = choose(adapters)?;
         let info = adapter.get_info();
-        // Timestamps, where offered, let benchmarks time the GPU work itself.
-        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        // Timestamps, where offered, let benchmarks time the GPU work itself; f16 lets the
+        // denoiser store activations and weights in half precision.
+        let features =
+            adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SHADER_F16);
         let desc = wgpu::DeviceDescriptor {
             label: Some("fcl-gpu"),
             required_features: features,

@@ -9,6 +9,16 @@ use super::{read_back_many, storage, GpuDenoiser};
 use crate::{patch, Mesh, Result, Topology};
 use glam::Vec3;
 
+/// The probes upload and read activations as f32.
+fn f32_only(k: &super::kernels::Kernels) -> Result<()> {
+    if k.precision != crate::net::Precision::F32 {
+        return Err(crate::Error::Unsupported(
+            "the network probes read f32 activations: use f32 kernels".into(),
+        ));
+    }
+    Ok(())
+}
+
 impl GpuDenoiser {
     /// Test probe: runs only the network (and the filter step) on a batch whose features were made on the
     /// CPU: the same inputs `cpu::forward` gets, so the two can be compared number by number.
@@ -19,6 +29,7 @@ impl GpuDenoiser {
         batch: &patch::PatchBatch,
         normals: &[Vec3],
     ) -> Result<(crate::cpu::Outputs, Vec<Vec3>)> {
+        f32_only(&self.kernels)?;
         let (d, q) = (&self.device, &self.queue);
         let chunk = ChunkLayout::new(d, batch);
         let net = NetScratch::new(d, &self.config, chunk.rows.max(1), chunk.patches.max(1));
@@ -87,6 +98,7 @@ impl GpuDenoiser {
         mesh: &Mesh,
         batch: &patch::PatchBatch,
     ) -> Result<(Vec<f32>, Vec<f32>, Vec<f32>)> {
+        f32_only(&self.kernels)?;
         let (d, q, k) = (&self.device, &self.queue, &self.kernels);
         let topo = Topology::new(mesh);
         let m = MeshBuffers::new(d, mesh, &topo);

@@ -1,14 +1,15 @@
 //! One table that measures any GPU (`fcl-gpu gpu-report`, `scripts/gpu-report`): the GEMM
 //! per kernel variant with its share of the device's fp32 peak, whole denoises of procedural
-//! meshes (`small` and `paper`; GPU time from timestamps beside wall time), a GPU = CPU check
-//! with the built-in model, and training samples/s. `quick` shrinks every size so the table
+//! meshes (`small` and `paper`; GPU time from timestamps beside wall time), GPU = CPU checks
+//! with the built-in model (f32 storage, and f16 where the device has it), and training
+//! samples/s. `quick` shrinks every size so the table
 //! comes out in well under a minute on lavapipe (what CI runs); the full sizes (100k and 1M
 //! faces) are for a real GPU (on lavapipe they would take hours).
 
 use super::kernels::{Kernels, Program, Variant};
 use super::ops::{gemm, gemm_flops, Gemm};
 use super::{read_back, GpuContext, GpuDenoiser};
-use crate::net::{Act, Config, DenoiseOptions, Model, Stage};
+use crate::net::{Act, Config, DenoiseOptions, Model, Precision, Stage};
 use crate::train::adam::{AdamConfig, AdamState};
 use crate::{cpu, metrics, noise, procedural, Error, Mesh, Result, Topology};
 use std::sync::Arc;
@@ -156,7 +157,12 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
         }
     }
     progress("GPU = CPU check");
-    rows.push(check_row(&ctx, &kernels, opts.quick)?);
+    rows.push(check_row(&ctx, &kernels, opts.quick, 0.01)?);
+    if ctx.device.features().contains(wgpu::Features::SHADER_F16) {
+        progress("GPU f16 = CPU check");
+        let f16 = Kernels::with_options(&ctx.device, auto, Precision::F16);
+        rows.push(check_row(&ctx, &Arc::new(f16), opts.quick, 0.05)?);
+    }
     progress("training");
     rows.push(train_row(&ctx, opts.quick)?);
     Ok(Report {
@@ -282,7 +288,9 @@ fn denoise_row(
     })
 }
 
-fn check_row(ctx: &GpuContext, kernels: &Arc<Kernels>, quick: bool) -> Result<Row> {
+/// The built-in model's denoise against the CPU's f32: mean normal difference within `tol`
+/// degrees.
+fn check_row(ctx: &GpuContext, kernels: &Arc<Kernels>, quick: bool, tol: f64) -> Result<Row> {
     let model = Model::builtin();
     let mesh = noisy(&procedural::cube(if quick { 4 } else { 40 }));
     let mut g = GpuDenoiser::with_kernels(&ctx.device, &ctx.queue, kernels.clone(), &model)?;
@@ -292,14 +300,18 @@ fn check_row(ctx: &GpuContext, kernels: &Arc<Kernels>, quick: bool) -> Result<Ro
     let wall = t.elapsed().as_secs_f64();
     let (want, _) = cpu::denoise(&mesh, &Topology::new(&mesh), &model, &opts, &|_, _| {});
     let deg = metrics::angle_error(&got, &want).0;
-    let verdict = if deg < 0.01 { "ok" } else { "FAILED" };
+    let verdict = if deg <= tol { "ok" } else { "FAILED" };
+    let storage = match kernels.precision {
+        Precision::F32 => "f32",
+        Precision::F16 => "f16",
+    };
     Ok(Row {
-        what: "GPU = CPU (built-in model)".into(),
+        what: format!("GPU {storage} = CPU (built-in model)"),
         kernels: kernels.variant.name().into(),
         size: format!("{} faces", mesh.num_faces()),
         gpu_s: None,
         wall_s: wall,
-        rate: format!("{verdict}: normals {deg:.4}° apart (tolerance 0.01°)"),
+        rate: format!("{verdict}: normals {deg:.4}° apart (tolerance {tol}°)"),
         peak_share: None,
     })
 }

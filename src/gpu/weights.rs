@@ -4,7 +4,7 @@
 use super::ops::pad4;
 use super::storage;
 use crate::net::arch::tensor_of;
-use crate::net::{Config, LayerKind, Model, Param};
+use crate::net::{Config, LayerKind, Model, Param, Precision};
 use crate::{Error, Result};
 use std::collections::HashMap;
 
@@ -41,19 +41,24 @@ impl GpuWeights {
         Ok(())
     }
 
-    /// Uploads `model`.
-    pub fn new(device: &wgpu::Device, model: &Model) -> Result<Self> {
+    /// Uploads `model`, its numbers stored in `precision` (the kernels' `act` type).
+    pub fn new(device: &wgpu::Device, model: &Model, precision: Precision) -> Result<Self> {
         Self::check(&model.config)?;
+        let upload = |name: &str, v: &[f32]| match precision {
+            Precision::F32 => storage(device, name, v),
+            Precision::F16 => {
+                // Whole vec4<f16>s (8 bytes), as the GEMM reads them.
+                let mut h: Vec<half::f16> = v.iter().map(|&x| half::f16::from_f32(x)).collect();
+                h.resize(h.len().div_ceil(4) * 4, half::f16::ZERO);
+                storage(device, name, &h)
+            }
+        };
         let mut layers = HashMap::new();
         for l in PackedLayer::all(&model.config) {
             let (w, b) = l.pack(model.tensors());
             layers.insert(
                 l.name.clone(),
-                (
-                    storage(device, &l.name, &w),
-                    storage(device, &l.name, &b),
-                    l.kp,
-                ),
+                (upload(&l.name, &w), upload(&l.name, &b), l.kp),
             );
         }
         Ok(Self { layers })
