@@ -2,8 +2,9 @@
 //! glyphon or egui-wgpu are: built on the host's device and queue, recording into the host's
 //! command encoder, no hidden submit.
 
+use super::geometry::HostParams;
 use super::geometry::{self, GeometryScratch, MeshBuffers};
-use super::kernels::{params4, HostParams, Kernel, Kernels, Program};
+use super::kernels::{params4, Kernel, Kernels, Program};
 use super::layout::ChunkLayout;
 use super::network::{self, FaceInputs, NetScratch};
 use super::weights::GpuWeights;

@@ -200,3 +200,21 @@ pub fn mean_filter_angle(
         m.faces,
     );
 }
+
+/// Parameter block of `host_vertices.wgsl`: the host buffer's layout in floats.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct HostParams {
+    /// Welded vertices (gather) or host vertices (scatter).
+    pub count: u32,
+    /// Float offset of vertex 0's position.
+    pub offset: u32,
+    /// Floats from one vertex to the next.
+    pub stride: u32,
+    /// Float offset of vertex 0's normal.
+    pub normal_offset: u32,
+    /// Whether normals are written (scatter).
+    pub has_normals: u32,
+    /// Padding.
+    pub pad: [u32; 3],
+}

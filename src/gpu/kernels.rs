@@ -5,6 +5,9 @@
 //! and [`Program`], a recorded list of dispatches whose bind groups and parameter blocks are
 //! made once and replayed by [`Kernels::run`] with nothing allocated.
 
+use super::program::Dispatch;
+pub use super::program::Program;
+pub use super::variant::Variant;
 use crate::net::{Act, Precision, CATEGORIES};
 use wgpu::util::DeviceExt;
 
@@ -188,24 +191,6 @@ pub struct KernelDecl {
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Params4(pub [u32; 4]);
 
-/// Parameter block of `host_vertices.wgsl`: the host buffer's layout in floats.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct HostParams {
-    /// Welded vertices (gather) or host vertices (scatter).
-    pub count: u32,
-    /// Float offset of vertex 0's position.
-    pub offset: u32,
-    /// Floats from one vertex to the next.
-    pub stride: u32,
-    /// Float offset of vertex 0's normal.
-    pub normal_offset: u32,
-    /// Whether normals are written (scatter).
-    pub has_normals: u32,
-    /// Padding.
-    pub pad: [u32; 3],
-}
-
 /// Four u32 parameters as bytes.
 pub fn params4(a: u32, b: u32, c: u32, d: u32) -> [u8; 16] {
     bytemuck::cast(Params4([a, b, c, d]))
@@ -238,6 +223,7 @@ macro_rules! kernels {
     };
 }
 
+use super::geometry::HostParams;
 use super::grad_ops::{AdamParams, CopyParams, LossParams, TransposeParams};
 use super::ops::{GemmParams, GraphMaxParams};
 
@@ -311,59 +297,6 @@ pub fn groups_1d(n: usize, max_per_dim: u32) -> (u32, u32, u32) {
         (g as u32, 1, 1)
     } else {
         (max_per_dim, g.div_ceil(max_per_dim as u64) as u32, 1)
-    }
-}
-
-/// Which form of the kernels that have several a device runs: chosen from the adapter
-/// ([`Variant::for_adapter`]) and overridable with the environment variable `FCL_KERNELS`
-/// (`auto`, or a [`Variant::name`]) for testing and measuring.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Variant {
-    /// For CPU drivers such as lavapipe: the register-blocked GEMM without workgroup memory.
-    Cpu,
-    /// For GPUs: the GEMM tiled in workgroup memory.
-    Tiled,
-}
-
-impl Variant {
-    /// Every variant.
-    pub const ALL: &'static [Variant] = &[Variant::Cpu, Variant::Tiled];
-
-    /// The name `FCL_KERNELS` takes.
-    pub fn name(self) -> &'static str {
-        match self {
-            Variant::Cpu => "cpu",
-            Variant::Tiled => "tiled",
-        }
-    }
-
-    /// The variant for an adapter: software rasterisers get [`Variant::Cpu`], every other
-    /// device [`Variant::Tiled`].
-    pub fn for_adapter(info: &wgpu::AdapterInfo) -> Self {
-        if info.device_type == wgpu::DeviceType::Cpu {
-            Variant::Cpu
-        } else {
-            Variant::Tiled
-        }
-    }
-
-    /// `FCL_KERNELS`'s choice: `value` unset, empty or `auto` gives `auto` (the adapter's
-    /// [`Self::for_adapter`]), a [`Self::name`] its variant, anything else an error.
-    pub fn choose(value: Option<&str>, auto: Variant) -> crate::Result<Self> {
-        match value.map(str::trim) {
-            None | Some("") | Some("auto") => Ok(auto),
-            Some(v) => Self::ALL
-                .iter()
-                .copied()
-                .find(|k| k.name() == v)
-                .ok_or_else(|| {
-                    let names: Vec<_> = Self::ALL.iter().map(|k| k.name()).collect();
-                    crate::Error::Invalid(format!(
-                        "FCL_KERNELS={v}: auto or one of {}",
-                        names.join(", ")
-                    ))
-                }),
-        }
     }
 }
 
@@ -607,77 +540,6 @@ fn layout_entry(
             min_binding_size: std::num::NonZeroU64::new(size),
         },
         count: None,
-    }
-}
-
-/// One recorded dispatch: the kernel, its bind group and parameter block (none in a spec),
-/// the parameter bytes (kept by specs only), the storage buffers it binds and its workgroup
-/// counts.
-struct Dispatch {
-    kernel: Kernel,
-    bound: Option<(wgpu::BindGroup, wgpu::Buffer)>,
-    params: Vec<u8>,
-    buffers: Vec<wgpu::Buffer>,
-    groups: (u32, u32, u32),
-}
-
-/// A recorded sequence of dispatches, built once and replayed any number of times. A
-/// program recorded with [`Program::spec`] creates nothing: it only notes the dispatches, so
-/// [`Program::update`] can carry new parameters and workgroup counts into a built program of
-/// the same shape (the training step, whose batch sizes change from step to step).
-#[derive(Default)]
-pub struct Program {
-    dispatches: Vec<Dispatch>,
-    spec: bool,
-}
-
-impl Program {
-    /// An empty program.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// An empty spec: recording into it creates no GPU objects.
-    pub fn spec() -> Self {
-        Self {
-            spec: true,
-            ..Self::default()
-        }
-    }
-
-    /// Takes `spec`'s parameter blocks (queued with `write_buffer`, so they apply to work
-    /// submitted after this call) and workgroup counts, when `spec` records the same kernels on
-    /// the same buffers in the same order as this built program; otherwise changes nothing and
-    /// returns false (record a new program then).
-    pub fn update(&mut self, queue: &wgpu::Queue, spec: &Program) -> bool {
-        let same = !self.spec
-            && spec.spec
-            && self.dispatches.len() == spec.dispatches.len()
-            && self
-                .dispatches
-                .iter()
-                .zip(&spec.dispatches)
-                .all(|(a, b)| a.kernel == b.kernel && a.buffers == b.buffers);
-        if !same {
-            return false;
-        }
-        for (a, b) in self.dispatches.iter_mut().zip(&spec.dispatches) {
-            if let Some((_, ubuf)) = &a.bound {
-                queue.write_buffer(ubuf, 0, &b.params);
-            }
-            a.groups = b.groups;
-        }
-        true
-    }
-
-    /// Number of dispatches.
-    pub fn len(&self) -> usize {
-        self.dispatches.len()
-    }
-
-    /// Whether it records nothing.
-    pub fn is_empty(&self) -> bool {
-        self.dispatches.is_empty()
     }
 }
 

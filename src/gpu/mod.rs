@@ -11,8 +11,10 @@ pub mod layout;
 pub mod network;
 pub mod ops;
 mod probes;
+mod program;
 pub mod report;
 pub mod trainer;
+mod variant;
 pub mod weights;
 
 pub use adapters::{instance, list_adapters, AdapterReport};

@@ -118,7 +118,7 @@ pub fn splits_for(k: &Kernels, rows: usize, kk: usize, out: usize) -> usize {
 }
 
 /// A GEMM without bias, addend or activation, its reduction split into `splits` chunks
-/// (from [`splits_for`]; 1 = a plain [`gemm`]): each chunk's partial product goes to
+/// (from [`splits_for`]; 1 = a plain [`gemm()`]): each chunk's partial product goes to
 /// `partials` (at least `splits × rows × y_stride` floats), then `split_sum.wgsl` adds them
 /// into `g.y` (`y_off` 0). The dW products of training, whose output is small and whose
 /// reduction runs over the whole batch. The dispatches depend on `splits` and the output
