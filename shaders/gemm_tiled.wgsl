@@ -10,31 +10,27 @@
 var<workgroup> xs: array<vec4<f32>, GEMM_TILE_K * GEMM_TILE / 4u>;
 var<workgroup> ws: array<vec4<f32>, GEMM_TILE_K * GEMM_TILE / 4u>;
 
-// Stages vec4 number `t` of the x slice (tile row `line`, slice columns 4·c4 .. 4·c4 + 3) into
-// xs transposed, zero outside the matrix and past column `ke`; stage_w does the same for W.
-fn stage_x(base_row: u32, k0: u32, ke: u32, t: u32) {
+// Stages vec4 number `t` of both slices (tile row / output `line`, slice columns 4·c4 ..
+// 4·c4 + 3) into xs and ws transposed, zero outside the matrices and past column `ke`.
+fn stage(base_row: u32, base_out: u32, k0: u32, ke: u32, t: u32) {
     let line = t / (GEMM_TILE_K / 4u);
     let c4 = t % (GEMM_TILE_K / 4u);
     let r = base_row + line;
-    var v = vec4<f32>(0.0);
-    if r < p.rows && k0 + c4 * 4u < ke {
-        v = ld_x((r * p.x_stride + p.x_off) / 4u + k0 / 4u + c4);
-    }
-    for (var j = 0u; j < 4u; j++) {
-        xs[(c4 * 4u + j) * (GEMM_TILE / 4u) + line / 4u][line % 4u] = v[j];
-    }
-}
-
-fn stage_w(base_out: u32, k0: u32, ke: u32, t: u32) {
-    let line = t / (GEMM_TILE_K / 4u);
-    let c4 = t % (GEMM_TILE_K / 4u);
     let o = base_out + line;
-    var v = vec4<f32>(0.0);
-    if o < p.out && k0 + c4 * 4u < ke {
-        v = ld_w((o * p.w_stride + p.w_off) / 4u + k0 / 4u + c4);
+    var a = vec4<f32>(0.0);
+    var b = vec4<f32>(0.0);
+    if k0 + c4 * 4u < ke {
+        if r < p.rows {
+            a = ld_x((r * p.x_stride + p.x_off) / 4u + k0 / 4u + c4);
+        }
+        if o < p.out {
+            b = ld_w((o * p.w_stride + p.w_off) / 4u + k0 / 4u + c4);
+        }
     }
+    let at = c4 * 4u * (GEMM_TILE / 4u) + line / 4u;
     for (var j = 0u; j < 4u; j++) {
-        ws[(c4 * 4u + j) * (GEMM_TILE / 4u) + line / 4u][line % 4u] = v[j];
+        xs[at + j * (GEMM_TILE / 4u)][line % 4u] = a[j];
+        ws[at + j * (GEMM_TILE / 4u)][line % 4u] = b[j];
     }
 }
 
@@ -57,8 +53,7 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_id) l: v
     let kr = k_range(wg.z);
     for (var k0 = kr.x; k0 < kr.y; k0 += GEMM_TILE_K) {
         for (var s = 0u; s < per; s++) {
-            stage_x(base_row, k0, kr.y, t * per + s);
-            stage_w(base_out, k0, kr.y, t * per + s);
+            stage(base_row, base_out, k0, kr.y, t * per + s);
         }
         workgroupBarrier();
         for (var kk = 0u; kk < GEMM_TILE_K; kk++) {

@@ -8,13 +8,12 @@
 
 use super::kernels::{Kernels, Program, Variant};
 use super::ops::{gemm, gemm_flops, Gemm};
-use super::{read_back, GpuContext, GpuDenoiser};
+use super::{read_back, scratch, storage, GpuContext, GpuDenoiser};
 use crate::net::{Act, Config, DenoiseOptions, Model, Precision, Stage};
 use crate::train::adam::{AdamConfig, AdamState};
 use crate::{cpu, metrics, noise, procedural, Error, Mesh, Result, Topology};
 use std::sync::Arc;
 use std::time::Instant;
-use wgpu::util::DeviceExt;
 
 /// The table's columns, in order.
 pub const COLUMNS: [&str; 7] = [
@@ -176,14 +175,6 @@ fn noisy(clean: &Mesh) -> Mesh {
     noise::add_noise(clean, &"normal:0.2".parse().expect("a valid spec"))
 }
 
-fn storage(d: &wgpu::Device, data: &[f32]) -> wgpu::Buffer {
-    d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("report"),
-        contents: bytemuck::cast_slice(data),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-    })
-}
-
 /// Deterministic GEMM operands: x `[rows, k]` and W `[out, k]` with entries in about ±0.5.
 pub fn gemm_operands(rows: usize, k: usize, out: usize) -> (Vec<f32>, Vec<f32>) {
     let x = (0..rows * k)
@@ -211,8 +202,8 @@ pub fn gemm_seconds(
     let w: Vec<f32> = (0..out * k)
         .map(|i| ((i * 104729) % 89) as f32 * 0.01 - 0.4)
         .collect();
-    let (xb, wb) = (storage(d, &x), storage(d, &w));
-    let (yb, dummy) = (storage(d, &vec![0.0; rows * out]), storage(d, &[0.0; 4]));
+    let (xb, wb) = (storage(d, "report x", &x), storage(d, "report w", &w));
+    let (yb, dummy) = (scratch(d, "report y", rows * out), scratch(d, "dummy", 4));
     let reps = 5;
     let mut prog = Program::new();
     let g = Gemm {

@@ -437,16 +437,17 @@ impl GpuTrainer {
         if let Update::Adam(_) = update {
             self.step += 1;
         }
-        // The step's dispatches are noted first (nothing created); a program built for this
-        // stage takes their parameters, else one is built once.
-        let mut spec = Program::spec();
-        self.record(&mut spec, b, rows, stage, update);
+        // With a program built for this stage, the step's dispatches are only noted (nothing
+        // created) and it takes their parameters; else one is built, once.
         let key = (stage, update != Update::GradsOnly);
+        let spec = self.programs.contains_key(&key).then(|| {
+            let mut spec = Program::spec();
+            self.record(&mut spec, b, rows, stage, update);
+            spec
+        });
         let q = &self.ctx.queue;
-        let reused = self
-            .programs
-            .get_mut(&key)
-            .is_some_and(|p| p.update(q, &spec));
+        let reused =
+            spec.is_some_and(|s| self.programs.get_mut(&key).is_some_and(|p| p.update(q, &s)));
         if !reused {
             let mut prog = Program::new();
             self.record(&mut prog, b, rows, stage, update);
