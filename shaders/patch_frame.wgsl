@@ -1,5 +1,6 @@
-// Spec §1 normalisation, one thread per patch: centre c_i, scale s from the box of the valid
-// faces' corners, and R, the minimal rotation taking the mean normal onto +z.
+// Spec §1 normalisation per patch (a per-group body: one thread or one workgroup per patch,
+// per_group_*.wgsl): centre c_i, scale s from the box of the valid faces' corners, and R, the
+// minimal rotation taking the mean normal onto +z.
 // frame[16 p ..]: R as three rows (9 floats), s, c_i (3).
 
 struct Params { patches: u32, p0: u32, p1: u32, p2: u32 }
@@ -17,9 +18,7 @@ fn v3(a: f32, b: f32, c: f32) -> vec3<f32> {
     return vec3<f32>(a, b, c);
 }
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let q = flat_index(gid, nwg);
+fn per_group(q: u32, lane: Lane) {
     if q >= p.patches {
         return;
     }
@@ -30,7 +29,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var bmin = vec3<f32>(3.0e38);
     var bmax = vec3<f32>(-3.0e38);
     var m = vec3<f32>(0.0);
-    for (var r = lo; r < hi; r++) {
+    for (var r = lo + lane.index; r < hi; r += lane.count) {
         let f = row_face[r];
         for (var k = 0u; k < 3u; k++) {
             let v = tri[3u * f + k];
@@ -39,6 +38,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             bmax = max(bmax, x);
         }
         m += v3(normal[3u * f], normal[3u * f + 1u], normal[3u * f + 2u]);
+    }
+    bmin = reduce3(bmin, RED_MIN, lane);
+    bmax = reduce3(bmax, RED_MAX, lane);
+    m = reduce3(m, RED_SUM, lane);
+    if lane.index != 0u {
+        return;
     }
     let ext = bmax - bmin;
     let side = max(ext.x, max(ext.y, ext.z));

@@ -627,10 +627,18 @@ fn gpu_report_quick_prints_its_table() {
             .all(|r| r.len() == fcl_gpu::gpu::report::COLUMNS.len()),
         "{out}"
     );
+    // One GEMM row per GEMM form; a GPU = CPU check per variant (lavapipe runs all three).
     for v in fcl_gpu::gpu::kernels::Variant::ALL {
-        assert!(
+        assert_eq!(
             rows.iter()
                 .any(|r| r[0] == "GEMM" && r[1] == v.name() && r[5].ends_with("GFLOP/s")),
+            *v != fcl_gpu::gpu::kernels::Variant::Subgroup,
+            "{out}"
+        );
+        assert!(
+            rows.iter().any(|r| r[0].starts_with("GPU f32 = CPU")
+                && r[1] == v.name()
+                && r[5].starts_with("ok")),
             "{out}"
         );
     }

@@ -211,7 +211,15 @@ fn whole_denoise_matches_the_cpu() {
 #[test]
 fn every_kernel_variant_matches_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
+    let features = c.device.features();
     for &v in Variant::ALL {
+        if !v.available(features) {
+            common::skip(&format!(
+                "{} kernels: the adapter has no subgroups",
+                v.name()
+            ));
+            continue;
+        }
         eprintln!("kernel variant {}", v.name());
         let kernels = Arc::new(Kernels::with_variant(&c.device, v));
         let den = |m: &Model| GpuDenoiser::with_kernels(&c.device, &c.queue, kernels.clone(), m);
@@ -227,7 +235,7 @@ fn every_kernel_variant_matches_the_cpu() {
         check_denoise_on(&mut g, &tiny, &noisy_cube(6, 3), &DenoiseOptions::default());
         check_denoise_on(&mut g, &tiny, &noisy_cube(4, 4), &two);
         // The adapter's own variant already does this in whole_denoise_matches_the_cpu.
-        let auto = Variant::for_adapter(&c.info);
+        let auto = Variant::for_adapter(&c.info, features);
         if let Some(m) = real_mesh().filter(|_| v != auto) {
             let small = Model::init(Config::small(), 6).unwrap();
             check_denoise_on(
@@ -243,7 +251,8 @@ fn every_kernel_variant_matches_the_cpu() {
 /// f16 storage of activations and weights (f32 arithmetic), where the device has SHADER_F16
 /// (lavapipe does): the whole denoise with the built-in model against the CPU's f32, mean
 /// normal difference ≤ 0.05° on a procedural cube for every kernel variant, and on cow from
-/// the validation split (when ../shared is there) with the tiled kernels real GPUs run.
+/// the validation split (when ../shared is there) with the kernels a real GPU with this
+/// device's features would run.
 #[test]
 fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
@@ -260,7 +269,17 @@ fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
     let mut meshes = vec![("cube", noisy_cube(10, 11))];
     meshes.extend(real_mesh().map(|m| ("cow", m)));
     let opts = DenoiseOptions::default();
-    for &v in Variant::ALL {
+    let features = c.device.features();
+    let real_gpu = if Variant::Subgroup.available(features) {
+        Variant::Subgroup
+    } else {
+        Variant::Tiled
+    };
+    for v in Variant::ALL
+        .iter()
+        .copied()
+        .filter(|v| v.available(features))
+    {
         let k = Arc::new(Kernels::with_options(
             &c.device,
             v,
@@ -268,7 +287,7 @@ fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
         ));
         let mut g = GpuDenoiser::with_kernels(&c.device, &c.queue, k, &model).unwrap();
         for (name, mesh) in &meshes {
-            if *name == "cow" && v != Variant::Tiled {
+            if *name == "cow" && v != real_gpu {
                 continue;
             }
             let (want, _) = cpu::denoise(mesh, &Topology::new(mesh), &model, &opts, &|_, _| {});

@@ -36,6 +36,13 @@ fn buf(c: &GpuContext, data: &[f32]) -> wgpu::Buffer {
 fn linear_backward_matches_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
     for &variant in Variant::ALL {
+        if !variant.available(c.device.features()) {
+            common::skip(&format!(
+                "{} kernels: the adapter has no subgroups",
+                variant.name()
+            ));
+            continue;
+        }
         let k = Kernels::with_variant(&c.device, variant);
         linear_backward_matches_the_cpu_on(&c, &k);
     }
@@ -59,7 +66,7 @@ fn linear_backward_matches_the_cpu_on(c: &GpuContext, k: &Kernels) {
             let (out, kk) = (model.get(&format!("{layer}.b")).len(), 16);
             let splits = fcl_gpu::gpu::ops::splits_for(k, out, rows.div_ceil(4) * 4, kk);
             eprintln!("{:?}: dW of {rows} rows in {splits} splits", k.variant);
-            assert_eq!(splits > 1, k.variant == Variant::Tiled);
+            assert_eq!(splits > 1, k.variant.tiled_gemm());
         }
         let w = model.get(&format!("{layer}.w")).to_vec();
         let out = model.get(&format!("{layer}.b")).len();
@@ -301,8 +308,28 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     assert!(c.take_error().is_none());
 }
 
+/// On every variant the device runs (pooling and patch sums have a subgroup form), at a width
+/// below and one above the subgroup count of a 64-thread workgroup on lavapipe (8).
 #[test]
 fn pooling_similarity_and_patch_sums_match_the_cpu() {
+    let Some(c) = common::gpu_ctx() else { return };
+    for &v in Variant::ALL {
+        if !v.available(c.device.features()) {
+            common::skip(&format!(
+                "{} kernels: the adapter has no subgroups",
+                v.name()
+            ));
+            continue;
+        }
+        let k = Kernels::with_variant(&c.device, v);
+        for w in [8, 19] {
+            eprintln!("{} kernels, width {w}", v.name());
+            pooling_similarity_and_patch_sums_on(&c, &k, w);
+        }
+    }
+}
+
+fn pooling_similarity_and_patch_sums_on(c: &GpuContext, k: &Kernels, w: usize) {
     use fcl_gpu::cpu::grad_ops::{pool_bwd, pool_fwd, sim_bwd};
     use fcl_gpu::cpu::Rows;
     use fcl_gpu::gpu::grad_ops::{
@@ -312,8 +339,6 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     use fcl_gpu::patch;
     use fcl_gpu::procedural;
     use fcl_gpu::Topology;
-    let Some(c) = common::gpu_ctx() else { return };
-    let k = Kernels::new(&c.device);
     let m = procedural::sphere(2);
     let topo = Topology::new(&m);
     let n = 24;
@@ -331,7 +356,6 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
     };
     let (rpb, rob) = (ub(&row_patch), ub(&row_off));
     let mut rng = Rng::new(4);
-    let w = 8;
     let h: Vec<f32> = (0..nr * w).map(|_| rng.normal() as f32).collect();
     let dg: Vec<f32> = (0..b * 2 * w).map(|_| rng.normal() as f32).collect();
     let d = 4;
@@ -347,21 +371,21 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
             sums_cpu[rows.patch[r] as usize * w + o] += h[r * w + o];
         }
     }
-    let z = |n: usize| buf(&c, &vec![0.0; n]);
-    let (hb, dgb, gmb, dsb) = (buf(&c, &h), buf(&c, &dg), buf(&c, &gm), buf(&c, &ds));
+    let z = |n: usize| buf(c, &vec![0.0; n]);
+    let (hb, dgb, gmb, dsb) = (buf(c, &h), buf(c, &dg), buf(c, &gm), buf(c, &ds));
     let (gb, argb, dhb, dgmb, sumb) = (z(b * 2 * w), z(b * w), z(nr * w), z(nr * d), z(b * w));
     let mut enc = c.device.create_command_encoder(&Default::default());
     {
         let mut pass = Program::new();
-        pool_forward(&k, &c.device, &mut pass, &hb, w, 0, w, &rob, b, &gb, &argb);
+        pool_forward(k, &c.device, &mut pass, &hb, w, 0, w, &rob, b, &gb, &argb);
         pool_backward(
-            &k, &c.device, &mut pass, &dgb, &argb, w, &rpb, &rob, nr, &dhb, w, 0,
+            k, &c.device, &mut pass, &dgb, &argb, w, &rpb, &rob, nr, &dhb, w, 0,
         );
         similarity_backward(
-            &k, &c.device, &mut pass, &dsb, &gmb, n, d, &rpb, &rob, nr, &dgmb,
+            k, &c.device, &mut pass, &dsb, &gmb, n, d, &rpb, &rob, nr, &dgmb,
         );
         patch_sum(
-            &k,
+            k,
             &c.device,
             &mut pass,
             Strided::dense(&hb, w),
@@ -377,6 +401,8 @@ fn pooling_similarity_and_patch_sums_match_the_cpu() {
         read_back(&c.device, &c.queue, bf, n).unwrap()
     };
     assert!(max_abs(&rd(&gb, b * 2 * w), &g_cpu) < 1e-6, "pool forward");
+    let arg: Vec<u32> = read_back(&c.device, &c.queue, &argb, b * w).unwrap();
+    assert_eq!(arg, arg_cpu, "pool arg-max rows");
     assert!(max_abs(&rd(&dhb, nr * w), &dh_cpu) < 1e-5, "pool backward");
     assert!(
         max_abs(&rd(&dgmb, nr * d), &dgm_cpu) < 1e-4,

@@ -213,15 +213,16 @@ pub fn linear_backward(
         &[l.dy, l.v, l.y, &s.dv],
         rows * out,
     );
-    // One workgroup per column (col_sum.wgsl folds columns past 65 535 into y).
-    let cols = l.bias_cols as u32;
-    k.dispatch(
+    // One workgroup per column.
+    let cols = l.bias_cols;
+    k.dispatch_form(
         d,
         pass,
         Kernel::ColSum,
-        &params4(rows as u32, cols, out as u32, 0),
+        &params4(rows as u32, cols as u32, out as u32, 0),
         &[&s.dv, l.db],
-        (cols.min(65535), cols.div_ceil(65535), 1),
+        cols,
+        cols,
     );
     // dW = dvᵀ · X: both operands transposed so the reduction over rows is the GEMM's k.
     transpose(
@@ -490,12 +491,13 @@ pub fn pool_forward(
     g: &wgpu::Buffer,
     arg: &wgpu::Buffer,
 ) {
-    k.dispatch_1d(
+    k.dispatch_form(
         d,
         pass,
         Kernel::PoolTrain,
         &params4(patches as u32, width as u32, h_stride as u32, h_off as u32),
         &[h, row_off, g, arg],
+        patches,
         patches * width,
     );
 }
@@ -538,12 +540,13 @@ pub fn patch_sum(
     patches: usize,
     out: &wgpu::Buffer,
 ) {
-    k.dispatch_1d(
+    k.dispatch_form(
         d,
         pass,
         Kernel::PatchSum,
         &params4(patches as u32, width as u32, x.stride as u32, x.off as u32),
         &[x.buf, row_off, out],
+        patches,
         patches * width,
     );
 }

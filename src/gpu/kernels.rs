@@ -69,98 +69,85 @@ pub fn prelude(precision: Precision) -> String {
     )
 }
 
-/// Every kernel file: (name, source without the prelude).
-pub const SOURCES: &[(&str, &str)] = &[
-    (
-        "face_geometry",
-        include_str!("../../shaders/face_geometry.wgsl"),
-    ),
-    (
-        "mean_filter",
-        include_str!("../../shaders/mean_filter.wgsl"),
-    ),
-    (
-        "vertex_update",
-        include_str!("../../shaders/vertex_update.wgsl"),
-    ),
-    ("angle", include_str!("../../shaders/angle.wgsl")),
-    (
-        "positions_io",
-        include_str!("../../shaders/positions_io.wgsl"),
-    ),
-    (
-        "patch_frame",
-        include_str!("../../shaders/patch_frame.wgsl"),
-    ),
-    (
-        "patch_features",
-        include_str!("../../shaders/patch_features.wgsl"),
-    ),
-    // The GEMM variants share their bindings and epilogue (gemm_io.wgsl).
-    (
-        "gemm",
-        concat!(
-            include_str!("../../shaders/gemm_io.wgsl"),
-            include_str!("../../shaders/gemm.wgsl")
-        ),
-    ),
-    (
-        "gemm_tiled",
-        concat!(
-            include_str!("../../shaders/gemm_io.wgsl"),
-            include_str!("../../shaders/gemm_tiled.wgsl")
-        ),
-    ),
-    ("graph_max", include_str!("../../shaders/graph_max.wgsl")),
-    ("pool", include_str!("../../shaders/pool.wgsl")),
-    ("similarity", include_str!("../../shaders/similarity.wgsl")),
-    ("filter", include_str!("../../shaders/filter.wgsl")),
-    ("adam", include_str!("../../shaders/adam.wgsl")),
-    (
-        "act_backward",
-        include_str!("../../shaders/act_backward.wgsl"),
-    ),
-    ("col_sum", include_str!("../../shaders/col_sum.wgsl")),
-    ("transpose", include_str!("../../shaders/transpose.wgsl")),
-    (
-        "graph_max_backward",
-        include_str!("../../shaders/graph_max_backward.wgsl"),
-    ),
-    (
-        "pool_backward",
-        include_str!("../../shaders/pool_backward.wgsl"),
-    ),
-    ("patch_sum", include_str!("../../shaders/patch_sum.wgsl")),
-    (
-        "similarity_backward",
-        include_str!("../../shaders/similarity_backward.wgsl"),
-    ),
-    ("loss_grads", include_str!("../../shaders/loss_grads.wgsl")),
-    ("copy_block", include_str!("../../shaders/copy_block.wgsl")),
-    ("loss_sum", include_str!("../../shaders/loss_sum.wgsl")),
-    ("split_sum", include_str!("../../shaders/split_sum.wgsl")),
-    (
-        "centre_noise",
-        include_str!("../../shaders/centre_noise.wgsl"),
-    ),
-    (
-        "host_vertices",
-        include_str!("../../shaders/host_vertices.wgsl"),
-    ),
-];
+/// One compiled shader module: a name, the files it is made of (in order) and their text.
+#[derive(Clone, Copy, Debug)]
+pub struct Source {
+    /// The module's name (what [`KernelDecl::file`] names).
+    pub name: &'static str,
+    /// Its `shaders/*.wgsl` files without the extension, concatenated in this order.
+    pub files: &'static [&'static str],
+    /// Their text, without the prelude and `common.wgsl`.
+    pub text: &'static str,
+    /// Whether it uses subgroup operations (compiled only on devices with
+    /// `wgpu::Features::SUBGROUP`).
+    pub subgroup: bool,
+}
 
-/// Files that are parts of others (prepended to them in [`SOURCES`]), not kernels alone.
-pub const PARTS: &[&str] = &["gemm_io"];
+macro_rules! sources {
+    ($($name:literal $(+ $sg:ident)? = [$($file:literal),+];)*) => {
+        /// Every shader module. A per-group body (patch_frame, filter, col_sum) is made with
+        /// each frame its variants run (per_group_thread/workgroup/subgroup); the GEMMs share
+        /// their bindings and epilogue (gemm_io).
+        pub const SOURCES: &[Source] = &[$(Source {
+            name: $name,
+            files: &[$($file),+],
+            text: concat!($(include_str!(concat!("../../shaders/", $file, ".wgsl"))),+),
+            subgroup: sources!(@sg $($sg)?),
+        },)*];
+    };
+    (@sg subgroup) => { true };
+    (@sg) => { false };
+}
 
-/// The full source of kernel file `name` for `precision`: generated constants, common
-/// helpers, the file.
-pub fn source(name: &str, precision: Precision) -> String {
-    let body = SOURCES
+sources! {
+    "face_geometry" = ["face_geometry"];
+    "mean_filter" = ["mean_filter"];
+    "vertex_update" = ["vertex_update"];
+    "angle" = ["angle"];
+    "positions_io" = ["positions_io"];
+    "patch_frame" = ["per_group_thread", "patch_frame"];
+    "patch_frame_workgroup" = ["per_group_workgroup", "patch_frame"];
+    "patch_frame_subgroup" + subgroup = ["per_group_subgroup", "patch_frame"];
+    "patch_features" = ["patch_features"];
+    "gemm" = ["gemm_io", "gemm"];
+    "gemm_tiled" = ["gemm_io", "gemm_tiled"];
+    "graph_max" = ["graph_max"];
+    "pool" = ["pool"];
+    "pool_subgroup" + subgroup = ["pool_subgroup"];
+    "similarity" = ["similarity"];
+    "filter" = ["per_group_thread", "filter"];
+    "filter_workgroup" = ["per_group_workgroup", "filter"];
+    "filter_subgroup" + subgroup = ["per_group_subgroup", "filter"];
+    "adam" = ["adam"];
+    "act_backward" = ["act_backward"];
+    "col_sum" = ["per_group_workgroup", "col_sum"];
+    "col_sum_subgroup" + subgroup = ["per_group_subgroup", "col_sum"];
+    "transpose" = ["transpose"];
+    "graph_max_backward" = ["graph_max_backward"];
+    "pool_backward" = ["pool_backward"];
+    "patch_sum" = ["patch_sum"];
+    "patch_sum_subgroup" + subgroup = ["patch_sum_subgroup"];
+    "similarity_backward" = ["similarity_backward"];
+    "loss_grads" = ["loss_grads"];
+    "copy_block" = ["copy_block"];
+    "loss_sum" = ["loss_sum"];
+    "split_sum" = ["split_sum"];
+    "centre_noise" = ["centre_noise"];
+    "host_vertices" = ["host_vertices"];
+}
+
+/// The module `name` of [`SOURCES`].
+pub fn module(name: &str) -> &'static Source {
+    SOURCES
         .iter()
-        .find(|(n, _)| *n == name)
-        .unwrap_or_else(|| panic!("no shader {name}"))
-        .1;
-    format!("{}\n{COMMON}\n{body}", prelude(precision))
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| panic!("no shader module {name}"))
+}
+
+/// The full source of shader module `name` for `precision`: generated constants, common
+/// helpers, its files.
+pub fn source(name: &str, precision: Precision) -> String {
+    format!("{}\n{COMMON}\n{}", prelude(precision), module(name).text)
 }
 
 /// How a kernel uses one storage binding.
@@ -242,8 +229,12 @@ kernels! {
     HostGather = "host_vertices": "gather", HostParams, [ReadWrite, ReadWrite, Read];
     /// Packed positions (and vertex normals) → every host copy.
     HostScatter = "host_vertices": "scatter", HostParams, [ReadWrite, ReadWrite, Read, Read, Read, Read];
-    /// Per-patch local frames.
+    /// Per-patch local frames, one thread per patch.
     PatchFrame = "patch_frame": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
+    /// The same, one workgroup per patch.
+    PatchFrameWorkgroup = "patch_frame_workgroup": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
+    /// The same, one workgroup per patch, summing with subgroup operations.
+    PatchFrameSubgroup = "patch_frame_subgroup": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
     /// Per-row input features in the patch frame.
     PatchFeatures = "patch_features": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
     /// Register-blocked GEMM with bias, per-patch addend and activation ([`Variant::Cpu`]).
@@ -258,18 +249,28 @@ kernels! {
     Pool = "pool": "main", Params4, [Read, Read, ReadWrite];
     /// The same, keeping arg-max rows.
     PoolTrain = "pool": "train", Params4, [Read, Read, ReadWrite, ReadWrite];
+    /// Pooling, one workgroup per patch, subgroups over its rows.
+    PoolSubgroup = "pool_subgroup": "main", Params4, [Read, Read, ReadWrite];
+    /// The same, keeping arg-max rows.
+    PoolTrainSubgroup = "pool_subgroup": "train", Params4, [Read, Read, ReadWrite, ReadWrite];
     /// σ_j = G_j · G_0 / d_G.
     Similarity = "similarity": "main", Params4, [Read, Read, ReadWrite];
-    /// Coefficients and filtered centre normals (spec §4).
+    /// Coefficients and filtered centre normals (spec §4), one thread per patch.
     Filter = "filter": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
+    /// The same, one workgroup per patch.
+    FilterWorkgroup = "filter_workgroup": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
+    /// The same, one workgroup per patch, summing with subgroup operations.
+    FilterSubgroup = "filter_subgroup": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
     /// Per-chunk Σ (1 − W^n) over centre faces (`--passes auto`).
     CentreNoise = "centre_noise": "main", Params4, [Read, Read, ReadWrite];
     /// Adam update.
     Adam = "adam": "main", AdamParams, [Read, ReadWrite, ReadWrite, ReadWrite];
     /// dv from dy through an activation.
     ActBackward = "act_backward": "main", Params4, [Read, Read, Read, ReadWrite];
-    /// Column sums (bias gradients).
+    /// Column sums (bias gradients), one workgroup per column.
     ColSum = "col_sum": "main", Params4, [Read, ReadWrite];
+    /// The same, summing with subgroup operations.
+    ColSumSubgroup = "col_sum_subgroup": "main", Params4, [Read, ReadWrite];
     /// Strided transpose.
     Transpose = "transpose": "main", TransposeParams, [Read, ReadWrite];
     /// GraphConv backward: routes dh through the arg-max rows.
@@ -278,6 +279,8 @@ kernels! {
     PoolBackward = "pool_backward": "main", Params4, [Read, Read, Read, Read, ReadWrite];
     /// Per-patch column sums of per-row columns.
     PatchSum = "patch_sum": "main", Params4, [Read, Read, ReadWrite];
+    /// The same, one workgroup per patch, subgroups over its rows.
+    PatchSumSubgroup = "patch_sum_subgroup": "main", Params4, [Read, Read, ReadWrite];
     /// Similarity backward.
     SimilarityBackward = "similarity_backward": "main", Params4, [Read, Read, Read, Read, ReadWrite];
     /// Losses of spec §6 and their gradients at the outputs.
@@ -300,6 +303,55 @@ pub fn groups_1d(n: usize, max_per_dim: u32) -> (u32, u32, u32) {
     }
 }
 
+/// Workgroup counts for one workgroup per item of `n`, folded into y past `max_per_dim`
+/// (the per-group frames read the item as `x + y · num_workgroups.x`).
+pub fn groups_per_item(n: usize, max_per_dim: u32) -> (u32, u32, u32) {
+    let n = (n as u64).max(1);
+    if n <= max_per_dim as u64 {
+        (n as u32, 1, 1)
+    } else {
+        (max_per_dim, n.div_ceil(max_per_dim as u64) as u32, 1)
+    }
+}
+
+impl Kernel {
+    /// The form of this kernel that `variant` runs. Kernels with a single form map to
+    /// themselves; the GEMMs are chosen in `ops::gemm`.
+    pub fn form(self, variant: Variant) -> Kernel {
+        use Kernel::*;
+        let (wg, sg) = (variant.workgroup_per_patch(), variant.subgroups());
+        match self {
+            PatchFrame if sg => PatchFrameSubgroup,
+            PatchFrame if wg => PatchFrameWorkgroup,
+            Filter if sg => FilterSubgroup,
+            Filter if wg => FilterWorkgroup,
+            Pool if sg => PoolSubgroup,
+            PoolTrain if sg => PoolTrainSubgroup,
+            PatchSum if sg => PatchSumSubgroup,
+            ColSum if sg => ColSumSubgroup,
+            k => k,
+        }
+    }
+
+    /// Whether the kernel takes one workgroup per item (patch, column) rather than one
+    /// thread per output.
+    pub fn per_item(self) -> bool {
+        use Kernel::*;
+        matches!(
+            self,
+            PatchFrameWorkgroup
+                | PatchFrameSubgroup
+                | FilterWorkgroup
+                | FilterSubgroup
+                | PoolSubgroup
+                | PoolTrainSubgroup
+                | PatchSumSubgroup
+                | ColSum
+                | ColSumSubgroup
+        )
+    }
+}
+
 struct Compiled {
     layout: wgpu::BindGroupLayout,
     pipeline: wgpu::ComputePipeline,
@@ -308,7 +360,7 @@ struct Compiled {
 /// All compute pipelines of one device, compiled once; share them between denoisers and
 /// trainers by cloning the `Arc` ([`Kernels::shared`]).
 pub struct Kernels {
-    compiled: Vec<Compiled>,
+    compiled: Vec<Option<Compiled>>,
     created: std::sync::atomic::AtomicUsize,
     /// The kernel forms this device runs.
     pub variant: Variant,
@@ -328,9 +380,10 @@ impl Kernels {
 
     /// The variant [`Self::new`] picks for `device`.
     pub fn variant_for(device: &wgpu::Device) -> Variant {
-        let auto = Variant::for_adapter(&device.adapter_info());
+        let features = device.features();
+        let auto = Variant::for_adapter(&device.adapter_info(), features);
         let env = std::env::var("FCL_KERNELS").ok();
-        Variant::choose(env.as_deref(), auto).unwrap_or_else(|e| {
+        Variant::choose(env.as_deref(), auto, features).unwrap_or_else(|e| {
             eprintln!("warning: {e}; choosing for the adapter");
             auto
         })
@@ -365,20 +418,29 @@ impl Kernels {
     /// Compiles every kernel for `device`, running `variant`'s forms with activations and
     /// weights stored in `precision` (f16 needs `SHADER_F16`).
     pub fn with_options(device: &wgpu::Device, variant: Variant, precision: Precision) -> Self {
+        assert!(
+            variant.available(device.features()),
+            "{variant:?} kernels need wgpu::Features::SUBGROUP"
+        );
+        // Subgroup modules only where the device has subgroups (creating them elsewhere is a
+        // validation error); their kernels stay `None` there and no variant dispatches them.
+        let subgroups = device.features().contains(wgpu::Features::SUBGROUP);
         let modules: std::collections::HashMap<&str, wgpu::ShaderModule> = SOURCES
             .iter()
-            .map(|(name, _)| {
+            .filter(|s| subgroups || !s.subgroup)
+            .map(|s| {
                 let m = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some(name),
-                    source: wgpu::ShaderSource::Wgsl(source(name, precision).into()),
+                    label: Some(s.name),
+                    source: wgpu::ShaderSource::Wgsl(source(s.name, precision).into()),
                 });
-                (*name, m)
+                (s.name, m)
             })
             .collect();
         let compiled = Kernel::ALL
             .iter()
             .map(|&k| {
                 let d = k.decl();
+                let module = modules.get(d.file)?;
                 let label = Some(d.entry);
                 let mut entries = vec![layout_entry(
                     0,
@@ -403,12 +465,12 @@ impl Kernels {
                 let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(d.file),
                     layout: Some(&pl),
-                    module: &modules[d.file],
+                    module,
                     entry_point: Some(d.entry),
                     compilation_options: Default::default(),
                     cache: None,
                 });
-                Compiled { layout, pipeline }
+                Some(Compiled { layout, pipeline })
             })
             .collect();
         Self {
@@ -427,7 +489,9 @@ impl Kernels {
 
     fn get(&self, k: Kernel) -> &Compiled {
         // `compiled` follows `Kernel::ALL`, which lists the variants in declaration order.
-        &self.compiled[k as usize]
+        self.compiled[k as usize]
+            .as_ref()
+            .unwrap_or_else(|| panic!("{k:?} is not compiled on this device (no subgroups)"))
     }
 
     /// Records one dispatch of `kernel` into `prog`: its parameter block and bind group are
@@ -507,6 +571,29 @@ impl Kernels {
         self.dispatch(device, prog, kernel, params, buffers, groups);
     }
 
+    /// [`Self::dispatch`] of the form of `kernel` this device's variant runs
+    /// ([`Kernel::form`]): one workgroup per item of `items` ([`Kernel::per_item`]), or a 1-D
+    /// kernel over `threads`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn dispatch_form(
+        &self,
+        device: &wgpu::Device,
+        prog: &mut Program,
+        kernel: Kernel,
+        params: &[u8],
+        buffers: &[&wgpu::Buffer],
+        items: usize,
+        threads: usize,
+    ) {
+        let form = kernel.form(self.variant);
+        let groups = if form.per_item() {
+            groups_per_item(items, self.max_groups)
+        } else {
+            groups_1d(threads, self.max_groups)
+        };
+        self.dispatch(device, prog, form, params, buffers, groups);
+    }
+
     /// Replays `prog` into `pass`: sets pipelines and bind groups and dispatches, creating
     /// nothing.
     pub fn run(&self, pass: &mut wgpu::ComputePass, prog: &Program) {
@@ -551,30 +638,54 @@ mod tests {
         let src = source(file, precision);
         let module = naga::front::wgsl::parse_str(&src)
             .unwrap_or_else(|e| panic!("{file}.wgsl ({precision:?}): {}", e.emit_to_string(&src)));
-        let caps = match precision {
+        let mut caps = match precision {
             Precision::F32 => naga::valid::Capabilities::empty(),
             Precision::F16 => naga::valid::Capabilities::SHADER_FLOAT16,
         };
+        if super::module(file).subgroup {
+            // Without the capability a subgroup module must not validate: its flag is true.
+            let plain = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+                .validate(&module);
+            assert!(plain.is_err(), "{file} is marked subgroup but uses none");
+            caps |= naga::valid::Capabilities::SUBGROUP;
+        }
         let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
             .validate(&module)
-            .unwrap_or_else(|e| panic!("{file}.wgsl ({precision:?}): {}", e.emit_to_string(&src)));
+            .unwrap_or_else(|e| panic!("{file} ({precision:?}): {}", e.emit_to_string(&src)));
         (module, info, src)
     }
 
     #[test]
     fn kernel_variant_names_parse() {
+        let all = wgpu::Features::SUBGROUP;
+        let none = wgpu::Features::empty();
         for auto in Variant::ALL.iter().copied() {
             for v in [None, Some(""), Some("auto"), Some(" auto ")] {
-                assert_eq!(Variant::choose(v, auto).unwrap(), auto);
+                assert_eq!(Variant::choose(v, auto, all).unwrap(), auto);
             }
         }
         for &v in Variant::ALL {
-            assert_eq!(Variant::choose(Some(v.name()), Variant::Cpu).unwrap(), v);
+            assert_eq!(
+                Variant::choose(Some(v.name()), Variant::Cpu, all).unwrap(),
+                v
+            );
         }
-        let e = Variant::choose(Some("fast"), Variant::Cpu)
+        let e = Variant::choose(Some("fast"), Variant::Cpu, all)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("cpu") && e.contains("tiled"), "{e}");
+        assert!(
+            e.contains("cpu") && e.contains("tiled") && e.contains("subgroup"),
+            "{e}"
+        );
+        // Subgroups only where the device has them.
+        let e = Variant::choose(Some("subgroup"), Variant::Tiled, none)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("SUBGROUP"), "{e}");
+        assert_eq!(
+            Variant::choose(Some("tiled"), Variant::Cpu, none).unwrap(),
+            Variant::Tiled
+        );
     }
 
     /// Every WGSL file parses and validates with naga, with no adapter needed.
@@ -586,19 +697,22 @@ mod tests {
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .filter(|n| n.ends_with(".wgsl") && n != "common.wgsl" && n != "render.wgsl")
-            .filter(|n| !PARTS.iter().any(|p| format!("{p}.wgsl") == *n))
             .collect();
         on_disk.sort();
-        let mut listed: Vec<String> = SOURCES.iter().map(|(n, _)| format!("{n}.wgsl")).collect();
-        listed.sort();
+        let mut used: Vec<String> = SOURCES
+            .iter()
+            .flat_map(|s| s.files.iter().map(|f| format!("{f}.wgsl")))
+            .collect();
+        used.sort();
+        used.dedup();
         assert_eq!(
-            on_disk, listed,
-            "every shaders/*.wgsl file is listed in SOURCES"
+            on_disk, used,
+            "every shaders/*.wgsl file is part of a module in SOURCES"
         );
         // Both kernel sets: f32, and f16 storage of the activations and weights.
-        for (name, _) in SOURCES {
-            parse(name, Precision::F32);
-            parse(name, Precision::F16);
+        for s in SOURCES {
+            parse(s.name, Precision::F32);
+            parse(s.name, Precision::F16);
         }
         // The picture shader (crate::render) is a render pipeline, not a kernel: on its own.
         let src = crate::render::SHADER;
@@ -677,7 +791,40 @@ mod tests {
     }
 
     #[test]
+    fn forms_per_variant() {
+        for &k in Kernel::ALL {
+            let src = module(k.decl().file);
+            // The per-group frames fix the layout; the standalone subgroup kernels are per item.
+            let frame = src.files.iter().find(|f| f.starts_with("per_group_"));
+            match frame {
+                Some(&"per_group_thread") => assert!(!k.per_item(), "{k:?}"),
+                Some(_) => assert!(k.per_item(), "{k:?}"),
+                None if src.subgroup => assert!(k.per_item(), "{k:?}"),
+                None => assert!(!k.per_item(), "{k:?}"),
+            }
+            for &v in Variant::ALL {
+                let form = k.form(v);
+                assert_eq!(form.form(v), form, "{k:?} on {v:?}: a form is its own form");
+                // Only the subgroup variant is sent to subgroup kernels.
+                let sg = module(form.decl().file).subgroup;
+                assert!(!sg || v.subgroups() || src.subgroup, "{k:?} on {v:?}");
+            }
+        }
+        assert_eq!(Kernel::Filter.form(Variant::Cpu), Kernel::Filter);
+        assert_eq!(Kernel::Filter.form(Variant::Tiled), Kernel::FilterWorkgroup);
+        assert_eq!(
+            Kernel::Filter.form(Variant::Subgroup),
+            Kernel::FilterSubgroup
+        );
+        assert_eq!(Kernel::Pool.form(Variant::Tiled), Kernel::Pool);
+        assert_eq!(Kernel::Pool.form(Variant::Subgroup), Kernel::PoolSubgroup);
+    }
+
+    #[test]
     fn workgroup_folding() {
+        assert_eq!(groups_per_item(0, 65535), (1, 1, 1));
+        assert_eq!(groups_per_item(65535, 65535), (65535, 1, 1));
+        assert_eq!(groups_per_item(65536, 65535), (65535, 2, 1));
         assert_eq!(groups_1d(1, 65535), (1, 1, 1));
         assert_eq!(groups_1d(64 * 65535, 65535), (65535, 1, 1));
         assert_eq!(groups_1d(64 * 65535 + 1, 65535), (65535, 2, 1));

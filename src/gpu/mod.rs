@@ -52,9 +52,12 @@ impl GpuContext {
         let adapter = choose(adapters)?;
         let info = adapter.get_info();
         // Timestamps, where offered, let benchmarks time the GPU work itself; f16 lets the
-        // denoiser store activations and weights in half precision.
-        let features =
-            adapter.features() & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SHADER_F16);
+        // denoiser store activations and weights in half precision; subgroups give the
+        // reductions their fast form (Variant::Subgroup).
+        let features = adapter.features()
+            & (wgpu::Features::TIMESTAMP_QUERY
+                | wgpu::Features::SHADER_F16
+                | wgpu::Features::SUBGROUP);
         let desc = wgpu::DeviceDescriptor {
             label: Some("fcl-gpu"),
             required_features: features,

@@ -119,7 +119,7 @@ pub fn encode_features(
     f: &FaceInputs,
     s: &NetScratch,
 ) {
-    k.dispatch_1d(
+    k.dispatch_form(
         d,
         pass,
         Kernel::PatchFrame,
@@ -133,6 +133,7 @@ pub fn encode_features(
             &c.row_face,
             &s.frame,
         ],
+        c.patches,
         c.patches,
     );
     k.dispatch_1d(
@@ -242,12 +243,13 @@ impl Recorder<'_> {
     /// Max and mean pooling of h3 (the last columns of F) into `gpool`.
     fn pool(&self, prog: &mut Program, st: &GcStack, f: &wgpu::Buffer) {
         let (b, w3, fw) = (self.c.patches, st.last_width(), st.face_width());
-        self.k.dispatch_1d(
+        self.k.dispatch_form(
             self.d,
             prog,
             Kernel::Pool,
             &params4(b as u32, w3 as u32, fw as u32, st.offsets()[2] as u32),
             &[f, &self.c.row_off, &self.s.gpool],
+            b,
             b * w3,
         );
     }
@@ -383,7 +385,7 @@ pub fn encode_network(
     );
     r.patch_chain(prog, &a.sim_fc, &s.sim, None, &s.wg);
     // Coefficients and filtering of the centre normals.
-    k.dispatch_1d(
+    k.dispatch_form(
         d,
         prog,
         Kernel::Filter,
@@ -397,6 +399,7 @@ pub fn encode_network(
             &s.coeff,
             filtered,
         ],
+        b,
         b,
     );
 }

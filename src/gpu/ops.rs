@@ -2,8 +2,7 @@
 //! bias, per-patch addend and activation; GraphConv's neighbour-max parameters).
 
 use super::kernels::{
-    Kernel, Kernels, Program, Variant, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_TILE, GEMM_TILE_K,
-    GEMM_WG,
+    Kernel, Kernels, Program, GEMM_THREAD_OUTS, GEMM_THREAD_ROWS, GEMM_TILE, GEMM_TILE_K, GEMM_WG,
 };
 use crate::net::Act;
 
@@ -108,7 +107,7 @@ pub const MAX_SPLITS: usize = 16;
 /// enough workgroups to fill a GPU (about 256) when the output alone gives few, each chunk
 /// at least 256 columns; 1 (no split) on the other variants.
 pub fn splits_for(k: &Kernels, rows: usize, kk: usize, out: usize) -> usize {
-    if k.variant != Variant::Tiled {
+    if !k.variant.tiled_gemm() {
         return 1;
     }
     let tiles = rows.div_ceil(GEMM_TILE as usize) * out.div_ceil(GEMM_TILE as usize);
@@ -135,7 +134,7 @@ pub fn gemm_split_k(
 ) {
     assert!(g.bias.is_none() && g.u.is_none() && g.act == Act::Linear && g.y_off == 0);
     assert!(splits <= MAX_SPLITS);
-    if splits <= 1 || g.rows == 0 || k.variant != Variant::Tiled {
+    if splits <= 1 || g.rows == 0 || !k.variant.tiled_gemm() {
         return gemm(k, d, pass, g, dummy);
     }
     let tk = GEMM_TILE_K as usize;
@@ -191,23 +190,24 @@ fn record_gemm(
     };
     let (u, rp) = g.u.map_or((dummy, dummy), |u| (u.0, u.2));
     let (out, rows) = (g.out as u32, g.rows as u32);
-    let (kernel, groups) = match k.variant {
-        Variant::Cpu => (
-            Kernel::Gemm,
-            (
-                out.div_ceil(GEMM_WG * GEMM_THREAD_OUTS),
-                rows.div_ceil(GEMM_WG * GEMM_THREAD_ROWS),
-                1,
-            ),
-        ),
-        Variant::Tiled => (
+    let (kernel, groups) = if k.variant.tiled_gemm() {
+        (
             Kernel::GemmTiled,
             (
                 out.div_ceil(GEMM_TILE),
                 rows.div_ceil(GEMM_TILE),
                 split.map_or(1, |s| s.2 as u32),
             ),
-        ),
+        )
+    } else {
+        (
+            Kernel::Gemm,
+            (
+                out.div_ceil(GEMM_WG * GEMM_THREAD_OUTS),
+                rows.div_ceil(GEMM_WG * GEMM_THREAD_ROWS),
+                1,
+            ),
+        )
     };
     k.dispatch(
         d,

@@ -122,13 +122,20 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
     let peak = opts.peak_gflops.or_else(|| known_peak(&ctx.info.name));
     let share = |flops: f64, s: f64| peak.map(|p| flops / s / 1e9 / p);
     let mut rows = Vec::new();
-    let auto = Variant::for_adapter(&ctx.info);
+    let features = ctx.device.features();
+    let auto = Variant::for_adapter(&ctx.info, features);
+    let variants: Vec<Variant> = Variant::ALL
+        .iter()
+        .copied()
+        .filter(|v| v.available(features))
+        .collect();
     let gemms: &[(usize, usize, usize)] = if opts.quick {
         &[(2048, 64, 64)]
     } else {
         &[(65536, 128, 128), (16384, 512, 1024)]
     };
-    for &v in Variant::ALL {
+    // One GEMM row per GEMM form (the subgroup variant shares the tiled GEMM).
+    for v in variants.iter().copied().filter(|v| *v != Variant::Subgroup) {
         let kernels = Kernels::with_variant(&ctx.device, v);
         for &(m, k, n) in gemms {
             progress(&format!("GEMM {m}×{k}×{n}, {} kernels", v.name()));
@@ -147,16 +154,44 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
     }
     let kernels = Arc::new(Kernels::with_variant(&ctx.device, auto));
     // Cubes of 12 n² faces: 108 (quick; `paper` runs ~10 faces/s on lavapipe), ~100k, ~1M.
+    // The full run times every variant (what the per-patch and subgroup forms buy on this
+    // device); the quick one the adapter's own.
     let sizes: &[usize] = if opts.quick { &[3] } else { &[91, 289] };
-    for cfg in [Config::small(), Config::paper()] {
-        for &n in sizes {
-            let mesh = noisy(&procedural::cube(n));
-            progress(&format!("denoise {} faces, {}", mesh.num_faces(), cfg.name));
-            rows.push(denoise_row(&ctx, &kernels, &cfg, &mesh, &share)?);
+    let timed: Vec<Variant> = if opts.quick {
+        vec![auto]
+    } else {
+        variants.clone()
+    };
+    for &v in &timed {
+        let k = if v == auto {
+            kernels.clone()
+        } else {
+            Arc::new(Kernels::with_variant(&ctx.device, v))
+        };
+        for cfg in [Config::small(), Config::paper()] {
+            for &n in sizes {
+                let mesh = noisy(&procedural::cube(n));
+                progress(&format!(
+                    "denoise {} faces, {}, {} kernels",
+                    mesh.num_faces(),
+                    cfg.name,
+                    v.name()
+                ));
+                rows.push(denoise_row(&ctx, &k, &cfg, &mesh, &share)?);
+            }
         }
     }
-    progress("GPU = CPU check");
-    rows.push(check_row(&ctx, &kernels, opts.quick, 0.01)?);
+    // Every variant the device runs against the CPU: on a real GPU this is the check that the
+    // forms lavapipe only proves correct are correct there too.
+    for &v in &variants {
+        progress(&format!("GPU = CPU check, {} kernels", v.name()));
+        let k = if v == auto {
+            kernels.clone()
+        } else {
+            Arc::new(Kernels::with_variant(&ctx.device, v))
+        };
+        rows.push(check_row(&ctx, &k, opts.quick, 0.01)?);
+    }
     if ctx.device.features().contains(wgpu::Features::SHADER_F16) {
         progress("GPU f16 = CPU check");
         let f16 = Kernels::with_options(&ctx.device, auto, Precision::F16);
@@ -196,12 +231,7 @@ pub fn gemm_seconds(
     out: usize,
 ) -> Result<f64> {
     let d = &ctx.device;
-    let x: Vec<f32> = (0..rows * k)
-        .map(|i| ((i * 7919) % 97) as f32 * 0.01 - 0.5)
-        .collect();
-    let w: Vec<f32> = (0..out * k)
-        .map(|i| ((i * 104729) % 89) as f32 * 0.01 - 0.4)
-        .collect();
+    let (x, w) = gemm_operands(rows, k, out);
     let (xb, wb) = (storage(d, "report x", &x), storage(d, "report w", &w));
     let (yb, dummy) = (scratch(d, "report y", rows * out), scratch(d, "dummy", 4));
     let reps = 5;
@@ -337,7 +367,7 @@ fn train_row(ctx: &GpuContext, quick: bool) -> Result<Row> {
     let wall = t.elapsed().as_secs_f64();
     Ok(Row {
         what: "training `small`, stage 3".into(),
-        kernels: Variant::for_adapter(&ctx.info).name().into(),
+        kernels: Kernels::variant_for(&ctx.device).name().into(),
         size: format!("{} steps of {batch}", rest.len()),
         gpu_s: None,
         wall_s: wall,
