@@ -193,8 +193,8 @@ pub enum Command {
     Model(ModelCommand),
     /// List the GPU adapters wgpu can reach, with the limits that matter here.
     Info,
-    /// Measure the GPU: GEMM per kernel variant, denoises, a GPU = CPU check, training;
-    /// one table (what `scripts/gpu-report` runs).
+    /// Measure the GPU: GEMM per form, denoises, a GPU = CPU check per kernel variant,
+    /// training; one table (what `scripts/gpu-report` runs).
     GpuReport(GpuReportArgs),
 }
 

@@ -1,8 +1,8 @@
 //! One table that measures any GPU (`fcl-gpu gpu-report`, `scripts/gpu-report`): the GEMM
-//! per kernel variant with its share of the device's fp32 peak, whole denoises of procedural
-//! meshes (`small` and `paper`; GPU time from timestamps beside wall time), GPU = CPU checks
-//! with the built-in model (f32 storage, and f16 where the device has it), and training
-//! samples/s. `quick` shrinks every size so the table
+//! in each form with its share of the device's fp32 peak, whole denoises of procedural meshes
+//! (`small` and `paper`, every kernel variant the device runs; GPU time from timestamps
+//! beside wall time), GPU = CPU checks with the built-in model (f32 storage per variant, and
+//! f16 where the device has it), and training samples/s. `quick` shrinks every size so the table
 //! comes out in well under a minute on lavapipe (what CI runs); the full sizes (100k and 1M
 //! faces) are for a real GPU (on lavapipe they would take hours).
 
