@@ -246,7 +246,7 @@ fn fcl(
             });
             pb.finish_and_clear();
             let s = format!(
-                "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal)",
+                "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal; features {:.2} s, patches {:.2} s, filtering {:.2} s, vertex update {:.2} s)",
                 model.config.name,
                 st.faces,
                 st.patches,
@@ -254,7 +254,11 @@ fn fcl(
                 auto_note(opts, &st.pass_noise_deg),
                 st.seconds,
                 st.network_seconds,
-                st.gflops()
+                st.gflops(),
+                st.features_seconds,
+                st.patch_seconds,
+                st.filter_seconds,
+                st.vertex_seconds,
             );
             Ok((r, s))
         }

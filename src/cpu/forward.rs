@@ -4,10 +4,9 @@
 //! patch and broadcast, which does less work than the nominal count.
 
 use super::ops::{
-    broadcast_rows, gather_features, gemm_xwt, graph_conv, linear, pool, similarity, write_columns,
-    Rows,
+    bias_act, gather_features, gemm_xwt_new, graph_conv, pool, similarity, write_columns, Rows,
 };
-use crate::net::{Architecture, Chain, Dense, GcStack, Model, Param, CATEGORIES};
+use crate::net::{Act, Architecture, Chain, Dense, GcStack, Model, Param, CATEGORIES};
 use crate::patch::PatchBatch;
 use rayon::prelude::*;
 
@@ -25,7 +24,7 @@ pub struct Outputs {
 }
 
 /// Patches per sub-batch: small enough that a sub-batch's activations stay in cache.
-const SUB_BATCH: usize = 16;
+const SUB_BATCH: usize = 32;
 
 /// The forward pass of spec §3 on a batch of patches, sub-batches in parallel.
 pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
@@ -58,23 +57,36 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
 
 /// A Linear layer with its activation.
 fn dense(model: &Model, l: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
-    let mut y = linear(model, &l.id.name(), x, rows, l.input);
-    let slope = model.config.slope;
-    y.iter_mut().for_each(|v| *v = l.act.apply(*v, slope));
+    let w = model.get(&l.id.tensor(Param::W));
+    let b = model.get(&l.id.tensor(Param::B));
+    let mut y = gemm_xwt_new(x, l.input, w, l.input, rows, l.input, b.len());
+    bias_act(&mut y, b, l.act, model.config.slope);
     y
 }
 
 /// The three GraphConvs of a module on the first `s.features` patch features; returns
-/// F = [h1, h2, h3] and h3.
-fn gc_stack(model: &Model, s: &GcStack, batch: &PatchBatch, rows: &Rows) -> (Vec<f32>, Vec<f32>) {
+/// F = [h1, h2, h3] (empty unless `with_f`: the classifier only pools h3) and h3.
+fn gc_stack(
+    model: &Model,
+    s: &GcStack,
+    batch: &PatchBatch,
+    rows: &Rows,
+    with_f: bool,
+) -> (Vec<f32>, Vec<f32>) {
     let n = rows.len();
     let slope = model.config.slope;
     let mut x = gather_features(batch, rows, s.features);
     let (fw, off) = (s.face_width(), s.offsets());
-    let mut f = vec![0.0f32; n * fw];
+    let mut f = if with_f {
+        vec![0.0f32; n * fw]
+    } else {
+        Vec::new()
+    };
     for (i, l) in s.layers.iter().enumerate() {
         x = graph_conv(model, &l.id.name(), &x, n, l.input, &rows.adj, slope);
-        write_columns(&mut f, fw, off[i], &x, l.out);
+        if with_f {
+            write_columns(&mut f, fw, off[i], &x, l.out);
+        }
     }
     (f, x)
 }
@@ -87,16 +99,16 @@ fn row_chain(model: &Model, c: &Chain, f: &[f32], z: &[f32], rows: &Rows) -> Vec
     let b = model.get(&first.id.tensor(Param::B));
     let (out, fw, zw, ws) = (first.out, c.split, c.z_width(), first.input);
     let patches = rows.off.len() - 1;
-    let mut u = broadcast_rows(b, patches);
-    gemm_xwt(&mut u, out, z, zw, &w[fw..], ws, patches, zw, out, true);
-    let mut y = vec![0.0f32; rows.len() * out];
-    y.chunks_mut(out).enumerate().for_each(|(r, row)| {
-        let p = rows.patch[r] as usize;
-        row.copy_from_slice(&u[p * out..(p + 1) * out]);
-    });
-    gemm_xwt(&mut y, out, f, fw, w, ws, rows.len(), fw, out, true);
+    // u = z W_zᵀ + b once per patch, added to each of its rows with the activation.
+    let mut u = gemm_xwt_new(z, zw, &w[fw..], ws, patches, zw, out);
+    bias_act(&mut u, b, Act::Linear, 0.0);
+    let mut y = gemm_xwt_new(f, fw, w, ws, rows.len(), fw, out);
     let slope = model.config.slope;
-    y.iter_mut().for_each(|v| *v = first.act.apply(*v, slope));
+    for p in 0..patches {
+        let up = &u[p * out..(p + 1) * out];
+        let block = &mut y[rows.off[p] * out..rows.off[p + 1] * out];
+        bias_act(block, up, first.act, slope);
+    }
     for l in &c.layers[1..] {
         y = dense(model, l, &y, rows.len());
     }
@@ -125,19 +137,19 @@ pub fn forward_serial(model: &Model, batch: &PatchBatch) -> Outputs {
     let (b, n) = (batch.len(), a.n);
 
     // M_n: noise-aware weights per face.
-    let (f_mn, h3) = gc_stack(model, &a.mn_gc, batch, &rows);
+    let (f_mn, h3) = gc_stack(model, &a.mn_gc, batch, &rows, true);
     let g_mn = pool(&h3, a.mn_gc.last_width(), &rows.off);
     let wn_rows = row_chain(model, &a.mn_mlp, &f_mn, &g_mn, &rows);
 
     // Classifier: category feature q (its last hidden layer) and logits per patch.
-    let (_, h3c) = gc_stack(model, &a.cls_gc, batch, &rows);
+    let (_, h3c) = gc_stack(model, &a.cls_gc, batch, &rows, false);
     let pooled = pool(&h3c, a.cls_gc.last_width(), &rows.off);
     let mut cls = patch_chain(model, &a.cls_fc, pooled, b);
     let logits = cls.pop().expect("logits layer");
     let q = cls.pop().expect("q layer");
 
     // M_g: geometry-aware weights from the similarity of each face's G to the centre's.
-    let (f_mg, _) = gc_stack(model, &a.mg_gc, batch, &rows);
+    let (f_mg, _) = gc_stack(model, &a.mg_gc, batch, &rows, true);
     let g = row_chain(model, &a.mg_mlp, &f_mg, &q, &rows);
     let sim = similarity(&g, a.d_g(), &rows, n);
     let wg = patch_chain(model, &a.sim_fc, sim, b)

@@ -81,24 +81,31 @@ pub fn denoise(
     } else {
         Vec::new()
     };
+    let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
     for pass in 0..opts.passes {
+        let t = std::time::Instant::now();
         let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
+        stats.features_seconds += since(t);
         let src = pf.source(&cur, topo);
         let mut filtered = Vec::with_capacity(nf);
         let mut one_minus_wn = 0.0f64;
         for start in (0..nf).step_by(chunk) {
+            let t = std::time::Instant::now();
             let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
             let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
             patch::fill_features(&mut batch, &src);
+            stats.patch_seconds += since(t);
             let t = std::time::Instant::now();
             let out = forward(model, &batch);
-            stats.network_seconds += t.elapsed().as_secs_f64();
+            stats.network_seconds += since(t);
             stats.flops += batch
                 .valid
                 .iter()
                 .map(|&v| cfg.flops_per_patch(v as usize))
                 .sum::<f64>();
+            let t = std::time::Instant::now();
             filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
+            stats.filter_seconds += since(t);
             // Slot 0 of each patch is its centre face.
             one_minus_wn += (0..batch.len())
                 .map(|p| 1.0 - out.wn[p * batch.n] as f64)
@@ -107,6 +114,7 @@ pub fn denoise(
             progress(pass * nf + start + centers.len(), total);
         }
         // The vertex update, then `relax` rounds of one relaxation step and the update again.
+        let t = std::time::Instant::now();
         for round in 0..=opts.relax {
             if round > 0 {
                 let fixed = Some(&topo.boundary_vertex[..]);
@@ -128,6 +136,7 @@ pub fn denoise(
                 None,
             );
         }
+        stats.vertex_seconds += since(t);
         stats
             .pass_noise_deg
             .push(predicted_noise_deg(one_minus_wn, nf));

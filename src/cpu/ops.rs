@@ -7,7 +7,7 @@
 //! reach any output.
 
 use crate::net::arch::tensor_of;
-use crate::net::{Model, Param};
+use crate::net::{Act, Model, Param};
 use crate::patch::{PatchBatch, ADJ, EMPTY, FEAT};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -47,15 +47,77 @@ pub fn gemm_xwt(
         }
         return;
     }
+    // SAFETY: the asserts above keep every strided access inside the three slices.
+    unsafe {
+        gemm_xwt_raw(
+            y.as_mut_ptr(),
+            ys,
+            x,
+            xs,
+            w,
+            ws,
+            rows,
+            kdim,
+            out,
+            accumulate,
+        )
+    }
+}
+
+/// `x · Wᵀ` as [`gemm_xwt`] into a fresh dense `[rows, out]` matrix, without zero-filling it
+/// first (the product writes every element).
+pub fn gemm_xwt_new(
+    x: &[f32],
+    xs: usize,
+    w: &[f32],
+    ws: usize,
+    rows: usize,
+    kdim: usize,
+    out: usize,
+) -> Vec<f32> {
+    if rows == 0 || out == 0 || kdim == 0 {
+        return vec![0.0; rows * out];
+    }
+    assert!(x.len() >= (rows - 1) * xs + kdim, "gemm: input too small");
+    assert!(w.len() >= (out - 1) * ws + kdim, "gemm: weights too small");
+    let mut y = Vec::with_capacity(rows * out);
+    // SAFETY: the asserts keep the reads inside `x` and `w`; the capacity holds rows × out
+    // floats, and a product that does not read its destination writes every one of them
+    // before the length is set.
+    unsafe {
+        gemm_xwt_raw(y.as_mut_ptr(), out, x, xs, w, ws, rows, kdim, out, false);
+        y.set_len(rows * out);
+    }
+    y
+}
+
+/// The `gemm` crate call behind [`gemm_xwt`] and [`gemm_xwt_new`].
+///
+/// # Safety
+/// `y` must be valid for writes (and reads when `accumulate`) of `(rows − 1) · ys + out`
+/// floats; `x` and `w` must hold the strided blocks read.
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm_xwt_raw(
+    y: *mut f32,
+    ys: usize,
+    x: &[f32],
+    xs: usize,
+    w: &[f32],
+    ws: usize,
+    rows: usize,
+    kdim: usize,
+    out: usize,
+    accumulate: bool,
+) {
     // Single-threaded: parallelism comes from running sub-batches side by side (see `forward`).
     let par = gemm::Parallelism::None;
-    // SAFETY: the asserts above keep every strided access inside the three slices.
+    // SAFETY: the caller's contract.
     unsafe {
         gemm::gemm(
             rows,
             out,
             kdim,
-            y.as_mut_ptr(),
+            y,
             1,
             ys as isize,
             accumulate,
@@ -73,6 +135,16 @@ pub fn gemm_xwt(
             par,
         );
     }
+}
+
+/// `y[r, o] = act(y[r, o] + b[o])` over the `b.len()`-wide rows of `y`: the bias and
+/// activation of a layer in one pass.
+pub fn bias_act(y: &mut [f32], b: &[f32], act: Act, slope: f32) {
+    y.chunks_mut(b.len()).for_each(|row| {
+        row.iter_mut()
+            .zip(b)
+            .for_each(|(v, &bo)| *v = act.apply(*v + bo, slope));
+    });
 }
 
 /// `dst[i, j] (+)= Σ_l lhs[i, l] · rhs[l, j]` with arbitrary row/column strides (in floats),
@@ -167,16 +239,8 @@ pub fn linear(model: &Model, name: &str, x: &[f32], rows: usize, input: usize) -
     let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
     assert_eq!(w.len(), out * input, "{name}: input width");
-    let mut y = broadcast_rows(b, rows);
-    gemm_xwt(&mut y, out, x, input, w, input, rows, input, out, true);
-    y
-}
-
-pub(crate) fn broadcast_rows(b: &[f32], rows: usize) -> Vec<f32> {
-    let mut y = Vec::with_capacity(rows * b.len());
-    for _ in 0..rows {
-        y.extend_from_slice(b);
-    }
+    let mut y = gemm_xwt_new(x, input, w, input, rows, input, out);
+    bias_act(&mut y, b, Act::Linear, 0.0);
     y
 }
 
@@ -195,21 +259,25 @@ pub fn graph_conv(
     let wn = model.get(&tensor_of(name, Param::WNb));
     let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
-    let mut s = broadcast_rows(b, rows);
-    gemm_xwt(&mut s, out, x, input, ws, input, rows, input, out, true);
-    let mut nb = vec![0.0f32; rows * out];
-    gemm_xwt(&mut nb, out, x, input, wn, input, rows, input, out, false);
+    let mut s = gemm_xwt_new(x, input, ws, input, rows, input, out);
+    let nb = gemm_xwt_new(x, input, wn, input, rows, input, out);
+    // One pass per row over whole neighbour rows (not per output over the neighbours), so
+    // the max, bias and activation vectorise; an absent neighbour reads the row itself (entry
+    // 0, always present), which leaves the max unchanged.
     s.chunks_mut(out).enumerate().for_each(|(r, h)| {
         let a = &adj[r * ADJ..r * ADJ + ADJ];
-        for (o, hv) in h.iter_mut().enumerate() {
-            let mut m = f32::NEG_INFINITY;
-            for &k in a {
-                if k != EMPTY {
-                    m = m.max(nb[k as usize * out + o]);
-                }
-            }
-            let v = *hv + m;
-            *hv = if v < 0.0 { v * slope } else { v };
+        debug_assert_eq!(a[0] as usize, r, "adjacency entry 0 is the row itself");
+        let nb_row = |k: u32| {
+            let k = if k == EMPTY { r } else { k as usize };
+            &nb[k * out..(k + 1) * out]
+        };
+        const _: () = assert!(ADJ == 4, "the max below reads four neighbour rows");
+        let (n0, n1, n2, n3) = (nb_row(a[0]), nb_row(a[1]), nb_row(a[2]), nb_row(a[3]));
+        let max = |x: f32, y: f32| if x > y { x } else { y };
+        for o in 0..out {
+            let m = max(max(n0[o], n1[o]), max(n2[o], n3[o]));
+            let v = h[o] + m + b[o];
+            h[o] = if v < 0.0 { v * slope } else { v };
         }
     });
     s

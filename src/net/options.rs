@@ -122,6 +122,15 @@ pub struct DenoiseStats {
     pub flops: f64,
     /// Seconds in the network forward.
     pub network_seconds: f64,
+    /// CPU backend: seconds in each pass's features (face normals, the 20-round mean filter,
+    /// a^M).
+    pub features_seconds: f64,
+    /// CPU backend: seconds cutting patches and filling their features.
+    pub patch_seconds: f64,
+    /// CPU backend: seconds filtering the centre normals with the coefficients.
+    pub filter_seconds: f64,
+    /// CPU backend: seconds in the vertex update (and relaxation).
+    pub vertex_seconds: f64,
     /// Seconds overall.
     pub seconds: f64,
     /// Predicted mean noise angle (degrees) of each pass's input, one per pass run.
