@@ -5,6 +5,7 @@
 pub mod forward;
 pub mod grad_ops;
 pub mod ops;
+mod simd;
 pub mod training;
 
 pub use forward::{forward, forward_serial, Outputs};

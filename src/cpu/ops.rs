@@ -6,6 +6,7 @@
 //! a single large GEMM (the `gemm` crate). Padded slots never become rows, so they cannot
 //! reach any output.
 
+use super::simd::simd_dispatch;
 use crate::net::arch::tensor_of;
 use crate::net::{Act, Model, Param};
 use crate::patch::{PatchBatch, ADJ, EMPTY, FEAT};
@@ -137,14 +138,16 @@ unsafe fn gemm_xwt_raw(
     }
 }
 
-/// `y[r, o] = act(y[r, o] + b[o])` over the `b.len()`-wide rows of `y`: the bias and
-/// activation of a layer in one pass.
-pub fn bias_act(y: &mut [f32], b: &[f32], act: Act, slope: f32) {
-    y.chunks_mut(b.len()).for_each(|row| {
-        row.iter_mut()
-            .zip(b)
-            .for_each(|(v, &bo)| *v = act.apply(*v + bo, slope));
-    });
+simd_dispatch! {
+    /// `y[r, o] = act(y[r, o] + b[o])` over the `b.len()`-wide rows of `y`: the bias and
+    /// activation of a layer in one pass.
+    pub fn bias_act(y: &mut [f32], b: &[f32], act: Act, slope: f32) {
+        for row in y.chunks_mut(b.len()) {
+            for (v, &bo) in row.iter_mut().zip(b) {
+                *v = act.apply(*v + bo, slope);
+            }
+        }
+    }
 }
 
 /// `dst[i, j] (+)= Σ_l lhs[i, l] · rhs[l, j]` with arbitrary row/column strides (in floats),
@@ -261,49 +264,59 @@ pub fn graph_conv(
     let out = b.len();
     let mut s = gemm_xwt_new(x, input, ws, input, rows, input, out);
     let nb = gemm_xwt_new(x, input, wn, input, rows, input, out);
-    // One pass per row over whole neighbour rows (not per output over the neighbours), so
-    // the max, bias and activation vectorise; an absent neighbour reads the row itself (entry
-    // 0, always present), which leaves the max unchanged.
-    s.chunks_mut(out).enumerate().for_each(|(r, h)| {
-        let a = &adj[r * ADJ..r * ADJ + ADJ];
-        debug_assert_eq!(a[0] as usize, r, "adjacency entry 0 is the row itself");
-        let nb_row = |k: u32| {
-            let k = if k == EMPTY { r } else { k as usize };
-            &nb[k * out..(k + 1) * out]
-        };
-        const _: () = assert!(ADJ == 4, "the max below reads four neighbour rows");
-        let (n0, n1, n2, n3) = (nb_row(a[0]), nb_row(a[1]), nb_row(a[2]), nb_row(a[3]));
-        let max = |x: f32, y: f32| if x > y { x } else { y };
-        for o in 0..out {
-            let m = max(max(n0[o], n1[o]), max(n2[o], n3[o]));
-            let v = h[o] + m + b[o];
-            h[o] = if v < 0.0 { v * slope } else { v };
-        }
-    });
+    neighbour_max(&mut s, &nb, adj, b, slope);
     s
 }
 
-/// Masked pooling of stacked rows per patch: `[max over valid rows, mean over valid rows]`.
-pub fn pool(h: &[f32], width: usize, row_off: &[usize]) -> Vec<f32> {
-    let patches = row_off.len() - 1;
-    let mut g = vec![0.0f32; patches * 2 * width];
-    g.chunks_mut(2 * width).enumerate().for_each(|(p, out)| {
-        let (lo, hi) = (row_off[p], row_off[p + 1]);
-        let (mx, mean) = out.split_at_mut(width);
-        mx.fill(f32::NEG_INFINITY);
-        for r in lo..hi {
-            for (o, v) in h[r * width..(r + 1) * width].iter().enumerate() {
-                mx[o] = mx[o].max(*v);
-                mean[o] += v;
+simd_dispatch! {
+    /// GraphConv's second half in place: `h_j = LReLU(h_j + max over N(j) of nb_k + b)`, one
+    /// pass per row over whole neighbour rows (not per output over the neighbours), so the
+    /// max, bias and activation vectorise. An absent neighbour reads the row itself (entry 0,
+    /// always present), which leaves the max unchanged.
+    fn neighbour_max(s: &mut [f32], nb: &[f32], adj: &[u32], b: &[f32], slope: f32) {
+        const _: () = assert!(ADJ == 4, "the max below reads four neighbour rows");
+        let out = b.len();
+        for (r, h) in s.chunks_mut(out).enumerate() {
+            let a = &adj[r * ADJ..r * ADJ + ADJ];
+            debug_assert_eq!(a[0] as usize, r, "adjacency entry 0 is the row itself");
+            let nb_row = |k: u32| {
+                let k = if k == EMPTY { r } else { k as usize };
+                &nb[k * out..(k + 1) * out]
+            };
+            let (n0, n1, n2, n3) = (nb_row(a[0]), nb_row(a[1]), nb_row(a[2]), nb_row(a[3]));
+            let max = |x: f32, y: f32| if x > y { x } else { y };
+            for o in 0..out {
+                let m = max(max(n0[o], n1[o]), max(n2[o], n3[o]));
+                let v = h[o] + m + b[o];
+                h[o] = if v < 0.0 { v * slope } else { v };
             }
         }
-        let inv = 1.0 / (hi - lo).max(1) as f32;
-        mean.iter_mut().for_each(|m| *m *= inv);
-        if hi == lo {
-            mx.fill(0.0);
-        }
-    });
-    g
+    }
+}
+
+simd_dispatch! {
+    /// Masked pooling of stacked rows per patch: `[max over valid rows, mean over valid rows]`.
+    pub fn pool(h: &[f32], width: usize, row_off: &[usize]) -> Vec<f32> {
+        let patches = row_off.len() - 1;
+        let mut g = vec![0.0f32; patches * 2 * width];
+        g.chunks_mut(2 * width).enumerate().for_each(|(p, out)| {
+            let (lo, hi) = (row_off[p], row_off[p + 1]);
+            let (mx, mean) = out.split_at_mut(width);
+            mx.fill(f32::NEG_INFINITY);
+            for r in lo..hi {
+                for (o, v) in h[r * width..(r + 1) * width].iter().enumerate() {
+                    mx[o] = mx[o].max(*v);
+                    mean[o] += v;
+                }
+            }
+            let inv = 1.0 / (hi - lo).max(1) as f32;
+            mean.iter_mut().for_each(|m| *m *= inv);
+            if hi == lo {
+                mx.fill(0.0);
+            }
+        });
+        g
+    }
 }
 
 /// Stacked-row layout of a batch: where each patch's rows start, and which patch each row is.
@@ -373,19 +386,21 @@ pub fn gather_features(batch: &PatchBatch, rows: &Rows, width: usize) -> Vec<f32
     x
 }
 
-/// σ_j = (G_j · G_0) / d_G for valid slots, 0 for padding, `[patches, n]`.
-pub fn similarity(g: &[f32], d_g: usize, rows: &Rows, n: usize) -> Vec<f32> {
-    let patches = rows.off.len() - 1;
-    let mut s = vec![0.0f32; patches * n];
-    s.chunks_mut(n).enumerate().for_each(|(p, out)| {
-        let r0 = rows.off[p];
-        let g0 = &g[r0 * d_g..(r0 + 1) * d_g];
-        for (j, r) in (rows.off[p]..rows.off[p + 1]).enumerate() {
-            let gj = &g[r * d_g..(r + 1) * d_g];
-            out[j] = gj.iter().zip(g0).map(|(a, b)| a * b).sum::<f32>() / d_g as f32;
-        }
-    });
-    s
+simd_dispatch! {
+    /// σ_j = (G_j · G_0) / d_G for valid slots, 0 for padding, `[patches, n]`.
+    pub fn similarity(g: &[f32], d_g: usize, rows: &Rows, n: usize) -> Vec<f32> {
+        let patches = rows.off.len() - 1;
+        let mut s = vec![0.0f32; patches * n];
+        s.chunks_mut(n).enumerate().for_each(|(p, out)| {
+            let r0 = rows.off[p];
+            let g0 = &g[r0 * d_g..(r0 + 1) * d_g];
+            for (j, r) in (rows.off[p]..rows.off[p + 1]).enumerate() {
+                let gj = &g[r * d_g..(r + 1) * d_g];
+                out[j] = gj.iter().zip(g0).map(|(a, b)| a * b).sum::<f32>() / d_g as f32;
+            }
+        });
+        s
+    }
 }
 
 /// Spec §4: `n'_i = normalize(Σ_valid w_j n_j)` with world-frame normals; `n_i` if the sum vanishes.
