@@ -42,3 +42,61 @@ macro_rules! simd_dispatch {
 }
 
 pub(crate) use simd_dispatch;
+
+#[cfg(test)]
+mod tests {
+
+    simd_dispatch! {
+        fn lrelu_add(y: &mut [f32], x: &[f32], slope: f32) {
+            for (v, &a) in y.iter_mut().zip(x) {
+                let s = *v + a;
+                *v = if s < 0.0 { s * slope } else { s };
+            }
+        }
+    }
+
+    simd_dispatch! {
+        fn row_max(x: &[f32], width: usize) -> Vec<f32> {
+            let mut m = vec![f32::NEG_INFINITY; width];
+            for row in x.chunks(width) {
+                for (mo, &v) in m.iter_mut().zip(row) {
+                    *mo = if v > *mo { v } else { *mo };
+                }
+            }
+            m
+        }
+    }
+
+    /// Whatever instruction set runs, elementwise results are those of the plain loop, bit
+    /// for bit (no reassociation, no contraction), on a length that leaves a vector tail.
+    #[test]
+    fn dispatched_loops_equal_the_plain_ones() {
+        let x: Vec<f32> = (0..1003)
+            .map(|i| ((i * 37) % 101) as f32 * 0.1 - 5.0)
+            .collect();
+        let mut y: Vec<f32> = (0..1003)
+            .map(|i| ((i * 11) % 23) as f32 * 0.3 - 3.0)
+            .collect();
+        let want: Vec<f32> = y
+            .iter()
+            .zip(&x)
+            .map(|(v, a)| {
+                let s = v + a;
+                if s < 0.0 {
+                    s * 0.2
+                } else {
+                    s
+                }
+            })
+            .collect();
+        lrelu_add(&mut y, &x, 0.2);
+        assert_eq!(y, want);
+        let m = row_max(&x[..17 * 59], 17);
+        for (o, &mo) in m.iter().enumerate() {
+            let want = (0..59)
+                .map(|r| x[r * 17 + o])
+                .fold(f32::NEG_INFINITY, f32::max);
+            assert_eq!(mo, want, "column {o}");
+        }
+    }
+}
