@@ -13,6 +13,7 @@ pub mod ops;
 mod probes;
 mod program;
 pub mod report;
+mod sources;
 pub mod trainer;
 mod variant;
 pub mod weights;
