@@ -327,13 +327,15 @@ impl Kernels {
         Self::with_options(device, variant, precision)
     }
 
-    /// Compiles every kernel for `device`, running `variant`'s forms, in f32.
+    /// Compiles every kernel for `device`, running `variant`'s forms, in f32. Panics if the
+    /// device cannot run `variant` ([`Variant::available`]).
     pub fn with_variant(device: &wgpu::Device, variant: Variant) -> Self {
         Self::with_options(device, variant, Precision::F32)
     }
 
     /// Compiles every kernel for `device`, running `variant`'s forms with activations and
-    /// weights stored in `precision` (f16 needs `SHADER_F16`).
+    /// weights stored in `precision` (f16 needs `SHADER_F16`). Panics if the device cannot
+    /// run `variant` ([`Variant::available`]); [`Self::variant_for`] only picks ones it can.
     pub fn with_options(device: &wgpu::Device, variant: Variant, precision: Precision) -> Self {
         assert!(
             variant.available(device.features()),
