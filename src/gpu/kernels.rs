@@ -156,7 +156,7 @@ kernels! {
     PatchFeatures = "patch_features": "main", Params4, [Read, Read, Read, Read, Read, Read, ReadWrite];
     /// Register-blocked GEMM with bias, per-patch addend and activation ([`Variant::Cpu`]).
     Gemm = "gemm": "main", GemmParams, [Read, Read, Read, Read, Read, ReadWrite];
-    /// The same product tiled in workgroup memory ([`Variant::Tiled`]).
+    /// The same product tiled in workgroup memory (the tiled and subgroup variants).
     GemmTiled = "gemm_tiled": "main", GemmParams, [Read, Read, Read, Read, Read, ReadWrite];
     /// GraphConv's neighbour max and activation.
     GraphMax = "graph_max": "main", GraphMaxParams, [Read, Read, Read, Read, ReadWrite];
