@@ -4,7 +4,8 @@
 //! patch and broadcast, which does less work than the nominal count.
 
 use super::ops::{
-    bias_act, gather_features, gemm_xwt_new, graph_conv, pool, similarity, write_columns, Rows,
+    bias_act, gather_features, gemm_xwt_new, graph_conv, linear, pool, similarity, write_columns,
+    Rows,
 };
 use crate::net::{Act, Architecture, Chain, Dense, GcStack, Model, Param, CATEGORIES};
 use crate::patch::PatchBatch;
@@ -57,11 +58,7 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
 
 /// A Linear layer with its activation.
 fn dense(model: &Model, l: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
-    let w = model.get(&l.id.tensor(Param::W));
-    let b = model.get(&l.id.tensor(Param::B));
-    let mut y = gemm_xwt_new(x, l.input, w, l.input, rows, l.input, b.len());
-    bias_act(&mut y, b, l.act, model.config.slope);
-    y
+    linear(model, &l.id.name(), x, rows, l.input, l.act)
 }
 
 /// The three GraphConvs of a module on the first `s.features` patch features; returns

@@ -32,14 +32,6 @@ pub fn gemm_xwt(
         return;
     }
     assert!(y.len() >= (rows - 1) * ys + out, "gemm: output too small");
-    assert!(
-        kdim == 0 || x.len() >= (rows - 1) * xs + kdim,
-        "gemm: input too small"
-    );
-    assert!(
-        kdim == 0 || w.len() >= (out - 1) * ws + kdim,
-        "gemm: weights too small"
-    );
     if kdim == 0 {
         if !accumulate {
             for r in 0..rows {
@@ -48,7 +40,8 @@ pub fn gemm_xwt(
         }
         return;
     }
-    // SAFETY: the asserts above keep every strided access inside the three slices.
+    // SAFETY: the assert above keeps every strided write inside `y` (the reads are checked by
+    // `gemm_xwt_raw`).
     unsafe {
         gemm_xwt_raw(
             y.as_mut_ptr(),
@@ -79,12 +72,9 @@ pub fn gemm_xwt_new(
     if rows == 0 || out == 0 || kdim == 0 {
         return vec![0.0; rows * out];
     }
-    assert!(x.len() >= (rows - 1) * xs + kdim, "gemm: input too small");
-    assert!(w.len() >= (out - 1) * ws + kdim, "gemm: weights too small");
     let mut y = Vec::with_capacity(rows * out);
-    // SAFETY: the asserts keep the reads inside `x` and `w`; the capacity holds rows × out
-    // floats, and a product that does not read its destination writes every one of them
-    // before the length is set.
+    // SAFETY: the capacity holds rows × out floats, and a product that does not read its
+    // destination writes every one of them before the length is set.
     unsafe {
         gemm_xwt_raw(y.as_mut_ptr(), out, x, xs, w, ws, rows, kdim, out, false);
         y.set_len(rows * out);
@@ -92,11 +82,12 @@ pub fn gemm_xwt_new(
     y
 }
 
-/// The `gemm` crate call behind [`gemm_xwt`] and [`gemm_xwt_new`].
+/// The `gemm` crate call behind [`gemm_xwt`] and [`gemm_xwt_new`] (`rows`, `out` and `kdim`
+/// non-zero); checks that `x` and `w` hold the strided blocks it reads.
 ///
 /// # Safety
 /// `y` must be valid for writes (and reads when `accumulate`) of `(rows − 1) · ys + out`
-/// floats; `x` and `w` must hold the strided blocks read.
+/// floats.
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemm_xwt_raw(
     y: *mut f32,
@@ -110,9 +101,11 @@ unsafe fn gemm_xwt_raw(
     out: usize,
     accumulate: bool,
 ) {
+    assert!(x.len() >= (rows - 1) * xs + kdim, "gemm: input too small");
+    assert!(w.len() >= (out - 1) * ws + kdim, "gemm: weights too small");
     // Single-threaded: parallelism comes from running sub-batches side by side (see `forward`).
     let par = gemm::Parallelism::None;
-    // SAFETY: the caller's contract.
+    // SAFETY: the asserts keep the reads inside `x` and `w`; `y` is the caller's contract.
     unsafe {
         gemm::gemm(
             rows,
@@ -236,14 +229,21 @@ pub fn sigmoid(x: &mut [f32]) {
     }
 }
 
-/// `x · Wᵀ + b` for a Linear layer named `name` (`[out, in]` weights).
-pub fn linear(model: &Model, name: &str, x: &[f32], rows: usize, input: usize) -> Vec<f32> {
+/// `act(x · Wᵀ + b)` for a Linear layer named `name` (`[out, in]` weights).
+pub fn linear(
+    model: &Model,
+    name: &str,
+    x: &[f32],
+    rows: usize,
+    input: usize,
+    act: Act,
+) -> Vec<f32> {
     let w = model.get(&tensor_of(name, Param::W));
     let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
     assert_eq!(w.len(), out * input, "{name}: input width");
     let mut y = gemm_xwt_new(x, input, w, input, rows, input, out);
-    bias_act(&mut y, b, Act::Linear, 0.0);
+    bias_act(&mut y, b, act, model.config.slope);
     y
 }
 
