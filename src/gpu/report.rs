@@ -124,10 +124,11 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
     let mut rows = Vec::new();
     let features = ctx.device.features();
     let auto = Variant::for_adapter(&ctx.info, features);
-    let variants: Vec<Variant> = Variant::ALL
+    // Each variant the device runs, compiled once for every row that uses it.
+    let sets: Vec<Arc<Kernels>> = Variant::ALL
         .iter()
-        .copied()
         .filter(|v| v.available(features))
+        .map(|&v| Arc::new(Kernels::with_variant(&ctx.device, v)))
         .collect();
     let gemms: &[(usize, usize, usize)] = if opts.quick {
         &[(2048, 64, 64)]
@@ -135,11 +136,11 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
         &[(65536, 128, 128), (16384, 512, 1024)]
     };
     // One GEMM row per GEMM form (the subgroup variant shares the tiled GEMM).
-    for v in variants.iter().copied().filter(|v| *v != Variant::Subgroup) {
-        let kernels = Kernels::with_variant(&ctx.device, v);
+    for kernels in sets.iter().filter(|k| k.variant != Variant::Subgroup) {
+        let v = kernels.variant;
         for &(m, k, n) in gemms {
             progress(&format!("GEMM {m}×{k}×{n}, {} kernels", v.name()));
-            let s = gemm_seconds(&ctx, &kernels, m, k, n)?;
+            let s = gemm_seconds(&ctx, kernels, m, k, n)?;
             let f = gemm_flops(m, k, n);
             rows.push(Row {
                 what: "GEMM".into(),
@@ -152,45 +153,29 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
             });
         }
     }
-    let kernels = Arc::new(Kernels::with_variant(&ctx.device, auto));
-    // Cubes of 12 n² faces: 108 (quick; `paper` runs ~10 faces/s on lavapipe), ~100k, ~1M.
-    // The full run times every variant (what the per-patch and subgroup forms buy on this
-    // device); the quick one the adapter's own.
+    // Cubes of 12 n² faces: 108 (quick; `paper` runs ~10 faces/s on lavapipe), ~100k, ~1M,
+    // made once. The full run times every variant (what the per-patch and subgroup forms buy
+    // on this device); the quick one the adapter's own.
     let sizes: &[usize] = if opts.quick { &[3] } else { &[91, 289] };
-    let timed: Vec<Variant> = if opts.quick {
-        vec![auto]
-    } else {
-        variants.clone()
-    };
-    for &v in &timed {
-        let k = if v == auto {
-            kernels.clone()
-        } else {
-            Arc::new(Kernels::with_variant(&ctx.device, v))
-        };
+    let meshes: Vec<Mesh> = sizes.iter().map(|&n| noisy(&procedural::cube(n))).collect();
+    for k in sets.iter().filter(|k| !opts.quick || k.variant == auto) {
         for cfg in [Config::small(), Config::paper()] {
-            for &n in sizes {
-                let mesh = noisy(&procedural::cube(n));
+            for mesh in &meshes {
                 progress(&format!(
                     "denoise {} faces, {}, {} kernels",
                     mesh.num_faces(),
                     cfg.name,
-                    v.name()
+                    k.variant.name()
                 ));
-                rows.push(denoise_row(&ctx, &k, &cfg, &mesh, &share)?);
+                rows.push(denoise_row(&ctx, k, &cfg, mesh, &share)?);
             }
         }
     }
     // Every variant the device runs against the CPU: on a real GPU this is the check that the
     // forms lavapipe only proves correct are correct there too.
-    for &v in &variants {
-        progress(&format!("GPU = CPU check, {} kernels", v.name()));
-        let k = if v == auto {
-            kernels.clone()
-        } else {
-            Arc::new(Kernels::with_variant(&ctx.device, v))
-        };
-        rows.push(check_row(&ctx, &k, opts.quick, 0.01)?);
+    for k in &sets {
+        progress(&format!("GPU = CPU check, {} kernels", k.variant.name()));
+        rows.push(check_row(&ctx, k, opts.quick, 0.01)?);
     }
     if ctx.device.features().contains(wgpu::Features::SHADER_F16) {
         progress("GPU f16 = CPU check");
