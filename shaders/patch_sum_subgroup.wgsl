@@ -1,16 +1,10 @@
-// Per-patch sums of row vectors, subgroup form (patch_sum.wgsl is the one-thread-per-output
-// form): one workgroup per patch; each subgroup takes every num_subgroups-th column, its
-// invocations every lanes-th row, and subgroupAdd combines them.
-
-struct Params { patches: u32, width: u32, stride: u32, off: u32 }
-
-@group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> x: array<f32>;
-@group(0) @binding(2) var<storage, read> row_off: array<u32>;
-@group(0) @binding(3) var<storage, read_write> out: array<f32>;
+// Per-patch sums of row vectors, subgroup form: an entry point added after patch_sum.wgsl
+// (the one-thread-per-output form, whose parameters and bindings it uses; module
+// `patch_sum_subgroup`). One workgroup per patch; each subgroup takes every
+// num_subgroups-th column, its invocations every lanes-th row, and subgroupAdd combines them.
 
 @compute @workgroup_size(WG)
-fn main(
+fn main_subgroup(
     @builtin(workgroup_id) group_id: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(subgroup_id) sid: u32,

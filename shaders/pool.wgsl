@@ -6,7 +6,8 @@ struct Params { patches: u32, width: u32, h_stride: u32, h_off: u32 }
 @group(0) @binding(1) var<storage, read> h: array<act>;
 @group(0) @binding(2) var<storage, read> row_off: array<u32>;
 @group(0) @binding(3) var<storage, read_write> g: array<act>;
-// Training only (entry point `train`): the arg-max row of each max.
+// Training only (entry points `train` and pool_subgroup.wgsl's `train_subgroup`): the
+// arg-max row of each max.
 @group(0) @binding(4) var<storage, read_write> arg: array<u32>;
 
 @compute @workgroup_size(64)

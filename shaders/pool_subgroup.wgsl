@@ -1,16 +1,9 @@
-// Masked pooling per patch and channel, subgroup form (pool.wgsl is the one-thread-per-output
-// form): one workgroup per patch; each subgroup takes every num_subgroups-th channel, its
-// invocations every lanes-th row, and subgroupMax/subgroupAdd combine them. The arg-max
-// (entry `train`) is the first row attaining the max, as in pool.wgsl.
-
-struct Params { patches: u32, width: u32, h_stride: u32, h_off: u32 }
-
-@group(0) @binding(0) var<uniform> p: Params;
-@group(0) @binding(1) var<storage, read> h: array<act>;
-@group(0) @binding(2) var<storage, read> row_off: array<u32>;
-@group(0) @binding(3) var<storage, read_write> g: array<act>;
-// Training only (entry point `train`): the arg-max row of each max.
-@group(0) @binding(4) var<storage, read_write> arg: array<u32>;
+// Masked pooling per patch and channel, subgroup form: entry points added after pool.wgsl
+// (the one-thread-per-output form, whose parameters and bindings they use; module
+// `pool_subgroup`). One workgroup per patch; each subgroup takes every num_subgroups-th
+// channel, its invocations every lanes-th row, and subgroupMax/subgroupAdd combine them. The
+// arg-max (entry `train_subgroup`) is the first row attaining the max, as in pool.wgsl. Two
+// entries rather than one with a flag: an entry that could write `arg` would need it bound.
 
 struct Pooled { mx: f32, mean: f32, at: u32 }
 
@@ -51,7 +44,7 @@ fn store(q: u32, o: u32, r: Pooled) {
 }
 
 @compute @workgroup_size(WG)
-fn main(
+fn main_subgroup(
     @builtin(workgroup_id) group_id: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(subgroup_id) sid: u32,
@@ -71,7 +64,7 @@ fn main(
 }
 
 @compute @workgroup_size(WG)
-fn train(
+fn train_subgroup(
     @builtin(workgroup_id) group_id: vec3<u32>,
     @builtin(num_workgroups) nwg: vec3<u32>,
     @builtin(subgroup_id) sid: u32,

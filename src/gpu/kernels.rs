@@ -167,9 +167,9 @@ kernels! {
     /// The same, keeping arg-max rows.
     PoolTrain = "pool": "train", Params4, [Read, Read, ReadWrite, ReadWrite];
     /// Pooling, one workgroup per patch, subgroups over its rows.
-    PoolSubgroup = "pool_subgroup": "main", Params4, [Read, Read, ReadWrite];
+    PoolSubgroup = "pool_subgroup": "main_subgroup", Params4, [Read, Read, ReadWrite];
     /// The same, keeping arg-max rows.
-    PoolTrainSubgroup = "pool_subgroup": "train", Params4, [Read, Read, ReadWrite, ReadWrite];
+    PoolTrainSubgroup = "pool_subgroup": "train_subgroup", Params4, [Read, Read, ReadWrite, ReadWrite];
     /// σ_j = G_j · G_0 / d_G.
     Similarity = "similarity": "main", Params4, [Read, Read, ReadWrite];
     /// Coefficients and filtered centre normals (spec §4), one thread per patch.
@@ -197,7 +197,7 @@ kernels! {
     /// Per-patch column sums of per-row columns.
     PatchSum = "patch_sum": "main", Params4, [Read, Read, ReadWrite];
     /// The same, one workgroup per patch, subgroups over its rows.
-    PatchSumSubgroup = "patch_sum_subgroup": "main", Params4, [Read, Read, ReadWrite];
+    PatchSumSubgroup = "patch_sum_subgroup": "main_subgroup", Params4, [Read, Read, ReadWrite];
     /// Similarity backward.
     SimilarityBackward = "similarity_backward": "main", Params4, [Read, Read, Read, Read, ReadWrite];
     /// Losses of spec §6 and their gradients at the outputs.

@@ -25,7 +25,8 @@ macro_rules! sources {
     ($($name:literal $(+ $sg:ident)? = [$($file:literal),+];)*) => {
         /// Every shader module. A per-group body (patch_frame, filter, col_sum) is made with
         /// each frame its variants run (per_group_thread/workgroup/subgroup); the GEMMs share
-        /// their bindings and epilogue (gemm_io).
+        /// their bindings and epilogue (gemm_io); the subgroup pooling and per-patch sums add
+        /// entry points to the one-thread forms' bindings.
         pub const SOURCES: &[Source] = &[$(Source {
             name: $name,
             files: &[$($file),+],
@@ -51,7 +52,7 @@ sources! {
     "gemm_tiled" = ["gemm_io", "gemm_tiled"];
     "graph_max" = ["graph_max"];
     "pool" = ["pool"];
-    "pool_subgroup" + subgroup = ["pool_subgroup"];
+    "pool_subgroup" + subgroup = ["pool", "pool_subgroup"];
     "similarity" = ["similarity"];
     "filter" = ["per_group_thread", "filter"];
     "filter_workgroup" = ["per_group_workgroup", "filter"];
@@ -64,7 +65,7 @@ sources! {
     "graph_max_backward" = ["graph_max_backward"];
     "pool_backward" = ["pool_backward"];
     "patch_sum" = ["patch_sum"];
-    "patch_sum_subgroup" + subgroup = ["patch_sum_subgroup"];
+    "patch_sum_subgroup" + subgroup = ["patch_sum", "patch_sum_subgroup"];
     "similarity_backward" = ["similarity_backward"];
     "loss_grads" = ["loss_grads"];
     "copy_block" = ["copy_block"];
