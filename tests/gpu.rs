@@ -212,14 +212,7 @@ fn whole_denoise_matches_the_cpu() {
 fn every_kernel_variant_matches_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
     let features = c.device.features();
-    for &v in Variant::ALL {
-        if !v.available(features) {
-            common::skip(&format!(
-                "{} kernels: the adapter has no subgroups",
-                v.name()
-            ));
-            continue;
-        }
+    for v in common::variants(&c.device) {
         eprintln!("kernel variant {}", v.name());
         let kernels = Arc::new(Kernels::with_variant(&c.device, v));
         let den = |m: &Model| GpuDenoiser::with_kernels(&c.device, &c.queue, kernels.clone(), m);
@@ -275,11 +268,7 @@ fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
     } else {
         Variant::Tiled
     };
-    for v in Variant::ALL
-        .iter()
-        .copied()
-        .filter(|v| v.available(features))
-    {
+    for v in common::variants(&c.device) {
         let k = Arc::new(Kernels::with_options(
             &c.device,
             v,

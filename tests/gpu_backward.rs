@@ -9,7 +9,7 @@ use fcl_gpu::cpu::training::zero_grads;
 use fcl_gpu::gpu::grad_ops::{
     adam, linear_backward, LinearBackward, LinearBackwardScratch, Strided,
 };
-use fcl_gpu::gpu::kernels::{Kernels, Program, Variant, LOSS_EXTRA};
+use fcl_gpu::gpu::kernels::{Kernels, Program, LOSS_EXTRA};
 use fcl_gpu::gpu::{read_back, GpuContext};
 use fcl_gpu::net::Act;
 use fcl_gpu::net::CATEGORIES;
@@ -35,14 +35,7 @@ fn buf(c: &GpuContext, data: &[f32]) -> wgpu::Buffer {
 #[test]
 fn linear_backward_matches_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
-    for &variant in Variant::ALL {
-        if !variant.available(c.device.features()) {
-            common::skip(&format!(
-                "{} kernels: the adapter has no subgroups",
-                variant.name()
-            ));
-            continue;
-        }
+    for variant in common::variants(&c.device) {
         let k = Kernels::with_variant(&c.device, variant);
         linear_backward_matches_the_cpu_on(&c, &k);
     }
@@ -313,14 +306,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
 #[test]
 fn pooling_similarity_and_patch_sums_match_the_cpu() {
     let Some(c) = common::gpu_ctx() else { return };
-    for &v in Variant::ALL {
-        if !v.available(c.device.features()) {
-            common::skip(&format!(
-                "{} kernels: the adapter has no subgroups",
-                v.name()
-            ));
-            continue;
-        }
+    for v in common::variants(&c.device) {
         let k = Kernels::with_variant(&c.device, v);
         for w in [8, 19] {
             eprintln!("{} kernels, width {w}", v.name());

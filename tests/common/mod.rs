@@ -113,6 +113,21 @@ pub fn gpu_ctx() -> Option<fcl_gpu::gpu::GpuContext> {
     gpu_or_skip(fcl_gpu::gpu::GpuContext::new())
 }
 
+/// The kernel variants `device` can run; each one it cannot is skipped loudly.
+pub fn variants(device: &wgpu::Device) -> Vec<fcl_gpu::gpu::kernels::Variant> {
+    use fcl_gpu::gpu::kernels::Variant;
+    let features = device.features();
+    let (ok, not): (Vec<Variant>, Vec<Variant>) =
+        Variant::ALL.iter().partition(|v| v.available(features));
+    for v in not {
+        skip(&format!(
+            "{} kernels: the adapter has no subgroups",
+            v.name()
+        ));
+    }
+    ok
+}
+
 /// `Some` of a GPU object, or a loud skip when no adapter could be opened (a failure under
 /// FCL_REQUIRE_GPU=1, as in CI).
 pub fn gpu_or_skip<T>(r: fcl_gpu::Result<T>) -> Option<T> {
