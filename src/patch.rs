@@ -6,6 +6,33 @@ use crate::topology::Topology;
 use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Hashes a face index with one multiply (Fibonacci hashing). Patch building looks up a few
+/// hundred faces per patch and SipHash was most of its time; face indices are not attacker
+/// keys worth SipHash's flooding resistance (a crafted mesh can only slow its own denoise).
+#[derive(Default)]
+struct FaceHasher(u64);
+
+impl Hasher for FaceHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u32(&mut self, v: u32) {
+        self.write_u64(v as u64);
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0 ^ v).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+}
+
+/// Face index → value maps of one patch.
+type FaceMap<V> = HashMap<u32, V, BuildHasherDefault<FaceHasher>>;
 
 /// Sentinel for an empty slot (padding, or an unused adjacency entry).
 pub const EMPTY: u32 = u32::MAX;
@@ -25,7 +52,8 @@ pub fn patch_faces(
     cap: usize,
 ) -> Vec<u32> {
     let mut faces = vec![center];
-    let mut member: HashMap<u32, ()> = HashMap::with_capacity(cap.min(1024) * 2);
+    let mut member: FaceMap<()> =
+        FaceMap::with_capacity_and_hasher(cap.min(1024) * 2, Default::default());
     member.insert(center, ());
     let mut frontier = vec![center];
     let c0 = centroids[center as usize];
@@ -212,7 +240,7 @@ fn one_layout(
 ) -> (u32, Vec<u32>, Vec<u32>) {
     let list = patch_faces(topo, centroids, center, rings, n);
     let valid = list.len();
-    let slot: HashMap<u32, u32> = list
+    let slot: FaceMap<u32> = list
         .iter()
         .enumerate()
         .map(|(s, &f)| (f, s as u32))

@@ -4,11 +4,11 @@
 //! patch and broadcast, which does less work than the nominal count.
 
 use super::ops::{
-    bias_act, gather_features, gemm_xwt_new, graph_conv, linear, pool, similarity, write_columns,
-    Rows,
+    bias_act, gather_features, gc_finish, gc_products, gemm_xwt_new, linear, pool, similarity,
+    GcScratch, Rows, StridedIn,
 };
 use crate::net::{Act, Architecture, Chain, Dense, GcStack, Model, Param, CATEGORIES};
-use crate::patch::PatchBatch;
+use crate::patch::{PatchBatch, FEAT};
 use rayon::prelude::*;
 
 /// Everything the network produces for a batch, N-strided per patch.
@@ -34,11 +34,9 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
     }
     let parts: Vec<Outputs> = (0..batch.len().div_ceil(SUB_BATCH))
         .into_par_iter()
-        .map(|i| {
-            forward_serial(
-                model,
-                &batch.slice(i * SUB_BATCH, ((i + 1) * SUB_BATCH).min(batch.len())),
-            )
+        .map_init(Scratch::default, |scratch, i| {
+            let sub = batch.slice(i * SUB_BATCH, ((i + 1) * SUB_BATCH).min(batch.len()));
+            forward_with(model, &sub, scratch)
         })
         .collect();
     let mut out = Outputs {
@@ -61,31 +59,58 @@ fn dense(model: &Model, l: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
     linear(model, &l.id.name(), x, rows, l.input, l.act)
 }
 
-/// The three GraphConvs of a module on the first `s.features` patch features; returns
-/// F = [h1, h2, h3] (empty unless `with_f`: the classifier only pools h3) and h3.
-fn gc_stack(
+/// Buffers a sub-batch's forward pass reuses from one sub-batch to the next on a thread.
+#[derive(Default)]
+struct Scratch {
+    /// F = [h1, h2, h3] of the module being run (the modules run one after another).
+    f: Vec<f32>,
+    /// GraphConv products.
+    gc: GcScratch,
+}
+
+/// The three GraphConvs of a module on the first `s.features` of the gathered patch features
+/// `feat` ([`FEAT`] per row), each writing straight into its column block of F = [h1, h2, h3]
+/// in `scratch.f` (the next layer reads that block in place); returns F.
+fn gc_stack<'s>(
     model: &Model,
     s: &GcStack,
-    batch: &PatchBatch,
+    feat: &[f32],
     rows: &Rows,
-    with_f: bool,
-) -> (Vec<f32>, Vec<f32>) {
+    scratch: &'s mut Scratch,
+) -> &'s [f32] {
     let n = rows.len();
     let slope = model.config.slope;
-    let mut x = gather_features(batch, rows, s.features);
     let (fw, off) = (s.face_width(), s.offsets());
-    let mut f = if with_f {
-        vec![0.0f32; n * fw]
-    } else {
-        Vec::new()
-    };
+    // Every column block is written before it is read, so only growth is zero-filled.
+    scratch.f.resize(n * fw, 0.0);
+    let f = &mut scratch.f[..n * fw];
     for (i, l) in s.layers.iter().enumerate() {
-        x = graph_conv(model, &l.id.name(), &x, n, l.input, &rows.adj, slope);
-        if with_f {
-            write_columns(&mut f, fw, off[i], &x, l.out);
-        }
+        let name = l.id.name();
+        let x = match i {
+            0 => StridedIn {
+                x: feat,
+                xs: FEAT,
+                input: s.features,
+            },
+            _ => StridedIn {
+                x: &f[off[i - 1]..],
+                xs: fw,
+                input: l.input,
+            },
+        };
+        gc_products(model, &name, x, n, &mut scratch.gc);
+        gc_finish(
+            model,
+            &name,
+            n,
+            &rows.adj,
+            slope,
+            &mut f[off[i]..],
+            fw,
+            &scratch.gc,
+        );
     }
-    (f, x)
+    &scratch.f[..n * fw]
 }
 
 /// A per-row chain on `[F_j, z_p]`: the first layer's z half is multiplied once per patch and
@@ -124,6 +149,11 @@ fn patch_chain(model: &Model, c: &Chain, x: Vec<f32>, patches: usize) -> Vec<Vec
 
 /// The forward pass on one thread.
 pub fn forward_serial(model: &Model, batch: &PatchBatch) -> Outputs {
+    forward_with(model, batch, &mut Scratch::default())
+}
+
+/// [`forward_serial`] with buffers kept from an earlier sub-batch.
+fn forward_with(model: &Model, batch: &PatchBatch, scratch: &mut Scratch) -> Outputs {
     let a = Architecture::new(&model.config);
     assert_eq!(
         batch.n, a.n,
@@ -132,22 +162,28 @@ pub fn forward_serial(model: &Model, batch: &PatchBatch) -> Outputs {
     );
     let rows = Rows::new(batch);
     let (b, n) = (batch.len(), a.n);
+    let feat = gather_features(batch, &rows, FEAT);
+    // Pooling reads a module's h3, the last column block of its F.
+    let pool_h3 = |f: &[f32], s: &GcStack| {
+        let (fw, off) = (s.face_width(), s.offsets());
+        pool(&f[off[2]..], s.last_width(), fw, &rows.off)
+    };
 
     // M_n: noise-aware weights per face.
-    let (f_mn, h3) = gc_stack(model, &a.mn_gc, batch, &rows, true);
-    let g_mn = pool(&h3, a.mn_gc.last_width(), &rows.off);
-    let wn_rows = row_chain(model, &a.mn_mlp, &f_mn, &g_mn, &rows);
+    let f_mn = gc_stack(model, &a.mn_gc, &feat, &rows, scratch);
+    let g_mn = pool_h3(f_mn, &a.mn_gc);
+    let wn_rows = row_chain(model, &a.mn_mlp, f_mn, &g_mn, &rows);
 
     // Classifier: category feature q (its last hidden layer) and logits per patch.
-    let (_, h3c) = gc_stack(model, &a.cls_gc, batch, &rows, false);
-    let pooled = pool(&h3c, a.cls_gc.last_width(), &rows.off);
+    let f_cls = gc_stack(model, &a.cls_gc, &feat, &rows, scratch);
+    let pooled = pool_h3(f_cls, &a.cls_gc);
     let mut cls = patch_chain(model, &a.cls_fc, pooled, b);
     let logits = cls.pop().expect("logits layer");
     let q = cls.pop().expect("q layer");
 
     // M_g: geometry-aware weights from the similarity of each face's G to the centre's.
-    let (f_mg, _) = gc_stack(model, &a.mg_gc, batch, &rows, true);
-    let g = row_chain(model, &a.mg_mlp, &f_mg, &q, &rows);
+    let f_mg = gc_stack(model, &a.mg_gc, &feat, &rows, scratch);
+    let g = row_chain(model, &a.mg_mlp, f_mg, &q, &rows);
     let sim = similarity(&g, a.d_g(), &rows, n);
     let wg = patch_chain(model, &a.sim_fc, sim, b)
         .pop()

@@ -258,25 +258,122 @@ pub fn graph_conv(
     adj: &[u32],
     slope: f32,
 ) -> Vec<f32> {
+    let out = model.get(&tensor_of(name, Param::B)).len();
+    let mut h = vec![0.0f32; rows * out];
+    let mut scratch = GcScratch::default();
+    let layer = StridedIn {
+        x,
+        xs: input,
+        input,
+    };
+    graph_conv_into(
+        model,
+        name,
+        layer,
+        rows,
+        adj,
+        slope,
+        &mut h,
+        out,
+        &mut scratch,
+    );
+    h
+}
+
+/// A GraphConv's input: `rows` rows of `input` floats, `xs` apart (a column block of F, or the
+/// patch features).
+#[derive(Clone, Copy)]
+pub struct StridedIn<'a> {
+    /// The first row's first value.
+    pub x: &'a [f32],
+    /// Row stride in floats.
+    pub xs: usize,
+    /// Values per row.
+    pub input: usize,
+}
+
+/// The two products of a GraphConv, kept between calls so that a forward pass allocates them
+/// once per thread instead of once per layer.
+#[derive(Default)]
+pub struct GcScratch {
+    s: Vec<f32>,
+    nb: Vec<f32>,
+}
+
+/// [`graph_conv`] writing its `out`-wide rows `ds` floats apart into `dst` (e.g. straight into
+/// its column block of F = [h1, h2, h3], with no copy afterwards).
+#[allow(clippy::too_many_arguments)]
+pub fn graph_conv_into(
+    model: &Model,
+    name: &str,
+    x: StridedIn,
+    rows: usize,
+    adj: &[u32],
+    slope: f32,
+    dst: &mut [f32],
+    ds: usize,
+    scratch: &mut GcScratch,
+) {
+    gc_products(model, name, x, rows, scratch);
+    gc_finish(model, name, rows, adj, slope, dst, ds, scratch);
+}
+
+/// GraphConv's two products `W_self x` and `W_nb x` into `scratch` (the first half of
+/// [`graph_conv_into`], split off so that `x` may be F's previous column block while
+/// [`gc_finish`] writes the next one).
+pub fn gc_products(model: &Model, name: &str, x: StridedIn, rows: usize, scratch: &mut GcScratch) {
     let ws = model.get(&tensor_of(name, Param::WSelf));
     let wn = model.get(&tensor_of(name, Param::WNb));
+    let out = model.get(&tensor_of(name, Param::B)).len();
+    assert_eq!(ws.len(), out * x.input, "{name}: input width");
+    // Every element is overwritten by the products, so only growth is zero-filled.
+    scratch.s.resize(rows * out, 0.0);
+    scratch.nb.resize(rows * out, 0.0);
+    let (s, nb) = (&mut scratch.s[..rows * out], &mut scratch.nb[..rows * out]);
+    gemm_xwt(s, out, x.x, x.xs, ws, x.input, rows, x.input, out, false);
+    gemm_xwt(nb, out, x.x, x.xs, wn, x.input, rows, x.input, out, false);
+}
+
+/// GraphConv's neighbour max, bias and activation from the products in `scratch` into the
+/// rows of `dst`, `ds` floats apart (the second half of [`graph_conv_into`]).
+#[allow(clippy::too_many_arguments)]
+pub fn gc_finish(
+    model: &Model,
+    name: &str,
+    rows: usize,
+    adj: &[u32],
+    slope: f32,
+    dst: &mut [f32],
+    ds: usize,
+    scratch: &GcScratch,
+) {
     let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
-    let mut s = gemm_xwt_new(x, input, ws, input, rows, input, out);
-    let nb = gemm_xwt_new(x, input, wn, input, rows, input, out);
-    neighbour_max(&mut s, &nb, adj, b, slope);
-    s
+    assert!(
+        rows == 0 || dst.len() >= (rows - 1) * ds + out,
+        "graph_conv: output too small"
+    );
+    let (s, nb) = (&scratch.s[..rows * out], &scratch.nb[..rows * out]);
+    neighbour_max(dst, ds, s, nb, &adj[..rows * ADJ], b, slope);
 }
 
 simd_dispatch! {
-    /// GraphConv's second half in place: `h_j = LReLU(h_j + max over N(j) of nb_k + b)`, one
-    /// pass per row over whole neighbour rows (not per output over the neighbours), so the
-    /// max, bias and activation vectorise. An absent neighbour reads the row itself (entry 0,
-    /// always present), which leaves the max unchanged.
-    fn neighbour_max(s: &mut [f32], nb: &[f32], adj: &[u32], b: &[f32], slope: f32) {
+    /// GraphConv's second half: `dst_j = LReLU(s_j + max over N(j) of nb_k + b)` (rows of
+    /// `dst` `ds` apart), one pass per row over whole neighbour rows (not per output over the
+    /// neighbours), so the max, bias and activation vectorise. An absent neighbour reads the
+    /// row itself (entry 0, always present), which leaves the max unchanged.
+    fn neighbour_max(
+        dst: &mut [f32],
+        ds: usize,
+        s: &[f32],
+        nb: &[f32],
+        adj: &[u32],
+        b: &[f32],
+        slope: f32,
+    ) {
         const _: () = assert!(ADJ == 4, "the max below reads four neighbour rows");
         let out = b.len();
-        for (r, h) in s.chunks_mut(out).enumerate() {
+        for (r, h) in s.chunks_exact(out).enumerate() {
             let a = &adj[r * ADJ..r * ADJ + ADJ];
             debug_assert_eq!(a[0] as usize, r, "adjacency entry 0 is the row itself");
             let nb_row = |k: u32| {
@@ -285,18 +382,22 @@ simd_dispatch! {
             };
             let (n0, n1, n2, n3) = (nb_row(a[0]), nb_row(a[1]), nb_row(a[2]), nb_row(a[3]));
             let max = |x: f32, y: f32| if x > y { x } else { y };
-            for o in 0..out {
-                let m = max(max(n0[o], n1[o]), max(n2[o], n3[o]));
-                let v = h[o] + m + b[o];
-                h[o] = if v < 0.0 { v * slope } else { v };
+            let d = &mut dst[r * ds..r * ds + out];
+            // Zipped slices of one length: indexing left LLVM a scalar epilogue of up to a
+            // whole vector (half the work at width 32).
+            let lanes = d.iter_mut().zip(h).zip(n0).zip(n1).zip(n2).zip(n3).zip(b);
+            for ((((((d, &h), &a0), &a1), &a2), &a3), &bo) in lanes {
+                let v = h + max(max(a0, a1), max(a2, a3)) + bo;
+                *d = if v < 0.0 { v * slope } else { v };
             }
         }
     }
 }
 
 simd_dispatch! {
-    /// Masked pooling of stacked rows per patch: `[max over valid rows, mean over valid rows]`.
-    pub fn pool(h: &[f32], width: usize, row_off: &[usize]) -> Vec<f32> {
+    /// Masked pooling of stacked rows per patch: `[max over valid rows, mean over valid rows]`
+    /// of the `width`-wide rows of `h`, `hs` floats apart.
+    pub fn pool(h: &[f32], width: usize, hs: usize, row_off: &[usize]) -> Vec<f32> {
         let patches = row_off.len() - 1;
         let mut g = vec![0.0f32; patches * 2 * width];
         g.chunks_mut(2 * width).enumerate().for_each(|(p, out)| {
@@ -304,9 +405,10 @@ simd_dispatch! {
             let (mx, mean) = out.split_at_mut(width);
             mx.fill(f32::NEG_INFINITY);
             for r in lo..hi {
-                for (o, v) in h[r * width..(r + 1) * width].iter().enumerate() {
-                    mx[o] = mx[o].max(*v);
-                    mean[o] += v;
+                let row = &h[r * hs..r * hs + width];
+                for ((m, s), &v) in mx.iter_mut().zip(mean.iter_mut()).zip(row) {
+                    *m = m.max(v);
+                    *s += v;
                 }
             }
             let inv = 1.0 / (hi - lo).max(1) as f32;
@@ -377,6 +479,14 @@ pub fn write_columns(f: &mut [f32], fw: usize, off: usize, h: &[f32], width: usi
 /// Gathers the first `width` features of every valid slot into stacked rows.
 pub fn gather_features(batch: &PatchBatch, rows: &Rows, width: usize) -> Vec<f32> {
     let mut x = Vec::with_capacity(rows.len() * width);
+    if width == FEAT {
+        // A patch's valid slots are a prefix: one copy per patch.
+        for (p, &v) in batch.valid.iter().enumerate() {
+            let o = p * batch.n * FEAT;
+            x.extend_from_slice(&batch.feat[o..o + v as usize * FEAT]);
+        }
+        return x;
+    }
     for (p, &v) in batch.valid.iter().enumerate() {
         for s in 0..v as usize {
             let o = (p * batch.n + s) * FEAT;
@@ -396,12 +506,35 @@ simd_dispatch! {
             let g0 = &g[r0 * d_g..(r0 + 1) * d_g];
             for (j, r) in (rows.off[p]..rows.off[p + 1]).enumerate() {
                 let gj = &g[r * d_g..(r + 1) * d_g];
-                out[j] = gj.iter().zip(g0).map(|(a, b)| a * b).sum::<f32>() / d_g as f32;
+                out[j] = dot(gj, g0) / d_g as f32;
             }
         });
         s
     }
 }
+
+/// `Σ a_i b_i` in [`DOT_LANES`] interleaved partial sums (then summed in order), so the
+/// products vectorise; a single running sum is a serial chain of dependent adds.
+#[inline(always)]
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; DOT_LANES];
+    let (ca, cb) = (a.chunks_exact(DOT_LANES), b.chunks_exact(DOT_LANES));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for ((s, &x), &y) in acc.iter_mut().zip(x).zip(y) {
+            *s += x * y;
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// Partial sums of [`dot`]: one AVX-512 register.
+pub const DOT_LANES: usize = 16;
 
 /// Spec §4: `n'_i = normalize(Σ_valid w_j n_j)` with world-frame normals; `n_i` if the sum vanishes.
 pub fn filter_normals(batch: &PatchBatch, coeff: &[f32], normals: &[Vec3]) -> Vec<Vec3> {
