@@ -69,16 +69,19 @@ pub fn patch_faces(
                 }
             }
         }
-        // Distances in f64 so ties are real ties, broken by face index.
-        ring.sort_by(|&a, &b| {
-            let da = centroids[a as usize]
-                .as_dvec3()
-                .distance_squared(c0.as_dvec3());
-            let db = centroids[b as usize]
-                .as_dvec3()
-                .distance_squared(c0.as_dvec3());
-            da.total_cmp(&db).then(a.cmp(&b))
-        });
+        // Distances in f64 so ties are real ties, broken by face index; each computed once.
+        let mut keyed: Vec<(f64, u32)> = ring
+            .iter()
+            .map(|&g| {
+                let d = centroids[g as usize]
+                    .as_dvec3()
+                    .distance_squared(c0.as_dvec3());
+                (d, g)
+            })
+            .collect();
+        keyed.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        ring.clear();
+        ring.extend(keyed.iter().map(|&(_, g)| g));
         faces.extend_from_slice(&ring);
         frontier = ring;
     }
@@ -248,13 +251,15 @@ fn one_layout(
     let mut faces = vec![EMPTY; n];
     faces[..valid].copy_from_slice(&list);
     let mut adj = vec![EMPTY; n * ADJ];
+    let mut nb: Vec<u32> = Vec::with_capacity(ADJ);
     for (s, &f) in list.iter().enumerate() {
-        let mut nb: Vec<u32> = topo
-            .face_edge_neighbors
-            .row(f as usize)
-            .iter()
-            .filter_map(|g| slot.get(g).copied())
-            .collect();
+        nb.clear();
+        nb.extend(
+            topo.face_edge_neighbors
+                .row(f as usize)
+                .iter()
+                .filter_map(|g| slot.get(g).copied()),
+        );
         nb.sort_unstable();
         nb.truncate(ADJ - 1);
         adj[s * ADJ] = s as u32;
