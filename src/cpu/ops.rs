@@ -555,3 +555,105 @@ pub fn filter_normals(batch: &PatchBatch, coeff: &[f32], normals: &[Vec3]) -> Ve
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::net::Config;
+    use crate::rng::Rng;
+
+    #[test]
+    fn dot_equals_the_plain_sum_within_rounding() {
+        let mut rng = Rng::new(7);
+        for len in [0usize, 1, 15, 16, 17, 128, 131] {
+            let a: Vec<f32> = (0..len).map(|_| rng.normal() as f32).collect();
+            let b: Vec<f32> = (0..len).map(|_| rng.normal() as f32).collect();
+            let want: f64 = a.iter().zip(&b).map(|(x, y)| *x as f64 * *y as f64).sum();
+            let got = dot(&a, &b) as f64;
+            assert!(
+                (got - want).abs() < 1e-5 * (1.0 + len as f64),
+                "{len}: {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn strided_pooling_reads_only_its_column_block() {
+        // Rows 9 wide, the pooled block is columns 3..7; other columns hold values that would
+        // win the max and move the mean if they were read.
+        let (width, hs, off) = (4usize, 9usize, 3usize);
+        let row_off = [0usize, 3, 3, 5];
+        let mut h = vec![1e6f32; 5 * hs];
+        for r in 0..5 {
+            for o in 0..width {
+                h[r * hs + off + o] = (r * 10 + o) as f32;
+            }
+        }
+        let g = pool(&h[off..], width, hs, &row_off);
+        assert_eq!(g.len(), 3 * 2 * width);
+        for o in 0..width {
+            assert_eq!(g[o], (20 + o) as f32, "patch 0 max");
+            assert_eq!(g[width + o], (10 + o) as f32, "patch 0 mean");
+            assert_eq!(g[2 * width + o], 0.0, "empty patch max");
+            assert_eq!(g[3 * width + o], 0.0, "empty patch mean");
+            assert_eq!(g[4 * width + o], (40 + o) as f32, "patch 2 max");
+            assert_eq!(g[5 * width + o], (35 + o) as f32, "patch 2 mean");
+        }
+    }
+
+    #[test]
+    fn graph_conv_into_a_column_block_equals_the_dense_one() {
+        let cfg = Config::tiny();
+        let model = Model::init(cfg.clone(), 3).expect("tiny model");
+        let (rows, input) = (23usize, 7usize);
+        let mut rng = Rng::new(5);
+        let x: Vec<f32> = (0..rows * input).map(|_| rng.normal() as f32).collect();
+        let adj: Vec<u32> = (0..rows)
+            .flat_map(|r| {
+                let mut v = vec![r as u32];
+                v.extend((0..rng.below(4)).map(|_| rng.below(rows) as u32));
+                v.resize(ADJ, EMPTY);
+                v
+            })
+            .collect();
+        let dense = graph_conv(&model, "mn.gc0", &x, rows, input, &adj, cfg.slope);
+        let out = dense.len() / rows;
+        // The same layer written into columns 5.. of 40-wide rows, reading x at stride 9.
+        let xs = 9;
+        let mut xw = vec![f32::NAN; rows * xs];
+        for r in 0..rows {
+            xw[r * xs..r * xs + input].copy_from_slice(&x[r * input..(r + 1) * input]);
+        }
+        let (fw, off) = (40usize, 5usize);
+        let mut f = vec![-7.0f32; rows * fw];
+        let layer = StridedIn { x: &xw, xs, input };
+        let mut scratch = GcScratch::default();
+        graph_conv_into(
+            &model,
+            "mn.gc0",
+            layer,
+            rows,
+            &adj,
+            cfg.slope,
+            &mut f[off..],
+            fw,
+            &mut scratch,
+        );
+        for r in 0..rows {
+            assert_eq!(
+                &f[r * fw + off..r * fw + off + out],
+                &dense[r * out..(r + 1) * out]
+            );
+            assert!(
+                f[r * fw..r * fw + off].iter().all(|&v| v == -7.0),
+                "left of the block"
+            );
+            assert!(
+                f[r * fw + off + out..(r + 1) * fw]
+                    .iter()
+                    .all(|&v| v == -7.0),
+                "right"
+            );
+        }
+    }
+}
