@@ -266,17 +266,8 @@ pub fn graph_conv(
         xs: input,
         input,
     };
-    graph_conv_into(
-        model,
-        name,
-        layer,
-        rows,
-        adj,
-        slope,
-        &mut h,
-        out,
-        &mut scratch,
-    );
+    gc_products(model, name, layer, rows, &mut scratch);
+    gc_finish(model, name, rows, adj, slope, &mut h, out, &scratch);
     h
 }
 
@@ -300,27 +291,9 @@ pub struct GcScratch {
     nb: Vec<f32>,
 }
 
-/// [`graph_conv`] writing its `out`-wide rows `ds` floats apart into `dst` (e.g. straight into
-/// its column block of F = [h1, h2, h3], with no copy afterwards).
-#[allow(clippy::too_many_arguments)]
-pub fn graph_conv_into(
-    model: &Model,
-    name: &str,
-    x: StridedIn,
-    rows: usize,
-    adj: &[u32],
-    slope: f32,
-    dst: &mut [f32],
-    ds: usize,
-    scratch: &mut GcScratch,
-) {
-    gc_products(model, name, x, rows, scratch);
-    gc_finish(model, name, rows, adj, slope, dst, ds, scratch);
-}
-
-/// GraphConv's two products `W_self x` and `W_nb x` into `scratch` (the first half of
-/// [`graph_conv_into`], split off so that `x` may be F's previous column block while
-/// [`gc_finish`] writes the next one).
+/// GraphConv's two products `W_self x` and `W_nb x` into `scratch`: the first half of
+/// [`graph_conv`], apart from [`gc_finish`] so that `x` may be F's previous column block
+/// while [`gc_finish`] writes the next one (no copy into F afterwards).
 pub fn gc_products(model: &Model, name: &str, x: StridedIn, rows: usize, scratch: &mut GcScratch) {
     let ws = model.get(&tensor_of(name, Param::WSelf));
     let wn = model.get(&tensor_of(name, Param::WNb));
@@ -335,7 +308,7 @@ pub fn gc_products(model: &Model, name: &str, x: StridedIn, rows: usize, scratch
 }
 
 /// GraphConv's neighbour max, bias and activation from the products in `scratch` into the
-/// rows of `dst`, `ds` floats apart (the second half of [`graph_conv_into`]).
+/// rows of `dst`, `ds` floats apart (the second half of [`graph_conv`]).
 #[allow(clippy::too_many_arguments)]
 pub fn gc_finish(
     model: &Model,
@@ -628,16 +601,16 @@ mod tests {
         let mut f = vec![-7.0f32; rows * fw];
         let layer = StridedIn { x: &xw, xs, input };
         let mut scratch = GcScratch::default();
-        graph_conv_into(
+        gc_products(&model, "mn.gc0", layer, rows, &mut scratch);
+        gc_finish(
             &model,
             "mn.gc0",
-            layer,
             rows,
             &adj,
             cfg.slope,
             &mut f[off..],
             fw,
-            &mut scratch,
+            &scratch,
         );
         for r in 0..rows {
             assert_eq!(
