@@ -1,44 +1,78 @@
-//! Picks `--passes auto`'s rule on validation meshes: for each mesh and noise, E_a after
-//! P = 1, 2, 3 fixed passes and the network's predicted noise angle of each pass's input
-//! (the signal the rule reads).
+//! Picks `--passes auto`'s rule: for each mesh and noise, one run of P passes (default 3) and, after
+//! every pass, E_a and E_v against the clean mesh beside the candidate signals the rule could
+//! read: the network's predicted noise angle of that pass's input, and how piecewise-flat the
+//! filtered normals are (the share of edge-adjacent face pairs whose filtered normals lie
+//! within 1° and 2°). One CSV row per mesh, noise and pass on stdout.
 //!
 //! ```sh
-//! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4
+//! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4 [P]
 //! ```
 
 use fcl_gpu::cpu;
-use fcl_gpu::net::DenoiseOptions;
+use fcl_gpu::net::{DenoiseOptions, PassCount};
 use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Topology};
+use glam::Vec3;
+
+/// Shares of edge-adjacent face pairs whose normals lie within each angle (degrees).
+fn flat_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> Vec<f64> {
+    let cos: Vec<f32> = within_deg.iter().map(|d| d.to_radians().cos()).collect();
+    let mut hits = vec![0usize; cos.len()];
+    let mut pairs = 0usize;
+    for (f, n) in normals.iter().enumerate() {
+        for &g in topo.face_edge_neighbors.row(f) {
+            if (g as usize) > f {
+                pairs += 1;
+                let c = n.dot(normals[g as usize]);
+                for (h, &t) in hits.iter_mut().zip(&cos) {
+                    *h += usize::from(c >= t);
+                }
+            }
+        }
+    }
+    hits.iter().map(|&h| h as f64 / pairs.max(1) as f64).collect()
+}
 
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let dir = std::path::PathBuf::from(args.get(1).map_or("../shared/data/train", |s| s));
     let meshes = args.get(2).map_or("cow,star", |s| s);
     let specs = args.get(3).map_or("normal:0.1,normal:0.5", |s| s);
+    let passes: usize = args.get(4).map_or(Ok(3), |s| s.parse()).expect("a pass count");
     let model = Model::builtin();
-    println!("| mesh | noise | E_a P=1 | E_a P=2 | E_a P=3 | predicted noise of pass 1, 2, 3 input (°) |");
-    println!("|---|---|---|---|---|---|");
+    println!("mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2");
     for name in meshes.split(',') {
         let clean = io::read(&dir.join(format!("{name}.obj")))?.mesh;
         let topo = Topology::new(&clean);
         for spec in specs.split(',') {
             let spec: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
             let noisy = fcl_gpu::noise::add_noise(&clean, &spec.clone().with_seed(0));
-            let mut ea = Vec::new();
-            let mut pred = Vec::new();
-            for passes in 1..=3 {
-                let opts = DenoiseOptions {
-                    passes,
-                    ..Default::default()
-                };
-                let (m, stats) = cpu::denoise(&noisy, &topo, &model, &opts, &|_, _| {});
-                ea.push(metrics::evaluate(&m, &clean)?.e_a);
-                pred = stats.pass_noise_deg;
-            }
-            println!(
-                "| {name} | {spec} | {:.2} | {:.2} | {:.2} | {:.2}, {:.2}, {:.2} |",
-                ea[0], ea[1], ea[2], pred[0], pred[1], pred[2]
+            let noisy_flat = flat_shares(&noisy.face_normals(), &topo, &[1.0, 2.0]);
+            let opts = PassCount::Fixed(passes).apply(DenoiseOptions::default());
+            let mut rows = Vec::new();
+            let (_, stats) = cpu::denoise_observed(
+                &noisy,
+                &topo,
+                &model,
+                &opts,
+                &|_, _| {},
+                &mut |pass, mesh, filtered| {
+                    let scores = metrics::evaluate(mesh, &clean).expect("same topology");
+                    let flat = flat_shares(filtered, &topo, &[1.0, 2.0]);
+                    rows.push((pass, scores.e_a, scores.e_v, flat));
+                },
             );
+            for (pass, e_a, e_v, flat) in rows {
+                println!(
+                    "{name},{spec},{},{e_a:.3},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4}",
+                    pass + 1,
+                    e_v * 1e3,
+                    stats.pass_signals[pass].noise_deg,
+                    flat[0],
+                    flat[1],
+                    noisy_flat[0],
+                    noisy_flat[1]
+                );
+            }
         }
     }
     Ok(())

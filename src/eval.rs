@@ -101,7 +101,7 @@ pub fn synthetic_with(
                     EvalMethod::Fcl => match fcl {
                         Some((model, opts)) => {
                             let (out, stats) = cpu::denoise(&noisy, &topo, model, opts, &|_, _| {});
-                            passes = Some(stats.pass_noise_deg.len());
+                            passes = Some(stats.pass_signals.len());
                             out
                         }
                         None => continue,

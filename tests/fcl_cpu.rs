@@ -304,3 +304,31 @@ fn chunking_does_not_change_the_result() {
     assert_eq!(a.faces, m.faces);
     assert_ne!(a.positions, m.positions);
 }
+
+/// `--passes auto` with the built-in model: a lightly noisy sphere stops after one pass; a
+/// noisy cube, piecewise flat once filtered, gets more; every pass run reports its signals,
+/// and the rule is what stopped the run.
+#[test]
+fn auto_passes_give_flat_parts_more_passes() {
+    use fcl_gpu::net::{auto_continue, PassCount};
+    let model = Model::builtin();
+    let opts = PassCount::Auto.apply(DenoiseOptions::default());
+    let run = |clean: Mesh, spec: &str| {
+        let spec: noise::NoiseSpec = spec.parse().unwrap();
+        let m = noise::add_noise(&clean, &spec.with_seed(3));
+        let (_, st) = cpu::denoise(&m, &Topology::new(&m), &model, &opts, &|_, _| {});
+        let s = st.pass_signals.clone();
+        assert_eq!(st.patches, m.num_faces() * s.len());
+        for (i, sig) in s.iter().enumerate() {
+            assert!((0.0..=1.0).contains(&sig.flat_share), "{sig:?}");
+            let went_on = i + 1 < s.len();
+            assert_eq!(auto_continue(i + 1, opts.passes, *sig), went_on, "{s:?}");
+        }
+        s
+    };
+    let sphere = run(procedural::sphere(4), "normal:0.05");
+    let cube = run(procedural::cube(12), "normal:0.2");
+    assert_eq!(sphere.len(), 1, "{sphere:?}");
+    assert!(cube.len() > 1, "{cube:?}");
+    assert!(cube[0].flat_share > sphere[0].flat_share, "{cube:?} {sphere:?}");
+}

@@ -509,8 +509,10 @@ fn shipped_model_gives_the_same_result_on_gpu_and_cpu() {
     );
 }
 
-/// `--passes auto`: the GPU reads the network's noise estimate back after each pass and takes
-/// the same decision as the CPU, from estimates that agree to within f32 rounding.
+/// `--passes auto`: the GPU reads the network's noise estimate and the flat-pair counts back
+/// after each pass and takes the same decision as the CPU, from signals that agree to within
+/// f32 rounding (light noise on a sphere: one pass; heavy noise: more; a cube: more, by
+/// its flatness).
 #[test]
 fn auto_passes_decide_alike_on_both_backends() {
     let model = Model::builtin();
@@ -534,24 +536,28 @@ fn auto_passes_decide_alike_on_both_backends() {
         })
         .find(|m| {
             let (_, st) = cpu::denoise(m, &Topology::new(m), &model, &opts, &|_, _| {});
-            st.pass_noise_deg.len() > 1
+            st.pass_signals.len() > 1
         })
         .expect("some noise level gets a second pass");
+    let cube = noisy_cube(6, 21);
     let mut passes = Vec::new();
-    for m in [&light, &heavy] {
+    for m in [&light, &heavy, &cube] {
         let topo = Topology::new(m);
         let (want, stats) = cpu::denoise(m, &topo, &model, &opts, &|_, _| {});
         let got = g.denoise(m, &opts).unwrap();
-        let est = g.last_pass_noise_deg().to_vec();
+        let est = g.last_pass_signals().to_vec();
         assert_eq!(
             est.len(),
-            stats.pass_noise_deg.len(),
+            stats.pass_signals.len(),
             "{est:?} vs {:?}",
-            stats.pass_noise_deg
+            stats.pass_signals
         );
-        for (a, b) in est.iter().zip(&stats.pass_noise_deg) {
+        for (a, b) in est.iter().zip(&stats.pass_signals) {
             // Σ(1 − W^n) in f32 per chunk on the GPU against f64 on the CPU, W^n within 2e-5.
-            assert!((a - b).abs() < 0.01, "{a} vs {b}");
+            assert!((a.noise_deg - b.noise_deg).abs() < 0.01, "{a:?} vs {b:?}");
+            // Filtered normals agree to ~1e-6 rad: only pairs within that of the 2° bound
+            // may count differently.
+            assert!((a.flat_share - b.flat_share).abs() < 0.002, "{a:?} vs {b:?}");
         }
         // The heavy case is a tangled mesh (σ ≥ 0.7 ē in 3-D) where f32 against f64 frames
         // can flip a near-degenerate face's patch frame: a few vertices move apart, the mean
@@ -572,7 +578,7 @@ fn auto_passes_decide_alike_on_both_backends() {
         passes.push(est.len());
     }
     assert!(
-        passes[1] > passes[0],
-        "heavy noise gets more passes: {passes:?}"
+        passes[1] > passes[0] && passes[2] > passes[0],
+        "heavy noise and the flat cube get more passes: {passes:?}"
     );
 }

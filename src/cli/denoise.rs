@@ -5,7 +5,7 @@ use super::{Backend, DenoiseArgs, Method};
 use crate::cpu;
 use crate::filter::{self, BnfParams, TaubinParams};
 use crate::gpu::GpuDenoiser;
-use crate::net::{DenoiseOptions, Model};
+use crate::net::{DenoiseOptions, Model, PassSignals};
 use crate::{io, Error, Result};
 use std::path::Path;
 use std::time::Instant;
@@ -163,12 +163,18 @@ pub(super) fn denoise(
 }
 
 /// With `--passes auto`, the noise estimates that decided the pass count.
-fn auto_note(opts: &DenoiseOptions, noise_deg: &[f64]) -> String {
+fn auto_note(opts: &DenoiseOptions, signals: &[PassSignals]) -> String {
     if !opts.auto_passes {
         return String::new();
     }
-    let est: Vec<String> = noise_deg.iter().map(|d| format!("{d:.1}°")).collect();
-    format!(" (auto: predicted noise {})", est.join(" → "))
+    let est: Vec<String> = signals
+        .iter()
+        .map(|s| format!("{:.1}° / {:.0}%", s.noise_deg, 100.0 * s.flat_share))
+        .collect();
+    format!(
+        " (auto: predicted input noise / flat pairs after {})",
+        est.join(" → ")
+    )
 }
 
 /// The GPU `backend` asks for: `auto` takes a hardware GPU and otherwise none (the CPU).
@@ -220,7 +226,7 @@ fn fcl(
             let r = r?;
             let gpu_s = t1.elapsed().as_secs_f64();
             let ran = if opts.auto_passes {
-                g.last_pass_noise_deg().len()
+                g.last_pass_signals().len()
             } else {
                 opts.passes
             };
@@ -230,7 +236,7 @@ fn fcl(
                 model.config.name,
                 prepared.patches * ran,
                 ran,
-                auto_note(opts, g.last_pass_noise_deg()),
+                auto_note(opts, g.last_pass_signals()),
                 prepared.chunks(),
                 t.elapsed().as_secs_f64(),
                 gpu_s,
@@ -250,8 +256,8 @@ fn fcl(
                 model.config.name,
                 st.faces,
                 st.patches,
-                st.pass_noise_deg.len(),
-                auto_note(opts, &st.pass_noise_deg),
+                st.pass_signals.len(),
+                auto_note(opts, &st.pass_signals),
                 st.seconds,
                 st.network_seconds,
                 st.gflops(),

@@ -233,9 +233,9 @@ pub struct DenoiseArgs {
     /// FCL model file (.safetensors) [default: the built-in model].
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// FCL passes P: a count, or `auto` (more passes on heavier noise, by the network's own
-    /// noise estimate; at most 3).
-    #[arg(long, default_value = "1")]
+    /// FCL passes P: a count, or `auto` (another pass after heavy predicted noise or on a
+    /// piecewise-flat surface, up to 3; README "Passes").
+    #[arg(long, default_value = "auto")]
     pub passes: PassCount,
     /// Overwrite an existing output file.
     #[arg(long)]
@@ -318,7 +318,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub no_fcl: bool,
     /// FCL passes: a count or `auto`.
-    #[arg(long, default_value = "1")]
+    #[arg(long, default_value = "auto")]
     pub passes: PassCount,
     /// FCL vertex iterations per pass (with --model).
     #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS)]

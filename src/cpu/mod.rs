@@ -13,7 +13,10 @@ pub use ops::*;
 
 use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
-use crate::net::{auto_continue, predicted_noise_deg, DenoiseOptions, DenoiseStats, Model};
+use crate::net::{
+    auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, DenoiseOptions,
+    DenoiseStats, Model, PassSignals,
+};
 use crate::patch::{self, PatchSource};
 use crate::{Mesh, Topology};
 use glam::Vec3;
@@ -61,6 +64,19 @@ pub fn denoise(
     model: &Model,
     opts: &DenoiseOptions,
     progress: &dyn Fn(usize, usize),
+) -> (Mesh, DenoiseStats) {
+    denoise_observed(mesh, topo, model, opts, progress, &mut |_, _, _| {})
+}
+
+/// [`denoise`], calling `after_pass(pass, mesh, filtered_normals)` after each pass's vertex
+/// update (studies read every pass of one run instead of re-running shorter ones).
+pub fn denoise_observed(
+    mesh: &Mesh,
+    topo: &Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    progress: &dyn Fn(usize, usize),
+    after_pass: &mut dyn FnMut(usize, &Mesh, &[Vec3]),
 ) -> (Mesh, DenoiseStats) {
     let t0 = std::time::Instant::now();
     let cfg = &model.config;
@@ -138,10 +154,14 @@ pub fn denoise(
             );
         }
         stats.vertex_seconds += since(t);
-        stats
-            .pass_noise_deg
-            .push(predicted_noise_deg(one_minus_wn, nf));
-        if opts.auto_passes && !auto_continue(pass + 1, opts.passes, stats.pass_noise_deg[pass]) {
+        let (flat, pairs) = flat_pair_counts(&filtered, topo);
+        let signals = PassSignals {
+            noise_deg: predicted_noise_deg(one_minus_wn, nf),
+            flat_share: flat_share(flat, pairs),
+        };
+        stats.pass_signals.push(signals);
+        after_pass(pass, &cur, &filtered);
+        if opts.auto_passes && !auto_continue(pass + 1, opts.passes, signals) {
             break;
         }
     }

@@ -8,8 +8,8 @@ use super::kernels::{params4, Kernel, Kernels, Program};
 use super::layout::ChunkLayout;
 use super::network::{self, FaceInputs, NetScratch};
 use super::weights::GpuWeights;
-use super::{read_back, storage, GpuContext};
-use crate::net::{Architecture, Config, DenoiseOptions, Model};
+use super::{read_back, read_back_many, storage, GpuContext};
+use crate::net::{Architecture, Config, DenoiseOptions, Model, PassSignals};
 use crate::{patch, Error, Mesh, Result, Topology};
 use glam::Vec3;
 use std::sync::Arc;
@@ -66,6 +66,8 @@ pub struct Prepared {
     pos: wgpu::Buffer,
     /// Per chunk, Σ (1 − W^n) over its centre faces in the last pass (for `--passes auto`).
     noise_sum: wgpu::Buffer,
+    /// Coplanar and all edge-adjacent pairs of the last pass's filtered normals (the same).
+    flat_pairs: wgpu::Buffer,
     target: wgpu::Buffer,
     layout: VertexLayout,
     /// Vertices in the host buffer (more than the mesh's where copies are split at seams).
@@ -154,7 +156,7 @@ pub struct GpuDenoiser {
     max_chunk_patches: Option<usize>,
     timer: Option<Timer>,
     last_gpu_seconds: Option<f64>,
-    last_pass_noise_deg: Vec<f64>,
+    last_pass_signals: Vec<PassSignals>,
 }
 
 /// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
@@ -196,7 +198,7 @@ impl GpuDenoiser {
             max_chunk_patches: None,
             timer: None,
             last_gpu_seconds: None,
-            last_pass_noise_deg: Vec::new(),
+            last_pass_signals: Vec::new(),
         })
     }
 
@@ -269,10 +271,10 @@ impl GpuDenoiser {
         self.last_gpu_seconds
     }
 
-    /// The network's predicted mean noise angle (degrees) of each pass's input in the last
-    /// [`Self::denoise_prepared`] with `auto_passes` (one per pass run; empty without it).
-    pub fn last_pass_noise_deg(&self) -> &[f64] {
-        &self.last_pass_noise_deg
+    /// What each pass measured in the last [`Self::denoise_prepared`] with `auto_passes`
+    /// (one per pass run; empty without it).
+    pub fn last_pass_signals(&self) -> &[PassSignals] {
+        &self.last_pass_signals
     }
 
     /// Caps the patches per network chunk (the default follows the device's buffer limits).
@@ -425,6 +427,7 @@ impl GpuDenoiser {
             net: NetScratch::new(d, &self.config, max_rows.max(1), max_pat.max(1)),
             pos: super::scratch(d, "pos", 3 * nv),
             noise_sum: super::scratch(d, "noise_sum", chunks.len().max(1)),
+            flat_pairs: super::scratch(d, "flat_pairs", 2),
             mesh: MeshBuffers::new(d, mesh, &topo),
             chunks,
             target: positions.clone(),
@@ -495,6 +498,14 @@ impl GpuDenoiser {
                     (1, 1, 1),
                 );
             }
+            k.dispatch(
+                d,
+                &mut net,
+                Kernel::FlatPairs,
+                &params4(m.faces as u32, 0, 0, 0),
+                &[&g.filtered, &m.fe_off, &m.fe, &p.flat_pairs],
+                (1, 1, 1),
+            );
             let mut step = Program::new();
             geometry::face_geometry(k, d, &mut step, m, side[i], &g.normal_m, &g.centroid);
             geometry::vertex_step(
@@ -619,7 +630,7 @@ impl GpuDenoiser {
             ..opts.clone()
         };
         let mut gpu_seconds = 0.0;
-        self.last_pass_noise_deg.clear();
+        self.last_pass_signals.clear();
         for round in 0..rounds {
             let mut enc = self.device.create_command_encoder(&Default::default());
             self.encode(&mut enc, prepared, &round_opts)?;
@@ -634,17 +645,24 @@ impl GpuDenoiser {
             }
             if opts.auto_passes {
                 // Only auto needs the estimate: a fixed count costs no extra round trip.
-                let sums: Vec<f32> = read_back(
+                let [sums, flat]: [Vec<u32>; 2] = read_back_many(
                     &self.device,
                     &self.queue,
-                    &prepared.noise_sum,
-                    prepared.chunks.len(),
-                )?;
+                    &[
+                        (&prepared.noise_sum, prepared.chunks.len()),
+                        (&prepared.flat_pairs, 2),
+                    ],
+                )?
+                .try_into()
+                .expect("two buffers read");
                 self.check_errors()?;
-                let sum: f64 = sums.iter().map(|&x| x as f64).sum();
-                let noise = crate::net::predicted_noise_deg(sum, prepared.patches);
-                self.last_pass_noise_deg.push(noise);
-                if !crate::net::auto_continue(round + 1, opts.passes, noise) {
+                let sum: f64 = sums.iter().map(|&x| f32::from_bits(x) as f64).sum();
+                let signals = PassSignals {
+                    noise_deg: crate::net::predicted_noise_deg(sum, prepared.patches),
+                    flat_share: crate::net::flat_share(flat[0] as u64, flat[1] as u64),
+                };
+                self.last_pass_signals.push(signals);
+                if !crate::net::auto_continue(round + 1, opts.passes, signals) {
                     break;
                 }
             }

@@ -59,11 +59,13 @@ pub fn prelude(precision: Precision) -> String {
          const GEMM_THREAD_ROWS: u32 = {GEMM_THREAD_ROWS}u;\n\
          const GEMM_TILE: u32 = {GEMM_TILE}u;\n\
          const GEMM_TILE_WG: u32 = {GEMM_TILE_WG}u;\n\
-         const GEMM_TILE_K: u32 = {GEMM_TILE_K}u;\n",
+         const GEMM_TILE_K: u32 = {GEMM_TILE_K}u;\n\
+         const FLAT_PAIR_COS: f32 = {:?}f;\n",
         crate::patch::EMPTY,
         Act::Linear.code(),
         Act::LRelu.code(),
         Act::Sigmoid.code(),
+        crate::net::flat_pair_cos(),
     )
 }
 
@@ -180,6 +182,8 @@ kernels! {
     FilterSubgroup = "filter_subgroup": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite, ReadWrite];
     /// Per-chunk Σ (1 − W^n) over centre faces (`--passes auto`).
     CentreNoise = "centre_noise": "main", Params4, [Read, Read, ReadWrite];
+    /// Coplanar edge-adjacent pairs of the filtered normals, and all pairs (`--passes auto`).
+    FlatPairs = "flat_pairs": "main", Params4, [Read, Read, Read, ReadWrite];
     /// Adam update.
     Adam = "adam": "main", AdamParams, [Read, ReadWrite, ReadWrite, ReadWrite];
     /// dv from dy through an activation.

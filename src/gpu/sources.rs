@@ -72,6 +72,7 @@ sources! {
     "loss_sum" = ["loss_sum"];
     "split_sum" = ["split_sum"];
     "centre_noise" = ["centre_noise"];
+    "flat_pairs" = ["flat_pairs"];
     "host_vertices" = ["host_vertices"];
 }
 

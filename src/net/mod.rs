@@ -3,6 +3,7 @@
 //! trainers), the denoise options and statistics, and the training stages and losses.
 
 pub mod arch;
+pub mod auto_passes;
 pub mod config;
 pub mod options;
 pub mod stage;
@@ -11,6 +12,7 @@ pub mod weights;
 pub use arch::{
     Act, Architecture, Chain, Dense, GcStack, GraphConv, LayerId, LayerKind, Module, Param,
 };
+pub use auto_passes::*;
 pub use config::*;
 pub use options::*;
 pub use stage::*;

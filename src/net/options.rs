@@ -7,9 +7,9 @@ pub struct DenoiseOptions {
     /// FCL passes P (each: features, network, filtering, vertex update); with
     /// [`Self::auto_passes`], the most passes.
     pub passes: usize,
-    /// Noise-adaptive passes: after a pass whose input the network judged noisier than
-    /// [`AUTO_THRESHOLD_DEG`] (mean predicted noise angle π(1 − W^n) of the centre faces),
-    /// run another, up to [`Self::passes`].
+    /// Noise-adaptive passes: after each pass, [`auto_continue`](super::auto_continue)
+    /// decides from that pass's [`PassSignals`](super::PassSignals) whether another runs,
+    /// up to [`Self::passes`].
     pub auto_passes: bool,
     /// Vertex update iterations K after each pass (default 10: chosen on the validation
     /// split, see docs/training.md; the spec's default is 20).
@@ -32,7 +32,7 @@ pub const DEFAULT_VERTEX_ITERS: usize = 10;
 pub enum PassCount {
     /// Exactly this many (at least 1).
     Fixed(usize),
-    /// 1 to [`AUTO_MAX_PASSES`], by the network's own noise estimate.
+    /// 1 to [`AUTO_MAX_PASSES`](super::AUTO_MAX_PASSES), by [`auto_continue`](super::auto_continue).
     Auto,
 }
 
@@ -68,35 +68,12 @@ impl PassCount {
                 ..opts
             },
             Self::Auto => DenoiseOptions {
-                passes: AUTO_MAX_PASSES,
+                passes: super::AUTO_MAX_PASSES,
                 auto_passes: true,
                 ..opts
             },
         }
     }
-}
-
-/// `--passes auto`: another pass follows one whose input had a predicted mean noise angle of
-/// at least this many degrees (chosen on the validation split, docs/method.md).
-pub const AUTO_THRESHOLD_DEG: f64 = 96.0;
-
-/// `--passes auto`: the most passes.
-pub const AUTO_MAX_PASSES: usize = 3;
-
-/// Predicted mean noise angle, in degrees, from the sum over centre faces of 1 − W^n
-/// (W^n's target is 1 − angle/π, spec §6).
-pub fn predicted_noise_deg(sum_one_minus_wn: f64, faces: usize) -> f64 {
-    if faces == 0 {
-        0.0
-    } else {
-        sum_one_minus_wn / faces as f64 * 180.0
-    }
-}
-
-/// Whether `--passes auto` runs a pass after `done` passes whose last input was judged
-/// `noise_deg` noisy (the one rule both backends follow).
-pub fn auto_continue(done: usize, max: usize, noise_deg: f64) -> bool {
-    done < max && noise_deg >= AUTO_THRESHOLD_DEG
 }
 
 impl Default for DenoiseOptions {
@@ -133,8 +110,8 @@ pub struct DenoiseStats {
     pub vertex_seconds: f64,
     /// Seconds overall.
     pub seconds: f64,
-    /// Predicted mean noise angle (degrees) of each pass's input, one per pass run.
-    pub pass_noise_deg: Vec<f64>,
+    /// What each pass run measured (the signals `--passes auto` decides by), one per pass.
+    pub pass_signals: Vec<super::PassSignals>,
 }
 
 impl DenoiseStats {

@@ -1,0 +1,132 @@
+//! `--passes auto`: what each pass measures ([`PassSignals`]) and the one rule both backends
+//! apply to it ([`auto_continue`]). The thresholds were chosen on the validation split and
+//! training meshes (`examples/passes_study.rs`, docs/method.md).
+
+use crate::Topology;
+use glam::Vec3;
+
+/// Another pass follows one whose input the network judged at least this noisy (mean
+/// predicted noise angle of the centre faces, degrees): heavy noise on any surface.
+pub const AUTO_THRESHOLD_DEG: f64 = 90.0;
+
+/// Two edge-adjacent faces count as coplanar when their filtered normals lie within this
+/// angle (degrees).
+pub const FLAT_PAIR_DEG: f32 = 2.0;
+
+/// Another pass follows one whose filtered normals have at least
+/// `AUTO_FLAT_SHARE − AUTO_FLAT_SHARE_PER_DEG × noise_deg` coplanar adjacent pairs: a
+/// piecewise-flat surface (CAD parts, also finely tessellated organic ones), where further
+/// passes lower the error. Heavier predicted noise leaves fewer pairs flat after one pass on
+/// the same surface, hence the slope.
+pub const AUTO_FLAT_SHARE: f64 = 0.54;
+
+/// The flat-share bound's slope per degree of predicted input noise (see [`AUTO_FLAT_SHARE`]).
+pub const AUTO_FLAT_SHARE_PER_DEG: f64 = 0.003;
+
+/// `--passes auto`: the most passes.
+pub const AUTO_MAX_PASSES: usize = 3;
+
+/// The cosine the flatness test compares with (the GPU's `FLAT_PAIR_COS`).
+pub fn flat_pair_cos() -> f32 {
+    FLAT_PAIR_DEG.to_radians().cos()
+}
+
+/// What one pass measured, the signals `--passes auto` decides by.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassSignals {
+    /// The network's predicted mean noise angle of the pass's input, degrees
+    /// ([`predicted_noise_deg`]).
+    pub noise_deg: f64,
+    /// Share of edge-adjacent face pairs whose filtered normals lie within
+    /// [`FLAT_PAIR_DEG`] of each other ([`flat_share`]).
+    pub flat_share: f64,
+}
+
+/// Predicted mean noise angle, in degrees, from the sum over centre faces of 1 − W^n
+/// (W^n's target is 1 − angle/π, spec §6).
+pub fn predicted_noise_deg(sum_one_minus_wn: f64, faces: usize) -> f64 {
+    if faces == 0 {
+        0.0
+    } else {
+        sum_one_minus_wn / faces as f64 * 180.0
+    }
+}
+
+/// Over edge-adjacent face pairs (each counted once): how many have normals within
+/// [`FLAT_PAIR_DEG`], and how many there are. The GPU counts the same pairs
+/// (`shaders/flat_pairs.wgsl`).
+pub fn flat_pair_counts(normals: &[Vec3], topo: &Topology) -> (u64, u64) {
+    let cos = flat_pair_cos();
+    let (mut flat, mut pairs) = (0u64, 0u64);
+    for (f, n) in normals.iter().enumerate() {
+        for &g in topo.face_edge_neighbors.row(f) {
+            if g as usize > f {
+                pairs += 1;
+                flat += u64::from(n.dot(normals[g as usize]) >= cos);
+            }
+        }
+    }
+    (flat, pairs)
+}
+
+/// `flat` of `pairs` as a share (0 without pairs).
+pub fn flat_share(flat: u64, pairs: u64) -> f64 {
+    if pairs == 0 {
+        0.0
+    } else {
+        flat as f64 / pairs as f64
+    }
+}
+
+/// The share of flat pairs at or above which another pass follows one whose input had
+/// `noise_deg` predicted noise.
+pub fn flat_share_bound(noise_deg: f64) -> f64 {
+    AUTO_FLAT_SHARE - AUTO_FLAT_SHARE_PER_DEG * noise_deg
+}
+
+/// Whether `--passes auto` runs another pass after `done` passes of at most `max`, the last
+/// of which measured `last`: on heavy noise, or on a piecewise-flat surface.
+pub fn auto_continue(done: usize, max: usize, last: PassSignals) -> bool {
+    done < max
+        && (last.noise_deg >= AUTO_THRESHOLD_DEG
+            || last.flat_share >= flat_share_bound(last.noise_deg))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::procedural;
+
+    #[test]
+    fn flat_pairs_of_a_cube_and_a_sphere() {
+        // A cube's pairs are coplanar except across its 12 edges; a coarse sphere has none.
+        let cube = procedural::cube(4);
+        let topo = Topology::new(&cube);
+        let (flat, pairs) = flat_pair_counts(&cube.face_normals(), &topo);
+        let edges = topo.face_edge_neighbors.items.len() as u64 / 2;
+        assert_eq!(pairs, edges);
+        assert_eq!(pairs - flat, 12 * 4, "{flat} of {pairs}");
+        let sphere = procedural::sphere(2);
+        let topo = Topology::new(&sphere);
+        let (flat, pairs) = flat_pair_counts(&sphere.face_normals(), &topo);
+        assert!(pairs > 0);
+        assert_eq!(flat, 0);
+        assert_eq!(flat_share(0, 0), 0.0);
+    }
+
+    #[test]
+    fn the_rule_reads_both_signals() {
+        let s = |noise_deg, flat_share| PassSignals {
+            noise_deg,
+            flat_share,
+        };
+        assert!(!auto_continue(1, 3, s(10.0, 0.1)));
+        assert!(auto_continue(1, 3, s(AUTO_THRESHOLD_DEG, 0.1)));
+        // Flatter than the bound at this noise: another pass; just under it: none.
+        let bound = flat_share_bound(30.0);
+        assert!(bound > 0.0 && bound < flat_share_bound(0.0));
+        assert!(auto_continue(1, 3, s(30.0, bound)));
+        assert!(!auto_continue(1, 3, s(30.0, bound - 1e-3)));
+        assert!(!auto_continue(3, 3, s(180.0, 1.0)));
+    }
+}
