@@ -29,7 +29,9 @@ fn flat_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> Vec<f64
             }
         }
     }
-    hits.iter().map(|&h| h as f64 / pairs.max(1) as f64).collect()
+    hits.iter()
+        .map(|&h| h as f64 / pairs.max(1) as f64)
+        .collect()
 }
 
 fn main() -> fcl_gpu::Result<()> {
@@ -37,7 +39,10 @@ fn main() -> fcl_gpu::Result<()> {
     let dir = std::path::PathBuf::from(args.get(1).map_or("../shared/data/train", |s| s));
     let meshes = args.get(2).map_or("cow,star", |s| s);
     let specs = args.get(3).map_or("normal:0.1,normal:0.5", |s| s);
-    let passes: usize = args.get(4).map_or(Ok(3), |s| s.parse()).expect("a pass count");
+    let passes: usize = args
+        .get(4)
+        .map_or(Ok(3), |s| s.parse())
+        .expect("a pass count");
     let model = Model::builtin();
     println!("mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2");
     for name in meshes.split(',') {

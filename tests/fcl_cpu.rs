@@ -330,5 +330,8 @@ fn auto_passes_give_flat_parts_more_passes() {
     let cube = run(procedural::cube(12), "normal:0.2");
     assert_eq!(sphere.len(), 1, "{sphere:?}");
     assert!(cube.len() > 1, "{cube:?}");
-    assert!(cube[0].flat_share > sphere[0].flat_share, "{cube:?} {sphere:?}");
+    assert!(
+        cube[0].flat_share > sphere[0].flat_share,
+        "{cube:?} {sphere:?}"
+    );
 }

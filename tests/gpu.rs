@@ -557,7 +557,10 @@ fn auto_passes_decide_alike_on_both_backends() {
             assert!((a.noise_deg - b.noise_deg).abs() < 0.01, "{a:?} vs {b:?}");
             // Filtered normals agree to ~1e-6 rad: only pairs within that of the 2° bound
             // may count differently.
-            assert!((a.flat_share - b.flat_share).abs() < 0.002, "{a:?} vs {b:?}");
+            assert!(
+                (a.flat_share - b.flat_share).abs() < 0.002,
+                "{a:?} vs {b:?}"
+            );
         }
         // The heavy case is a tangled mesh (σ ≥ 0.7 ē in 3-D) where f32 against f64 frames
         // can flip a near-degenerate face's patch frame: a few vertices move apart, the mean

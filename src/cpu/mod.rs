@@ -14,8 +14,8 @@ pub use ops::*;
 use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
 use crate::net::{
-    auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, DenoiseOptions,
-    DenoiseStats, Model, PassSignals,
+    auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, DenoiseOptions, DenoiseStats,
+    Model, PassSignals,
 };
 use crate::patch::{self, PatchSource};
 use crate::{Mesh, Topology};
