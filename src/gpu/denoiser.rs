@@ -5,7 +5,7 @@
 use super::geometry::HostParams;
 use super::geometry::{self, GeometryScratch, MeshBuffers};
 use super::kernels::{params4, Kernel, Kernels, Program};
-use super::layout::ChunkLayout;
+use super::layout::{merge, ChunkLayout};
 use super::network::{self, FaceInputs, NetScratch};
 use super::weights::GpuWeights;
 use super::{read_back, read_back_many, storage, GpuContext};
@@ -693,18 +693,5 @@ impl GpuDenoiser {
     /// The model config.
     pub fn config(&self) -> &Config {
         &self.config
-    }
-}
-
-fn merge(a: Option<patch::PatchBatch>, b: patch::PatchBatch) -> patch::PatchBatch {
-    match a {
-        None => b,
-        Some(mut a) => {
-            a.centers.extend(b.centers);
-            a.valid.extend(b.valid);
-            a.faces.extend(b.faces);
-            a.adj.extend(b.adj);
-            a
-        }
     }
 }

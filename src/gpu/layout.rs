@@ -95,3 +95,17 @@ pub fn reverse_adjacency(
     }
     (off, items)
 }
+
+/// `b` appended to the pending batch `a` (chunks are cut across layout blocks).
+pub(super) fn merge(a: Option<PatchBatch>, b: PatchBatch) -> PatchBatch {
+    match a {
+        None => b,
+        Some(mut a) => {
+            a.centers.extend(b.centers);
+            a.valid.extend(b.valid);
+            a.faces.extend(b.faces);
+            a.adj.extend(b.adj);
+            a
+        }
+    }
+}
