@@ -9,28 +9,18 @@
 //! ```
 
 use fcl_gpu::cpu;
-use fcl_gpu::net::{DenoiseOptions, PassCount};
+use fcl_gpu::net::{flat_pair_counts_within, flat_share, DenoiseOptions, PassCount};
 use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Topology};
 use glam::Vec3;
 
 /// Shares of edge-adjacent face pairs whose normals lie within each angle (degrees).
 fn flat_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> Vec<f64> {
-    let cos: Vec<f32> = within_deg.iter().map(|d| d.to_radians().cos()).collect();
-    let mut hits = vec![0usize; cos.len()];
-    let mut pairs = 0usize;
-    for (f, n) in normals.iter().enumerate() {
-        for &g in topo.face_edge_neighbors.row(f) {
-            if (g as usize) > f {
-                pairs += 1;
-                let c = n.dot(normals[g as usize]);
-                for (h, &t) in hits.iter_mut().zip(&cos) {
-                    *h += usize::from(c >= t);
-                }
-            }
-        }
-    }
-    hits.iter()
-        .map(|&h| h as f64 / pairs.max(1) as f64)
+    within_deg
+        .iter()
+        .map(|d| {
+            let (flat, pairs) = flat_pair_counts_within(normals, topo, d.to_radians().cos());
+            flat_share(flat, pairs)
+        })
         .collect()
 }
 

@@ -162,7 +162,7 @@ pub(super) fn denoise(
     Ok((nf, format!("{summary} -> {}", names.join(", "))))
 }
 
-/// With `--passes auto`, the noise estimates that decided the pass count.
+/// With `--passes auto`, the signals that decided the pass count.
 fn auto_note(opts: &DenoiseOptions, signals: &[PassSignals]) -> String {
     if !opts.auto_passes {
         return String::new();

@@ -56,7 +56,12 @@ pub fn predicted_noise_deg(sum_one_minus_wn: f64, faces: usize) -> f64 {
 /// [`FLAT_PAIR_DEG`], and how many there are. The GPU counts the same pairs
 /// (`shaders/flat_pairs.wgsl`).
 pub fn flat_pair_counts(normals: &[Vec3], topo: &Topology) -> (u64, u64) {
-    let cos = flat_pair_cos();
+    flat_pair_counts_within(normals, topo, flat_pair_cos())
+}
+
+/// [`flat_pair_counts`] for pairs whose normals' dot product is at least `cos` (studies of
+/// other angles).
+pub fn flat_pair_counts_within(normals: &[Vec3], topo: &Topology, cos: f32) -> (u64, u64) {
     let (mut flat, mut pairs) = (0u64, 0u64);
     for (f, n) in normals.iter().enumerate() {
         for &g in topo.face_edge_neighbors.row(f) {
