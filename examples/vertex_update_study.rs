@@ -22,23 +22,17 @@ fn main() -> fcl_gpu::Result<()> {
     for name in meshes.split(',') {
         let clean = io::read(&dir.join(format!("{name}.obj")))?.mesh;
         let topo = Topology::new(&clean);
-        let nb = filter::vertex_neighbors(&clean);
         for spec in specs.split(',') {
             let spec: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
             let noisy = fcl_gpu::noise::add_noise(&clean, &spec.clone().with_seed(3));
             let fcl = cpu::denoise(&noisy, &topo, &model, &opts, &|_, _| {}).0;
             let mut variants = vec![("FCL".to_string(), fcl.clone())];
-            for (iters, alpha) in [(3, 0.5f32), (10, 0.5)] {
+            for steps in [3, 10] {
                 let mut m = fcl.clone();
-                filter::relax_tangential(
-                    &mut m.positions,
-                    &m.faces,
-                    &nb,
-                    iters,
-                    alpha,
-                    Some(&topo.boundary_vertex),
-                );
-                variants.push((format!("FCL + tangential {iters}×{alpha}"), m));
+                for _ in 0..steps {
+                    filter::relax_tangential(&mut m.positions, &m.faces, &topo);
+                }
+                variants.push((format!("FCL + tangential {steps}×½"), m));
             }
             for relax in [1, 3] {
                 let o = DenoiseOptions {

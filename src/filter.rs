@@ -222,35 +222,45 @@ pub fn taubin(mesh: &Mesh, params: &TaubinParams) -> Mesh {
     }
 }
 
-/// Tangential relaxation: `iters` times, each vertex moves by `alpha` towards the mean of
-/// its edge neighbours with the component along its vertex normal removed, so the surface
-/// keeps its shape while vertices that noise slid along it spread out again. Boundary
-/// vertices (flagged in `fixed`) stay.
-pub fn relax_tangential(
-    positions: &mut [Vec3],
+/// Share of the way [`relax_tangential`] moves a vertex towards its neighbours' mean (the
+/// GPU's `RELAX_ALPHA`).
+pub const RELAX_ALPHA: f32 = 0.5;
+
+/// One tangential relaxation step (Jacobi): each vertex moves [`RELAX_ALPHA`] of the way
+/// towards the mean of its ring with the component along its area-weighted vertex normal
+/// removed, so the surface keeps its shape while vertices that noise slid along it spread out
+/// again. The ring mean is taken over the incident faces' other two corners (on a manifold
+/// interior vertex every edge neighbour appears twice: the uniform umbrella), the same walk
+/// as the GPU's `relax.wgsl`. Boundary and isolated vertices stay.
+pub fn relax_tangential(positions: &mut [Vec3], faces: &[[u32; 3]], topo: &Topology) {
+    let cur = positions.to_vec();
+    positions.par_iter_mut().enumerate().for_each(|(v, out)| {
+        if let Some((n, d)) = ring_offset(&cur, faces, topo, v) {
+            *out = cur[v] + RELAX_ALPHA * (d - n * n.dot(d));
+        }
+    });
+}
+
+/// Vertex `v`'s area-weighted unit normal and the offset from it to its ring mean (the
+/// incident faces' other corners), or `None` for boundary and isolated vertices: the walk
+/// [`relax_tangential`] and the tangential-noise signal share.
+pub(crate) fn ring_offset(
+    p: &[Vec3],
     faces: &[[u32; 3]],
-    neighbors: &[Vec<u32>],
-    iters: usize,
-    alpha: f32,
-    fixed: Option<&[bool]>,
-) {
-    let mut next = positions.to_vec();
-    for _ in 0..iters {
-        let normals = crate::mesh::vertex_normals(positions, faces);
-        let cur = &*positions;
-        next.par_iter_mut().enumerate().for_each(|(v, out)| {
-            let row = &neighbors[v];
-            if row.is_empty() || fixed.is_some_and(|f| f[v]) {
-                *out = cur[v];
-                return;
-            }
-            let mean = row.iter().map(|&u| cur[u as usize]).sum::<Vec3>() / row.len() as f32;
-            let d = mean - cur[v];
-            let n = normals[v];
-            *out = cur[v] + alpha * (d - n * n.dot(d));
-        });
-        positions.copy_from_slice(&next);
+    topo: &Topology,
+    v: usize,
+) -> Option<(Vec3, Vec3)> {
+    let fs = topo.vertex_faces.row(v);
+    if fs.is_empty() || topo.boundary_vertex[v] {
+        return None;
     }
+    let (mut n, mut sum) = (Vec3::ZERO, Vec3::ZERO);
+    for &f in fs {
+        let [a, b, c] = faces[f as usize].map(|i| p[i as usize]);
+        n += (b - a).cross(c - a);
+        sum += a + b + c - p[v];
+    }
+    Some((n.normalize_or_zero(), sum / (2 * fs.len()) as f32 - p[v]))
 }
 
 #[cfg(test)]
@@ -286,6 +296,39 @@ mod tests {
             .map(|(p, _)| p.z.abs())
             .sum();
         assert!(interior < 0.1 * before, "{interior} vs {before}");
+    }
+
+    #[test]
+    fn tangential_relaxation_evens_a_plane_out_within_it() {
+        let clean = procedural::grid(10, 10);
+        let topo = Topology::new(&clean);
+        let mut m = clean.clone();
+        // Slide interior vertices within the plane z = 0.
+        for (i, p) in m.positions.iter_mut().enumerate() {
+            if !topo.boundary_vertex[i] {
+                p.x += 0.02 * ((i * 7919 % 11) as f32 / 11.0 - 0.5);
+                p.y += 0.02 * ((i * 104729 % 13) as f32 / 13.0 - 0.5);
+            }
+        }
+        let spread = |m: &Mesh| {
+            m.positions
+                .iter()
+                .zip(&clean.positions)
+                .map(|(a, b)| a.distance(*b))
+                .sum::<f32>()
+        };
+        let before = spread(&m);
+        let moved = m.clone();
+        for _ in 0..5 {
+            relax_tangential(&mut m.positions, &m.faces, &topo);
+        }
+        assert!(spread(&m) < 0.5 * before, "{} vs {before}", spread(&m));
+        for (i, (a, b)) in m.positions.iter().zip(&moved.positions).enumerate() {
+            assert!(a.z.abs() < 1e-6, "left the plane: {a}");
+            if topo.boundary_vertex[i] {
+                assert_eq!(a, b, "boundary vertex {i} moved");
+            }
+        }
     }
 
     #[test]

@@ -205,6 +205,50 @@ fn whole_denoise_matches_the_cpu() {
     }
 }
 
+/// Tangential relaxation on the GPU against the CPU's port (same tolerances as the whole
+/// denoise): several rounds on a closed noisy cube, one on a grid whose boundary stays; and
+/// `--relax auto` reads the same signal and decides alike on both backends.
+#[test]
+fn tangential_relaxation_matches_the_cpu() {
+    let iso = |m: Mesh, s: &str| {
+        let spec: noise::NoiseSpec = s.parse().unwrap();
+        noise::add_noise(&m, &spec.with_seed(5))
+    };
+    let rounds = DenoiseOptions {
+        passes: 2,
+        vertex_iters: 5,
+        relax: 2,
+        ..Default::default()
+    };
+    check_denoise(&iso(noisy_cube(5, 2), "iso:0.3"), &Config::tiny(), &rounds);
+    let grid = DenoiseOptions {
+        relax: 1,
+        ..Default::default()
+    };
+    check_denoise(
+        &iso(procedural::grid(14, 11), "iso:0.2"),
+        &Config::tiny(),
+        &grid,
+    );
+    let model = Model::init(Config::tiny(), 6).unwrap();
+    let Some(mut g) = gpu(&model) else { return };
+    let auto = fcl_gpu::net::RelaxCount::Auto.apply(DenoiseOptions::default());
+    let mut decided = Vec::new();
+    for spec in ["normal:0.3", "iso:0.3"] {
+        let m = iso(procedural::sphere(3), spec);
+        let (_, stats) = cpu::denoise(&m, &Topology::new(&m), &model, &auto, &|_, _| {});
+        check_denoise_on(&mut g, &model, &m, &auto);
+        let ratio = g.last_tangential_ratio().expect("auto records the ratio");
+        assert_eq!(Some(ratio), stats.tangential_ratio, "{spec}");
+        decided.push(ratio >= fcl_gpu::net::AUTO_RELAX_RATIO);
+    }
+    assert_eq!(
+        decided,
+        [false, true],
+        "normal noise stays, 3-D noise relaxes"
+    );
+}
+
 /// Every kernel variant (what `FCL_KERNELS` forces) against the CPU with the tolerances
 /// above: the network on awkward sizes, and whole denoises (one and two passes, and the
 /// `small` config on cow when ../shared is there, for the variants the adapter does not pick).

@@ -20,6 +20,7 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
         backend,
         model,
         passes,
+        relax,
         force,
         normal_iters,
         lambda,
@@ -42,10 +43,10 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
             Job::Taubin(TaubinParams { lambda, mu, steps })
         }
         Method::Fcl => {
-            let opts = passes.apply(DenoiseOptions {
+            let opts = relax.apply(passes.apply(DenoiseOptions {
                 vertex_iters: vertex_iters.unwrap_or(crate::net::DEFAULT_VERTEX_ITERS),
                 ..Default::default()
-            });
+            }));
             Job::Fcl {
                 model: Box::new(match &model {
                     Some(p) => Model::load(p)?,
@@ -162,19 +163,29 @@ pub(super) fn denoise(
     Ok((nf, format!("{summary} -> {}", names.join(", "))))
 }
 
-/// With `--passes auto`, the signals that decided the pass count.
-fn auto_note(opts: &DenoiseOptions, signals: &[PassSignals]) -> String {
-    if !opts.auto_passes {
-        return String::new();
+/// With `--passes auto` / `--relax auto`, the signals that decided the pass count and the
+/// relaxation.
+fn auto_note(opts: &DenoiseOptions, signals: &[PassSignals], ratio: Option<f64>) -> String {
+    let mut note = String::new();
+    if opts.auto_passes {
+        let est: Vec<String> = signals
+            .iter()
+            .map(|s| format!("{:.1}° / {:.0}%", s.noise_deg, 100.0 * s.flat_share))
+            .collect();
+        note += &format!(
+            " (auto: predicted input noise / flat pairs after {})",
+            est.join(" → ")
+        );
     }
-    let est: Vec<String> = signals
-        .iter()
-        .map(|s| format!("{:.1}° / {:.0}%", s.noise_deg, 100.0 * s.flat_share))
-        .collect();
-    format!(
-        " (auto: predicted input noise / flat pairs after {})",
-        est.join(" → ")
-    )
+    if let Some(r) = ratio {
+        let verdict = if r >= crate::net::AUTO_RELAX_RATIO {
+            "relaxed"
+        } else {
+            "not relaxed"
+        };
+        note += &format!(" (auto: tangential ratio {r:.2}, {verdict})");
+    }
+    note
 }
 
 /// The GPU `backend` asks for: `auto` takes a hardware GPU and otherwise none (the CPU).
@@ -236,7 +247,7 @@ fn fcl(
                 model.config.name,
                 prepared.patches * ran,
                 ran,
-                auto_note(opts, g.last_pass_signals()),
+                auto_note(opts, g.last_pass_signals(), g.last_tangential_ratio()),
                 prepared.chunks(),
                 t.elapsed().as_secs_f64(),
                 gpu_s,
@@ -257,7 +268,7 @@ fn fcl(
                 st.faces,
                 st.patches,
                 st.pass_signals.len(),
-                auto_note(opts, &st.pass_signals),
+                auto_note(opts, &st.pass_signals, st.tangential_ratio),
                 st.seconds,
                 st.network_seconds,
                 st.gflops(),

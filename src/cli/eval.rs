@@ -24,6 +24,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         model,
         no_fcl,
         passes,
+        relax,
         vertex_iters,
         pictures,
     } = a;
@@ -38,10 +39,10 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
             Some(p) => Model::load(&p)?,
             None => Model::builtin(),
         };
-        let opts = passes.apply(DenoiseOptions {
+        let opts = relax.apply(passes.apply(DenoiseOptions {
             vertex_iters,
             ..Default::default()
-        });
+        }));
         Some((model, opts))
     };
     let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();

@@ -14,7 +14,7 @@ pub use crate::batch::default_output;
 
 use crate::eval::EvalMethod;
 use crate::filter::{BnfParams, TaubinParams};
-use crate::net::PassCount;
+use crate::net::{PassCount, RelaxCount};
 use crate::noise::NoiseSpec;
 use crate::Result;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -237,6 +237,10 @@ pub struct DenoiseArgs {
     /// piecewise-flat surface, up to 3; README "Passes").
     #[arg(long, default_value = "auto")]
     pub passes: PassCount,
+    /// FCL tangential relaxation rounds per pass (0: off), or `auto` (one round when the
+    /// input shows noise along the surface; README "Relaxation").
+    #[arg(long, default_value = "auto")]
+    pub relax: RelaxCount,
     /// Overwrite an existing output file.
     #[arg(long)]
     pub force: bool,
@@ -320,6 +324,9 @@ pub struct EvalArgs {
     /// FCL passes: a count or `auto`.
     #[arg(long, default_value = "auto")]
     pub passes: PassCount,
+    /// FCL tangential relaxation rounds per pass, or `auto`.
+    #[arg(long, default_value = "auto")]
+    pub relax: RelaxCount,
     /// FCL vertex iterations per pass (with --model).
     #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS)]
     pub vertex_iters: usize,

@@ -92,12 +92,7 @@ pub fn denoise_observed(
     // stays bounded by the chunk size.
     let layout_centroids = mesh.face_centroids();
     let chunk = opts.chunk.max(1);
-    // Tangential relaxation (off by default) needs the edge neighbours; the faces never change.
-    let neighbors = if opts.relax > 0 {
-        crate::filter::vertex_neighbors(mesh)
-    } else {
-        Vec::new()
-    };
+    let relax = crate::net::relax_rounds(mesh, topo, opts, &mut stats);
     let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
     for pass in 0..opts.passes {
         let t = std::time::Instant::now();
@@ -132,17 +127,9 @@ pub fn denoise_observed(
         }
         // The vertex update, then `relax` rounds of one relaxation step and the update again.
         let t = std::time::Instant::now();
-        for round in 0..=opts.relax {
+        for round in 0..=relax {
             if round > 0 {
-                let fixed = Some(&topo.boundary_vertex[..]);
-                crate::filter::relax_tangential(
-                    &mut cur.positions,
-                    &cur.faces,
-                    &neighbors,
-                    1,
-                    0.5,
-                    fixed,
-                );
+                crate::filter::relax_tangential(&mut cur.positions, &cur.faces, topo);
             }
             update_vertices(
                 &mut cur.positions,

@@ -7,53 +7,13 @@ use super::geometry::{self, GeometryScratch, MeshBuffers};
 use super::kernels::{params4, Kernel, Kernels, Program};
 use super::layout::{merge, ChunkLayout};
 use super::network::{self, FaceInputs, NetScratch};
+pub use super::vertex_layout::VertexLayout;
 use super::weights::GpuWeights;
 use super::{read_back, read_back_many, storage, GpuContext};
 use crate::net::{Architecture, Config, DenoiseOptions, Model, PassSignals};
 use crate::{patch, Error, Mesh, Result, Topology};
 use glam::Vec3;
 use std::sync::Arc;
-
-/// Where the positions (and optionally normals) sit in a host's vertex buffer: vertex i's
-/// position is three f32 at `offset + i · stride` bytes, its normal at `normal_offset + i ·
-/// stride`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct VertexLayout {
-    /// Byte offset of vertex 0's position (multiple of 4).
-    pub offset: u64,
-    /// Bytes from one vertex to the next (multiple of 4, at least 12).
-    pub stride: u64,
-    /// Byte offset of vertex 0's normal, when the denoiser should rewrite the normals (the
-    /// area-weighted normals of the new surface) so lighting follows the new shape; `None`
-    /// leaves them as they are (stale after a denoise).
-    pub normal_offset: Option<u64>,
-}
-
-impl VertexLayout {
-    /// Tightly packed xyz, no normals.
-    pub const PACKED: Self = Self {
-        offset: 0,
-        stride: 12,
-        normal_offset: None,
-    };
-
-    /// Interleaved vertices: the position at `offset` bytes of a `stride`-byte vertex.
-    pub const fn interleaved(offset: u64, stride: u64) -> Self {
-        Self {
-            offset,
-            stride,
-            normal_offset: None,
-        }
-    }
-
-    /// The same layout with the normals at `normal_offset` rewritten by every denoise.
-    pub const fn with_normals(self, normal_offset: u64) -> Self {
-        Self {
-            normal_offset: Some(normal_offset),
-            ..self
-        }
-    }
-}
 
 /// A mesh's topology, patch layout, scratch buffers and recorded dispatches on the GPU, made
 /// once by [`GpuDenoiser::prepare`] for one vertex buffer and replayed by every
@@ -92,6 +52,8 @@ struct Programs {
     network: [Program; 2],
     /// One vertex-update step from each side to the other.
     vertex_step: [Program; 2],
+    /// One tangential relaxation step from each side to the other.
+    relax_step: [Program; 2],
     /// Each side → host vertex buffer.
     store: [Program; 2],
 }
@@ -157,6 +119,7 @@ pub struct GpuDenoiser {
     timer: Option<Timer>,
     last_gpu_seconds: Option<f64>,
     last_pass_signals: Vec<PassSignals>,
+    last_tangential_ratio: Option<f64>,
 }
 
 /// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
@@ -199,6 +162,7 @@ impl GpuDenoiser {
             timer: None,
             last_gpu_seconds: None,
             last_pass_signals: Vec::new(),
+            last_tangential_ratio: None,
         })
     }
 
@@ -518,6 +482,8 @@ impl GpuDenoiser {
                 &g.centroid,
                 side[1 - i],
             );
+            let mut relax = Program::new();
+            geometry::relax_step(k, d, &mut relax, m, side[i], side[1 - i]);
             let mut store = Program::new();
             k.dispatch_1d(
                 d,
@@ -527,14 +493,15 @@ impl GpuDenoiser {
                 &[&p.target, side[i], &p.host_map, &m.tri, &m.vf_off, &m.vf],
                 p.host_vertices,
             );
-            (net, step, store)
+            (net, step, relax, store)
         };
-        let (n0, v0, s0) = per_side(0);
-        let (n1, v1, s1) = per_side(1);
+        let (n0, v0, r0, s0) = per_side(0);
+        let (n1, v1, r1, s1) = per_side(1);
         Programs {
             load,
             network: [n0, n1],
             vertex_step: [v0, v1],
+            relax_step: [r0, r1],
             store: [s0, s1],
         }
     }
@@ -549,11 +516,6 @@ impl GpuDenoiser {
         prepared: &Prepared,
         opts: &DenoiseOptions,
     ) -> Result<()> {
-        if opts.relax > 0 {
-            return Err(Error::Unsupported(
-                "tangential relaxation (DenoiseOptions::relax) runs on the CPU backend only".into(),
-            ));
-        }
         let (k, pr) = (&*self.kernels, &prepared.programs);
         let timestamp_writes = self
             .timer
@@ -571,9 +533,17 @@ impl GpuDenoiser {
         let mut side = 0;
         for _ in 0..opts.passes {
             k.run(&mut pass, &pr.network[side]);
-            for _ in 0..opts.vertex_iters {
-                k.run(&mut pass, &pr.vertex_step[side]);
-                side = 1 - side;
+            // The vertex update, then `relax` rounds of one relaxation step and the update
+            // again (as on the CPU).
+            for round in 0..=opts.relax {
+                if round > 0 {
+                    k.run(&mut pass, &pr.relax_step[side]);
+                    side = 1 - side;
+                }
+                for _ in 0..opts.vertex_iters {
+                    k.run(&mut pass, &pr.vertex_step[side]);
+                    side = 1 - side;
+                }
             }
         }
         k.run(&mut pass, &pr.store[side]);
@@ -625,8 +595,18 @@ impl GpuDenoiser {
         } else {
             (1, opts.passes)
         };
+        // `--relax auto` decides from the input mesh on the host, like the CPU backend.
+        let mut stats = crate::net::DenoiseStats::default();
+        let relax = if opts.auto_relax {
+            crate::net::relax_rounds(mesh, &Topology::new(mesh), opts, &mut stats)
+        } else {
+            opts.relax
+        };
+        self.last_tangential_ratio = stats.tangential_ratio;
         let round_opts = DenoiseOptions {
             passes: per_round,
+            relax,
+            auto_relax: false,
             ..opts.clone()
         };
         let mut gpu_seconds = 0.0;
@@ -688,6 +668,12 @@ impl GpuDenoiser {
             Some(e) => Err(Error::Gpu(e)),
             None => Ok(()),
         }
+    }
+
+    /// With [`DenoiseOptions::auto_relax`], the last [`Self::denoise`]'s input
+    /// [`tangential_ratio`](crate::net::tangential_ratio) (the relaxation rule's signal).
+    pub fn last_tangential_ratio(&self) -> Option<f64> {
+        self.last_tangential_ratio
     }
 
     /// The model config.

@@ -22,11 +22,14 @@ pub struct MeshBuffers {
     pub fe_off: wgpu::Buffer,
     /// Face edge-neighbour items.
     pub fe: wgpu::Buffer,
+    /// 1 per boundary vertex (tangential relaxation leaves them), 0 elsewhere.
+    pub fixed: wgpu::Buffer,
 }
 
 impl MeshBuffers {
     /// Uploads the connectivity of `mesh`.
     pub fn new(device: &wgpu::Device, mesh: &Mesh, topo: &Topology) -> Self {
+        let fixed: Vec<u32> = topo.boundary_vertex.iter().map(|&b| b as u32).collect();
         Self {
             vertices: mesh.num_vertices(),
             faces: mesh.num_faces(),
@@ -35,6 +38,7 @@ impl MeshBuffers {
             vf: storage(device, "vf", &topo.vertex_faces.items),
             fe_off: storage(device, "fe_off", &topo.face_edge_neighbors.offsets),
             fe: storage(device, "fe", &topo.face_edge_neighbors.items),
+            fixed: storage(device, "fixed", &fixed),
         }
     }
 }
@@ -119,6 +123,26 @@ pub fn vertex_step(
         Kernel::VertexUpdate,
         &params4(m.vertices as u32, 0, 0, 0),
         &[src, normal, centroid, &m.vf_off, &m.vf, dst],
+        m.vertices,
+    );
+}
+
+/// Records one tangential relaxation step from `src` into `dst`
+/// ([`crate::filter::relax_tangential`]'s GPU port).
+pub fn relax_step(
+    k: &Kernels,
+    d: &wgpu::Device,
+    pass: &mut Program,
+    m: &MeshBuffers,
+    src: &wgpu::Buffer,
+    dst: &wgpu::Buffer,
+) {
+    k.dispatch_1d(
+        d,
+        pass,
+        Kernel::Relax,
+        &params4(m.vertices as u32, 0, 0, 0),
+        &[src, &m.tri, &m.vf_off, &m.vf, &m.fixed, dst],
         m.vertices,
     );
 }

@@ -16,6 +16,7 @@ pub mod report;
 mod sources;
 pub mod trainer;
 mod variant;
+pub mod vertex_layout;
 pub mod weights;
 
 pub use adapters::{instance, list_adapters, AdapterReport};

@@ -42,6 +42,7 @@ sources! {
     "face_geometry" = ["face_geometry"];
     "mean_filter" = ["mean_filter"];
     "vertex_update" = ["vertex_update"];
+    "relax" = ["relax"];
     "angle" = ["angle"];
     "positions_io" = ["positions_io"];
     "patch_frame" = ["per_group_thread", "patch_frame"];

@@ -4,6 +4,7 @@
 
 pub mod arch;
 pub mod auto_passes;
+pub mod auto_relax;
 pub mod config;
 pub mod options;
 pub mod stage;
@@ -13,6 +14,7 @@ pub use arch::{
     Act, Architecture, Chain, Dense, GcStack, GraphConv, LayerId, LayerKind, Module, Param,
 };
 pub use auto_passes::*;
+pub use auto_relax::*;
 pub use config::*;
 pub use options::*;
 pub use stage::*;

@@ -19,9 +19,14 @@ pub struct DenoiseOptions {
     /// (`GpuDenoiser::set_max_chunk_patches` caps them), so it does not read this field.
     pub chunk: usize,
     /// Tangential relaxation rounds after each pass's vertex update: each moves vertices
-    /// half-way to their neighbours' mean within the tangent plane, then re-runs the vertex
-    /// update onto the filtered normals' planes (0: off; the CPU backend only so far).
+    /// half-way to their ring's mean within the tangent plane
+    /// ([`relax_tangential`](crate::filter::relax_tangential)), then re-runs the vertex
+    /// update onto the filtered normals' planes (0: off). With [`Self::auto_relax`], the
+    /// rounds when the rule relaxes.
     pub relax: usize,
+    /// Decide relaxation from the input ([`relax_rounds`](super::relax_rounds)): `relax`
+    /// rounds when the input shows noise along the surface, none otherwise.
+    pub auto_relax: bool,
 }
 
 /// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
@@ -76,6 +81,59 @@ impl PassCount {
     }
 }
 
+/// Tangential relaxation: a fixed number of rounds per pass, or decided from the input
+/// (`auto`: [`AUTO_RELAX_ROUNDS`] when [`relax_rounds`](super::relax_rounds)'s rule fires).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RelaxCount {
+    /// Exactly this many rounds per pass (0: off).
+    Fixed(usize),
+    /// [`AUTO_RELAX_ROUNDS`] or none, by the input's tangential ratio.
+    Auto,
+}
+
+/// The rounds per pass `--relax auto` makes when it relaxes.
+pub const AUTO_RELAX_ROUNDS: usize = 1;
+
+impl std::str::FromStr for RelaxCount {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            _ => s
+                .parse::<usize>()
+                .map(Self::Fixed)
+                .map_err(|_| format!("relax '{s}': a count of rounds (0: off), or 'auto'")),
+        }
+    }
+}
+
+impl std::fmt::Display for RelaxCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Self::Fixed(n) => write!(f, "{n}"),
+            Self::Auto => write!(f, "auto"),
+        }
+    }
+}
+
+impl RelaxCount {
+    /// `opts` with this relaxation.
+    pub fn apply(self, opts: DenoiseOptions) -> DenoiseOptions {
+        match self {
+            Self::Fixed(relax) => DenoiseOptions {
+                relax,
+                auto_relax: false,
+                ..opts
+            },
+            Self::Auto => DenoiseOptions {
+                relax: AUTO_RELAX_ROUNDS,
+                auto_relax: true,
+                ..opts
+            },
+        }
+    }
+}
+
 impl Default for DenoiseOptions {
     fn default() -> Self {
         Self {
@@ -83,6 +141,7 @@ impl Default for DenoiseOptions {
             vertex_iters: DEFAULT_VERTEX_ITERS,
             chunk: 2048,
             relax: 0,
+            auto_relax: false,
             auto_passes: false,
         }
     }
@@ -110,6 +169,9 @@ pub struct DenoiseStats {
     pub vertex_seconds: f64,
     /// Seconds overall.
     pub seconds: f64,
+    /// With [`DenoiseOptions::auto_relax`], the input's
+    /// [`tangential_ratio`](super::tangential_ratio).
+    pub tangential_ratio: Option<f64>,
     /// What each pass run measured (the signals `--passes auto` decides by), one per pass.
     pub pass_signals: Vec<super::PassSignals>,
 }
