@@ -335,3 +335,34 @@ fn auto_passes_give_flat_parts_more_passes() {
         "{cube:?} {sphere:?}"
     );
 }
+
+/// `--relax auto` with the built-in model: 3-D noise on a sphere is relaxed and comes out
+/// closer to the clean sphere than without relaxation; noise along the normals is left to
+/// the normal-driven update (the same result as `--relax 0`).
+#[test]
+fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
+    use fcl_gpu::metrics;
+    use fcl_gpu::net::{RelaxCount, AUTO_RELAX_RATIO};
+    let model = Model::builtin();
+    let clean = procedural::sphere(4);
+    let topo = Topology::new(&clean);
+    let run = |spec: &str, relax: RelaxCount| {
+        let spec: noise::NoiseSpec = spec.parse().unwrap();
+        let m = noise::add_noise(&clean, &spec.with_seed(4));
+        let opts = relax.apply(DenoiseOptions::default());
+        let (out, st) = cpu::denoise(&m, &topo, &model, &opts, &|_, _| {});
+        (
+            metrics::evaluate(&out, &clean).unwrap(),
+            out,
+            st.tangential_ratio,
+        )
+    };
+    let (auto, _, ratio) = run("iso:0.4", RelaxCount::Auto);
+    let (off, _, _) = run("iso:0.4", RelaxCount::Fixed(0));
+    assert!(ratio.unwrap() >= AUTO_RELAX_RATIO, "{ratio:?}");
+    assert!(auto.e_a < 0.9 * off.e_a, "{} vs {}", auto.e_a, off.e_a);
+    let (_, kept, ratio) = run("normal:0.3", RelaxCount::Auto);
+    let (_, plain, _) = run("normal:0.3", RelaxCount::Fixed(0));
+    assert!(ratio.unwrap() < AUTO_RELAX_RATIO, "{ratio:?}");
+    assert_eq!(kept.positions, plain.positions);
+}

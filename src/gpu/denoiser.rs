@@ -509,7 +509,9 @@ impl GpuDenoiser {
     /// Records the whole pipeline into `encoder`: P passes of mean filter, patches, network,
     /// filtering and K vertex iterations, moving the positions of the vertex buffer given to
     /// [`Self::prepare`] in place. Only sets pipelines and bind groups made by `prepare` and
-    /// dispatches: nothing is allocated and nothing is submitted.
+    /// dispatches: nothing is allocated and nothing is submitted. Counts are explicit here:
+    /// `opts.passes` passes and `opts.relax` relaxation rounds per pass (the `auto` rules
+    /// are [`Self::denoise`]'s).
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
