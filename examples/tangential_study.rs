@@ -13,12 +13,13 @@ use fcl_gpu::filter::{self, TaubinParams};
 use fcl_gpu::net::{tangential_ratio, DenoiseOptions, PassCount, RelaxCount};
 use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Mesh, Topology};
 
-/// The variants, by name: `fcl`, `relax1`, `relax2`, `pre2` (2 Taubin steps, then FCL),
-/// `taubin` (MeshLab's 10 steps).
+/// The variants, by name: `fcl` (no relaxation), `auto` (`--relax auto`), `relaxM` (M rounds
+/// per pass), `preN` (N Taubin steps, then
+/// FCL), `preNrM` (the same with M rounds), `taubin` (MeshLab's 10 steps).
 fn run(variant: &str, noisy: &Mesh, topo: &Topology, model: &Model) -> (Mesh, usize) {
     let auto = PassCount::Auto.apply(DenoiseOptions::default());
-    let fcl = |m: &Mesh, relax: usize| {
-        let opts = RelaxCount::Fixed(relax).apply(auto.clone());
+    let fcl = |m: &Mesh, relax: RelaxCount| {
+        let opts = relax.apply(auto.clone());
         let (out, stats) = cpu::denoise(m, topo, model, &opts, &|_, _| {});
         (out, stats.pass_signals.len())
     };
@@ -33,9 +34,17 @@ fn run(variant: &str, noisy: &Mesh, topo: &Topology, model: &Model) -> (Mesh, us
     };
     match variant {
         "taubin" => (taubin(TaubinParams::default().steps), 0),
-        v if v.starts_with("relax") => fcl(noisy, v[5..].parse().expect("relaxN")),
-        v if v.starts_with("pre") => fcl(&taubin(v[3..].parse().expect("preN")), 0),
-        _ => fcl(noisy, 0),
+        "auto" => fcl(noisy, RelaxCount::Auto),
+        v if v.starts_with("relax") => {
+            fcl(noisy, RelaxCount::Fixed(v[5..].parse().expect("relaxN")))
+        }
+        v if v.starts_with("pre") => {
+            // `preN` or `preNrM`: N Taubin steps, then FCL with M relaxation rounds.
+            let (n, m) = v[3..].split_once('r').unwrap_or((&v[3..], "0"));
+            let m = RelaxCount::Fixed(m.parse().expect("preNrM"));
+            fcl(&taubin(n.parse().expect("preN")), m)
+        }
+        _ => fcl(noisy, RelaxCount::Fixed(0)),
     }
 }
 
@@ -43,7 +52,7 @@ fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |i: usize, default: &str| args.get(i).map_or(default.to_string(), |s| s.clone());
     let dir = std::path::PathBuf::from(arg(1, "../shared/data/train"));
-    let variants = arg(4, "fcl,relax1,relax2,pre2,taubin");
+    let variants = arg(4, "fcl,auto,relax1,relax2,pre1r1,pre2,taubin");
     let model = Model::builtin();
     println!("mesh,noise,clean_ratio,input_ratio,variant,passes,e_a,e_v,e_s");
     for name in arg(2, "cow,star").split(',') {

@@ -80,19 +80,21 @@ pub fn denoise_observed(
 ) -> (Mesh, DenoiseStats) {
     let t0 = std::time::Instant::now();
     let cfg = &model.config;
-    let mut cur = mesh.clone();
     let nf = mesh.num_faces();
     let mut stats = DenoiseStats {
         faces: nf,
         ..Default::default()
     };
+    // `--relax auto` decides from the input; pre-smoothing moves only the positions (the
+    // patch layout below still comes from the input, as on the GPU).
+    let plan = crate::net::tangential_plan(mesh, topo, opts, &mut stats);
+    let mut cur = crate::net::presmoothed(mesh, plan.presmooth).unwrap_or_else(|| mesh.clone());
     let total = nf * opts.passes;
     // Patch membership and order come from the input mesh and stay fixed over the passes (the
     // GPU uploads them once); each chunk's layout is rebuilt from these centroids, so memory
     // stays bounded by the chunk size.
     let layout_centroids = mesh.face_centroids();
     let chunk = opts.chunk.max(1);
-    let relax = crate::net::relax_rounds(mesh, topo, opts, &mut stats);
     let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
     for pass in 0..opts.passes {
         let t = std::time::Instant::now();
@@ -127,7 +129,7 @@ pub fn denoise_observed(
         }
         // The vertex update, then `relax` rounds of one relaxation step and the update again.
         let t = std::time::Instant::now();
-        for round in 0..=relax {
+        for round in 0..=plan.relax {
             if round > 0 {
                 crate::filter::relax_tangential(&mut cur.positions, &cur.faces, topo);
             }

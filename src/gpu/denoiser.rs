@@ -518,6 +518,11 @@ impl GpuDenoiser {
         prepared: &Prepared,
         opts: &DenoiseOptions,
     ) -> Result<()> {
+        if opts.presmooth > 0 {
+            return Err(Error::Unsupported(
+                "pre-smoothing (DenoiseOptions::presmooth) runs on the host in denoise; encode records passes only".into(),
+            ));
+        }
         let (k, pr) = (&*self.kernels, &prepared.programs);
         let timestamp_writes = self
             .timer
@@ -588,8 +593,22 @@ impl GpuDenoiser {
                 prepared.vertices()
             )));
         }
+        // `--relax auto` decides from the input mesh on the host, like the CPU backend, and
+        // pre-smoothing runs there too (the same functions).
+        let mut stats = crate::net::DenoiseStats::default();
+        let plan = if opts.auto_relax || opts.presmooth > 0 {
+            crate::net::tangential_plan(mesh, &Topology::new(mesh), opts, &mut stats)
+        } else {
+            crate::net::TangentialPlan {
+                relax: opts.relax,
+                presmooth: 0,
+            }
+        };
+        self.last_tangential_ratio = stats.tangential_ratio;
+        let pre = crate::net::presmoothed(mesh, plan.presmooth);
+        let start = pre.as_ref().unwrap_or(mesh);
         self.queue
-            .write_buffer(host, 0, bytemuck::cast_slice(&mesh.positions));
+            .write_buffer(host, 0, bytemuck::cast_slice(&start.positions));
         // Auto: one pass per submit, with the network's noise estimate read back between
         // them (one float per chunk); the same rule as the CPU's decides.
         let (rounds, per_round) = if opts.auto_passes {
@@ -597,17 +616,10 @@ impl GpuDenoiser {
         } else {
             (1, opts.passes)
         };
-        // `--relax auto` decides from the input mesh on the host, like the CPU backend.
-        let mut stats = crate::net::DenoiseStats::default();
-        let relax = if opts.auto_relax {
-            crate::net::relax_rounds(mesh, &Topology::new(mesh), opts, &mut stats)
-        } else {
-            opts.relax
-        };
-        self.last_tangential_ratio = stats.tangential_ratio;
         let round_opts = DenoiseOptions {
             passes: per_round,
-            relax,
+            relax: plan.relax,
+            presmooth: 0,
             auto_relax: false,
             ..opts.clone()
         };

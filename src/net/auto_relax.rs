@@ -1,8 +1,9 @@
-//! `--relax auto`: whether the vertex update also relaxes vertices along the surface. Noise in
-//! a random 3-D direction slides vertices along the surface, which no filtered normal can see;
-//! one tangential relaxation round per pass (`filter::relax_tangential`, then the vertex update
-//! again) undoes much of it, but on an irregular mesh with noise along the normals only it
-//! moves vertices away from where they belong. The signal tells the two apart on the input,
+//! `--relax auto`: whether the run also moves vertices along the surface. Noise in a random
+//! 3-D direction slides vertices along the surface, which no filtered normal can see; one
+//! Taubin step on the input and one tangential relaxation round per pass
+//! (`filter::relax_tangential`, then the vertex update again) undo much of it, but on an
+//! irregular mesh with noise along the normals only they move vertices away from where they
+//! belong. The signal tells the two apart on the input,
 //! before any pass, so both backends decide alike with no read-back: the **tangential ratio**,
 //! the energy of the ring offsets (vertex → mean of its ring) within the tangent plane over
 //! the energy along the vertex normal. Normal-direction noise adds only to the denominator,
@@ -34,25 +35,51 @@ pub fn tangential_ratio(mesh: &Mesh, topo: &Topology) -> f64 {
     }
 }
 
-/// The relaxation rounds per pass a run makes: `opts.relax`, or with `opts.auto_relax` that
-/// many when the input's [`tangential_ratio`] reaches [`AUTO_RELAX_RATIO`] and none
-/// otherwise (the ratio is recorded in `stats`). Both backends call this.
-pub fn relax_rounds(
+/// What a run does against noise along the surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TangentialPlan {
+    /// Relaxation rounds per pass.
+    pub relax: usize,
+    /// Taubin steps on the input before the first pass.
+    pub presmooth: usize,
+}
+
+/// The plan of a run: `opts.relax` and `opts.presmooth`, or with `opts.auto_relax` those
+/// when the input's [`tangential_ratio`] reaches [`AUTO_RELAX_RATIO`] and nothing otherwise
+/// (the ratio is recorded in `stats`). Both backends call this.
+pub fn tangential_plan(
     mesh: &Mesh,
     topo: &Topology,
     opts: &DenoiseOptions,
     stats: &mut DenoiseStats,
-) -> usize {
+) -> TangentialPlan {
+    let asked = TangentialPlan {
+        relax: opts.relax,
+        presmooth: opts.presmooth,
+    };
     if !opts.auto_relax {
-        return opts.relax;
+        return asked;
     }
     let ratio = tangential_ratio(mesh, topo);
     stats.tangential_ratio = Some(ratio);
     if ratio >= AUTO_RELAX_RATIO {
-        opts.relax
+        asked
     } else {
-        0
+        TangentialPlan::default()
     }
+}
+
+/// `mesh` after `steps` Taubin steps (λ 0.5, μ −0.53: MeshLab's), or `None` for 0 steps.
+pub fn presmoothed(mesh: &Mesh, steps: usize) -> Option<Mesh> {
+    (steps > 0).then(|| {
+        crate::filter::taubin(
+            mesh,
+            &crate::filter::TaubinParams {
+                steps,
+                ..Default::default()
+            },
+        )
+    })
 }
 
 #[cfg(test)]
@@ -91,14 +118,29 @@ mod tests {
         let topo = Topology::new(&m);
         let auto = crate::net::RelaxCount::Auto.apply(DenoiseOptions::default());
         let mut stats = DenoiseStats::default();
-        assert_eq!(relax_rounds(&m, &topo, &auto, &mut stats), 1);
+        let plan = tangential_plan(&m, &topo, &auto, &mut stats);
+        assert_eq!(
+            plan,
+            TangentialPlan {
+                relax: 1,
+                presmooth: 1
+            }
+        );
         assert!(stats.tangential_ratio.unwrap() >= AUTO_RELAX_RATIO);
         let m = noisy("normal:0.3");
-        assert_eq!(relax_rounds(&m, &topo, &auto, &mut stats), 0);
+        let plan = tangential_plan(&m, &topo, &auto, &mut stats);
+        assert_eq!(plan, TangentialPlan::default());
         // A fixed count ignores the signal and records none.
         let fixed = crate::net::RelaxCount::Fixed(2).apply(DenoiseOptions::default());
         let mut stats = DenoiseStats::default();
-        assert_eq!(relax_rounds(&m, &topo, &fixed, &mut stats), 2);
+        let plan = tangential_plan(&m, &topo, &fixed, &mut stats);
+        assert_eq!(
+            plan,
+            TangentialPlan {
+                relax: 2,
+                presmooth: 0
+            }
+        );
         assert_eq!(stats.tangential_ratio, None);
     }
 }

@@ -24,8 +24,13 @@ pub struct DenoiseOptions {
     /// update onto the filtered normals' planes (0: off). With [`Self::auto_relax`], the
     /// rounds when the rule relaxes.
     pub relax: usize,
-    /// Decide relaxation from the input ([`relax_rounds`](super::relax_rounds)): `relax`
-    /// rounds when the input shows noise along the surface, none otherwise.
+    /// Taubin steps (λ 0.5, μ −0.53, uniform weights) on the input before the first pass
+    /// (0: off). Host-side: [`GpuDenoiser::encode`](crate::gpu::GpuDenoiser::encode)
+    /// refuses it, `denoise` applies it on both backends.
+    pub presmooth: usize,
+    /// Decide relaxation and pre-smoothing from the input
+    /// ([`tangential_plan`](super::tangential_plan)): `relax` rounds and `presmooth` steps
+    /// when the input shows noise along the surface, none otherwise.
     pub auto_relax: bool,
 }
 
@@ -82,17 +87,22 @@ impl PassCount {
 }
 
 /// Tangential relaxation: a fixed number of rounds per pass, or decided from the input
-/// (`auto`: [`AUTO_RELAX_ROUNDS`] when [`relax_rounds`](super::relax_rounds)'s rule fires).
+/// (`auto`: [`AUTO_PRESMOOTH_STEPS`] Taubin steps on the input and [`AUTO_RELAX_ROUNDS`]
+/// rounds per pass when [`tangential_plan`](super::tangential_plan)'s rule fires).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RelaxCount {
     /// Exactly this many rounds per pass (0: off).
     Fixed(usize),
-    /// [`AUTO_RELAX_ROUNDS`] or none, by the input's tangential ratio.
+    /// [`AUTO_PRESMOOTH_STEPS`] and [`AUTO_RELAX_ROUNDS`], or none, by the input's
+    /// tangential ratio.
     Auto,
 }
 
 /// The rounds per pass `--relax auto` makes when it relaxes.
 pub const AUTO_RELAX_ROUNDS: usize = 1;
+
+/// The Taubin steps on the input `--relax auto` makes when it relaxes.
+pub const AUTO_PRESMOOTH_STEPS: usize = 1;
 
 impl std::str::FromStr for RelaxCount {
     type Err = String;
@@ -127,6 +137,7 @@ impl RelaxCount {
             },
             Self::Auto => DenoiseOptions {
                 relax: AUTO_RELAX_ROUNDS,
+                presmooth: AUTO_PRESMOOTH_STEPS,
                 auto_relax: true,
                 ..opts
             },
@@ -141,6 +152,7 @@ impl Default for DenoiseOptions {
             vertex_iters: DEFAULT_VERTEX_ITERS,
             chunk: 2048,
             relax: 0,
+            presmooth: 0,
             auto_relax: false,
             auto_passes: false,
         }
