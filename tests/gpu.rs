@@ -207,7 +207,8 @@ fn whole_denoise_matches_the_cpu() {
 
 /// Tangential relaxation on the GPU against the CPU's port (same tolerances as the whole
 /// denoise): several rounds on a closed noisy cube, one on a grid whose boundary stays; and
-/// `--relax auto` reads the same signal and decides alike on both backends.
+/// `--relax auto` reads the same signal, decides alike and pre-smooths alike on both
+/// backends.
 #[test]
 fn tangential_relaxation_matches_the_cpu() {
     let iso = |m: Mesh, s: &str| {
@@ -247,6 +248,16 @@ fn tangential_relaxation_matches_the_cpu() {
         [false, true],
         "normal noise stays, 3-D noise relaxes"
     );
+    // Pre-smoothing is host-side: `encode` (which only records) refuses it clearly.
+    let m = procedural::sphere(2);
+    let prepared = g.prepare_owned(&m).unwrap();
+    let mut enc = g.device().create_command_encoder(&Default::default());
+    let pre = DenoiseOptions {
+        presmooth: 1,
+        ..Default::default()
+    };
+    let err = g.encode(&mut enc, &prepared, &pre).unwrap_err();
+    assert!(matches!(err, fcl_gpu::Error::Unsupported(_)), "{err}");
 }
 
 /// Every kernel variant (what `FCL_KERNELS` forces) against the CPU with the tolerances
