@@ -336,8 +336,8 @@ fn auto_passes_give_flat_parts_more_passes() {
     );
 }
 
-/// `--relax auto` with the built-in model: 3-D noise on a sphere is relaxed and comes out
-/// closer to the clean sphere than without relaxation; noise along the normals is left to
+/// `--relax auto` with the built-in model: 3-D noise on a sphere is pre-smoothed and relaxed
+/// and comes out closer to the clean sphere than without; noise along the normals is left to
 /// the normal-driven update (the same result as `--relax 0`).
 #[test]
 fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
@@ -354,15 +354,17 @@ fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
         (
             metrics::evaluate(&out, &clean).unwrap(),
             out,
-            st.tangential_ratio,
+            st.tangential,
         )
     };
-    let (auto, _, ratio) = run("iso:0.4", RelaxCount::Auto);
+    let (auto, _, d) = run("iso:0.4", RelaxCount::Auto);
     let (off, _, _) = run("iso:0.4", RelaxCount::Fixed(0));
-    assert!(ratio.unwrap() >= AUTO_RELAX_RATIO, "{ratio:?}");
+    let d = d.unwrap();
+    assert!(d.relaxed && d.ratio >= AUTO_RELAX_RATIO, "{d:?}");
     assert!(auto.e_a < 0.9 * off.e_a, "{} vs {}", auto.e_a, off.e_a);
-    let (_, kept, ratio) = run("normal:0.3", RelaxCount::Auto);
+    let (_, kept, d) = run("normal:0.3", RelaxCount::Auto);
     let (_, plain, _) = run("normal:0.3", RelaxCount::Fixed(0));
-    assert!(ratio.unwrap() < AUTO_RELAX_RATIO, "{ratio:?}");
+    let d = d.unwrap();
+    assert!(!d.relaxed && d.ratio < AUTO_RELAX_RATIO, "{d:?}");
     assert_eq!(kept.positions, plain.positions);
 }

@@ -231,17 +231,27 @@ fn tangential_relaxation_matches_the_cpu() {
         &Config::tiny(),
         &grid,
     );
-    let model = Model::init(Config::tiny(), 6).unwrap();
+    let pre = DenoiseOptions {
+        presmooth: 1,
+        relax: 1,
+        ..Default::default()
+    };
+    check_denoise(
+        &iso(procedural::sphere(3), "iso:0.3"),
+        &Config::tiny(),
+        &pre,
+    );
+    let model = Model::builtin();
     let Some(mut g) = gpu(&model) else { return };
     let auto = fcl_gpu::net::RelaxCount::Auto.apply(DenoiseOptions::default());
     let mut decided = Vec::new();
-    for spec in ["normal:0.3", "iso:0.3"] {
+    for spec in ["normal:0.3", "iso:0.4"] {
         let m = iso(procedural::sphere(3), spec);
         let (_, stats) = cpu::denoise(&m, &Topology::new(&m), &model, &auto, &|_, _| {});
         check_denoise_on(&mut g, &model, &m, &auto);
-        let ratio = g.last_tangential_ratio().expect("auto records the ratio");
-        assert_eq!(Some(ratio), stats.tangential_ratio, "{spec}");
-        decided.push(ratio >= fcl_gpu::net::AUTO_RELAX_RATIO);
+        let d = g.last_tangential().expect("auto records its decision");
+        assert_eq!(Some(d), stats.tangential, "{spec}");
+        decided.push(d.relaxed);
     }
     assert_eq!(
         decided,

@@ -165,7 +165,11 @@ pub(super) fn denoise(
 
 /// With `--passes auto` / `--relax auto`, the signals that decided the pass count and the
 /// relaxation.
-fn auto_note(opts: &DenoiseOptions, signals: &[PassSignals], ratio: Option<f64>) -> String {
+fn auto_note(
+    opts: &DenoiseOptions,
+    signals: &[PassSignals],
+    tangential: Option<crate::net::TangentialDecision>,
+) -> String {
     let mut note = String::new();
     if opts.auto_passes {
         let est: Vec<String> = signals
@@ -177,13 +181,13 @@ fn auto_note(opts: &DenoiseOptions, signals: &[PassSignals], ratio: Option<f64>)
             est.join(" → ")
         );
     }
-    if let Some(r) = ratio {
-        let verdict = if r >= crate::net::AUTO_RELAX_RATIO {
-            "relaxed"
+    if let Some(t) = tangential {
+        let verdict = if t.relaxed {
+            "pre-smoothed and relaxed (vertices slid along the surface: texture coordinates slide with them; --relax 0 keeps them)"
         } else {
             "not relaxed"
         };
-        note += &format!(" (auto: tangential ratio {r:.2}, {verdict})");
+        note += &format!(" (auto: tangential ratio {:.2}, {verdict})", t.ratio);
     }
     note
 }
@@ -247,7 +251,7 @@ fn fcl(
                 model.config.name,
                 prepared.patches * ran,
                 ran,
-                auto_note(opts, g.last_pass_signals(), g.last_tangential_ratio()),
+                auto_note(opts, g.last_pass_signals(), g.last_tangential()),
                 prepared.chunks(),
                 t.elapsed().as_secs_f64(),
                 gpu_s,
@@ -268,7 +272,7 @@ fn fcl(
                 st.faces,
                 st.patches,
                 st.pass_signals.len(),
-                auto_note(opts, &st.pass_signals, st.tangential_ratio),
+                auto_note(opts, &st.pass_signals, st.tangential),
                 st.seconds,
                 st.network_seconds,
                 st.gflops(),

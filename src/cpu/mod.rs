@@ -14,8 +14,9 @@ pub use ops::*;
 use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
 use crate::net::{
-    auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, DenoiseOptions, DenoiseStats,
-    Model, PassSignals,
+    auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, presmoothed, relax_fires,
+    tangential_ratio, DenoiseOptions, DenoiseStats, Model, PassSignals, TangentialDecision,
+    TangentialPlan,
 };
 use crate::patch::{self, PatchSource};
 use crate::{Mesh, Topology};
@@ -79,81 +80,136 @@ pub fn denoise_observed(
     after_pass: &mut dyn FnMut(usize, &Mesh, &[Vec3]),
 ) -> (Mesh, DenoiseStats) {
     let t0 = std::time::Instant::now();
-    let cfg = &model.config;
-    let nf = mesh.num_faces();
     let mut stats = DenoiseStats {
-        faces: nf,
+        faces: mesh.num_faces(),
         ..Default::default()
     };
-    // `--relax auto` decides from the input; pre-smoothing moves only the positions (the
-    // patch layout below still comes from the input, as on the GPU).
-    let plan = crate::net::tangential_plan(mesh, topo, opts, &mut stats);
-    let mut cur = crate::net::presmoothed(mesh, plan.presmooth).unwrap_or_else(|| mesh.clone());
-    let total = nf * opts.passes;
-    // Patch membership and order come from the input mesh and stay fixed over the passes (the
-    // GPU uploads them once); each chunk's layout is rebuilt from these centroids, so memory
-    // stays bounded by the chunk size.
-    let layout_centroids = mesh.face_centroids();
-    let chunk = opts.chunk.max(1);
-    let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
-    for pass in 0..opts.passes {
-        let t = std::time::Instant::now();
-        let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
-        stats.features_seconds += since(t);
-        let src = pf.source(&cur, topo);
-        let mut filtered = Vec::with_capacity(nf);
-        let mut one_minus_wn = 0.0f64;
-        for start in (0..nf).step_by(chunk) {
-            let t = std::time::Instant::now();
-            let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
-            let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
-            patch::fill_features(&mut batch, &src);
-            stats.patch_seconds += since(t);
-            let t = std::time::Instant::now();
-            let out = forward(model, &batch);
-            stats.network_seconds += since(t);
-            stats.flops += batch
-                .valid
-                .iter()
-                .map(|&v| cfg.flops_per_patch(v as usize))
-                .sum::<f64>();
-            let t = std::time::Instant::now();
-            filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
-            stats.filter_seconds += since(t);
-            // Slot 0 of each patch is its centre face.
-            one_minus_wn += (0..batch.len())
-                .map(|p| 1.0 - out.wn[p * batch.n] as f64)
-                .sum::<f64>();
-            stats.patches += batch.len();
-            progress(pass * nf + start + centers.len(), total);
+    // `--relax auto`: the first pass runs plain and is the probe; when the rule fires after
+    // it, the run starts again from the pre-smoothed input with relaxation (as on the GPU).
+    let asked = TangentialPlan {
+        relax: opts.relax,
+        presmooth: opts.presmooth,
+    };
+    let ratio = opts.auto_relax.then(|| tangential_ratio(mesh, topo));
+    let run = |plan, probe| Run {
+        mesh,
+        topo,
+        model,
+        opts,
+        plan,
+        probe,
+    };
+    let out = match ratio {
+        None => run(asked, None).passes(&mut stats, progress, after_pass),
+        Some(r) => run(TangentialPlan::default(), Some(r)).passes(&mut stats, progress, after_pass),
+    };
+    let (cur, relaxed) = match out {
+        Some(m) => (m, false),
+        None => {
+            stats.pass_signals.clear();
+            let m = run(asked, None).passes(&mut stats, progress, after_pass);
+            (m.expect("no probe, no restart"), true)
         }
-        // The vertex update, then `relax` rounds of one relaxation step and the update again.
-        let t = std::time::Instant::now();
-        for round in 0..=plan.relax {
-            if round > 0 {
-                crate::filter::relax_tangential(&mut cur.positions, &cur.faces, topo);
-            }
-            update_vertices(
-                &mut cur.positions,
-                &cur.faces,
-                topo,
-                &filtered,
-                opts.vertex_iters,
-                None,
-            );
-        }
-        stats.vertex_seconds += since(t);
-        let (flat, pairs) = flat_pair_counts(&filtered, topo);
-        let signals = PassSignals {
-            noise_deg: predicted_noise_deg(one_minus_wn, nf),
-            flat_share: flat_share(flat, pairs),
-        };
-        stats.pass_signals.push(signals);
-        after_pass(pass, &cur, &filtered);
-        if opts.auto_passes && !auto_continue(pass + 1, opts.passes, signals) {
-            break;
-        }
-    }
+    };
+    stats.tangential = ratio.map(|ratio| TangentialDecision { ratio, relaxed });
     stats.seconds = t0.elapsed().as_secs_f64();
     (cur, stats)
+}
+
+/// One run of the passes with a fixed tangential plan.
+struct Run<'a> {
+    mesh: &'a Mesh,
+    topo: &'a Topology,
+    model: &'a Model,
+    opts: &'a DenoiseOptions,
+    plan: TangentialPlan,
+    /// `--relax auto`'s probe: the input's tangential ratio, checked after the first pass.
+    probe: Option<f64>,
+}
+
+impl Run<'_> {
+    /// The passes; `None` when the probe says to start again with relaxation.
+    fn passes(
+        &self,
+        stats: &mut DenoiseStats,
+        progress: &dyn Fn(usize, usize),
+        after_pass: &mut dyn FnMut(usize, &Mesh, &[Vec3]),
+    ) -> Option<Mesh> {
+        let (mesh, topo, model, opts, plan) =
+            (self.mesh, self.topo, self.model, self.opts, self.plan);
+        let cfg = &model.config;
+        let nf = mesh.num_faces();
+        // Pre-smoothing moves only the positions (the patch layout below still comes from the
+        // input, as on the GPU).
+        let mut cur = presmoothed(mesh, plan.presmooth).unwrap_or_else(|| mesh.clone());
+        let total = nf * opts.passes;
+        // Patch membership and order come from the input mesh and stay fixed over the passes (the
+        // GPU uploads them once); each chunk's layout is rebuilt from these centroids, so memory
+        // stays bounded by the chunk size.
+        let layout_centroids = mesh.face_centroids();
+        let chunk = opts.chunk.max(1);
+        let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
+        for pass in 0..opts.passes {
+            let t = std::time::Instant::now();
+            let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);
+            stats.features_seconds += since(t);
+            let src = pf.source(&cur, topo);
+            let mut filtered = Vec::with_capacity(nf);
+            let mut one_minus_wn = 0.0f64;
+            for start in (0..nf).step_by(chunk) {
+                let t = std::time::Instant::now();
+                let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
+                let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
+                patch::fill_features(&mut batch, &src);
+                stats.patch_seconds += since(t);
+                let t = std::time::Instant::now();
+                let out = forward(model, &batch);
+                stats.network_seconds += since(t);
+                stats.flops += batch
+                    .valid
+                    .iter()
+                    .map(|&v| cfg.flops_per_patch(v as usize))
+                    .sum::<f64>();
+                let t = std::time::Instant::now();
+                filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
+                stats.filter_seconds += since(t);
+                // Slot 0 of each patch is its centre face.
+                one_minus_wn += (0..batch.len())
+                    .map(|p| 1.0 - out.wn[p * batch.n] as f64)
+                    .sum::<f64>();
+                stats.patches += batch.len();
+                progress(pass * nf + start + centers.len(), total);
+            }
+            // The vertex update, then `relax` rounds of one relaxation step and the update again.
+            let t = std::time::Instant::now();
+            for round in 0..=plan.relax {
+                if round > 0 {
+                    crate::filter::relax_tangential(&mut cur.positions, &cur.faces, topo);
+                }
+                update_vertices(
+                    &mut cur.positions,
+                    &cur.faces,
+                    topo,
+                    &filtered,
+                    opts.vertex_iters,
+                    None,
+                );
+            }
+            stats.vertex_seconds += since(t);
+            let (flat, pairs) = flat_pair_counts(&filtered, topo);
+            let signals = PassSignals {
+                noise_deg: predicted_noise_deg(one_minus_wn, nf),
+                flat_share: flat_share(flat, pairs),
+            };
+            stats.pass_signals.push(signals);
+            after_pass(pass, &cur, &filtered);
+            if pass == 0 && self.probe.is_some_and(|r| relax_fires(r, signals)) {
+                return None;
+            }
+            if opts.auto_passes && !auto_continue(pass + 1, opts.passes, signals) {
+                break;
+            }
+        }
+        Some(cur)
+    }
 }

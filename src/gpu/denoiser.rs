@@ -10,7 +10,9 @@ use super::network::{self, FaceInputs, NetScratch};
 pub use super::vertex_layout::VertexLayout;
 use super::weights::GpuWeights;
 use super::{read_back, read_back_many, storage, GpuContext};
-use crate::net::{Architecture, Config, DenoiseOptions, Model, PassSignals};
+use crate::net::{
+    Architecture, Config, DenoiseOptions, Model, PassSignals, TangentialDecision, TangentialPlan,
+};
 use crate::{patch, Error, Mesh, Result, Topology};
 use glam::Vec3;
 use std::sync::Arc;
@@ -119,7 +121,7 @@ pub struct GpuDenoiser {
     timer: Option<Timer>,
     last_gpu_seconds: Option<f64>,
     last_pass_signals: Vec<PassSignals>,
-    last_tangential_ratio: Option<f64>,
+    last_tangential: Option<TangentialDecision>,
 }
 
 /// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
@@ -162,7 +164,7 @@ impl GpuDenoiser {
             timer: None,
             last_gpu_seconds: None,
             last_pass_signals: Vec::new(),
-            last_tangential_ratio: None,
+            last_tangential: None,
         })
     }
 
@@ -593,74 +595,27 @@ impl GpuDenoiser {
                 prepared.vertices()
             )));
         }
-        // `--relax auto` decides from the input mesh on the host, like the CPU backend, and
-        // pre-smoothing runs there too (the same functions).
-        let mut stats = crate::net::DenoiseStats::default();
-        let plan = if opts.auto_relax || opts.presmooth > 0 {
-            crate::net::tangential_plan(mesh, &Topology::new(mesh), opts, &mut stats)
-        } else {
-            crate::net::TangentialPlan {
-                relax: opts.relax,
-                presmooth: 0,
-            }
+        // `--relax auto` (as on the CPU): the first pass runs plain and is the probe; when the
+        // rule fires after it, the run starts again from the pre-smoothed input, relaxing.
+        let asked = TangentialPlan {
+            relax: opts.relax,
+            presmooth: opts.presmooth,
         };
-        self.last_tangential_ratio = stats.tangential_ratio;
-        let pre = crate::net::presmoothed(mesh, plan.presmooth);
-        let start = pre.as_ref().unwrap_or(mesh);
-        self.queue
-            .write_buffer(host, 0, bytemuck::cast_slice(&start.positions));
-        // Auto: one pass per submit, with the network's noise estimate read back between
-        // them (one float per chunk); the same rule as the CPU's decides.
-        let (rounds, per_round) = if opts.auto_passes {
-            (opts.passes, 1)
+        let ratio = opts
+            .auto_relax
+            .then(|| crate::net::tangential_ratio(mesh, &Topology::new(mesh)));
+        let first = if ratio.is_some() {
+            TangentialPlan::default()
         } else {
-            (1, opts.passes)
-        };
-        let round_opts = DenoiseOptions {
-            passes: per_round,
-            relax: plan.relax,
-            presmooth: 0,
-            auto_relax: false,
-            ..opts.clone()
+            asked
         };
         let mut gpu_seconds = 0.0;
-        self.last_pass_signals.clear();
-        for round in 0..rounds {
-            let mut enc = self.device.create_command_encoder(&Default::default());
-            self.encode(&mut enc, prepared, &round_opts)?;
-            self.queue.submit([enc.finish()]);
-            if let Some(t) = &self.timer {
-                let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
-                    .chunks_exact(2)
-                    .map(|c| c[0] as u64 | ((c[1] as u64) << 32))
-                    .collect();
-                let period = self.queue.get_timestamp_period() as f64;
-                gpu_seconds += ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9;
-            }
-            if opts.auto_passes {
-                // Only auto needs the estimate: a fixed count costs no extra round trip.
-                let [sums, flat]: [Vec<u32>; 2] = read_back_many(
-                    &self.device,
-                    &self.queue,
-                    &[
-                        (&prepared.noise_sum, prepared.chunks.len()),
-                        (&prepared.flat_pairs, 2),
-                    ],
-                )?
-                .try_into()
-                .expect("two buffers read");
-                self.check_errors()?;
-                let sum: f64 = sums.iter().map(|&x| f32::from_bits(x) as f64).sum();
-                let signals = PassSignals {
-                    noise_deg: crate::net::predicted_noise_deg(sum, prepared.patches),
-                    flat_share: crate::net::flat_share(flat[0] as u64, flat[1] as u64),
-                };
-                self.last_pass_signals.push(signals);
-                if !crate::net::auto_continue(round + 1, opts.passes, signals) {
-                    break;
-                }
-            }
+        let mut relaxed = false;
+        if !self.run_passes(mesh, prepared, opts, first, ratio, &mut gpu_seconds)? {
+            relaxed = true;
+            self.run_passes(mesh, prepared, opts, asked, None, &mut gpu_seconds)?;
         }
+        self.last_tangential = ratio.map(|ratio| TangentialDecision { ratio, relaxed });
         if self.timer.is_some() {
             self.last_gpu_seconds = Some(gpu_seconds);
         }
@@ -676,6 +631,85 @@ impl GpuDenoiser {
         })
     }
 
+    /// [`Self::denoise_prepared`]'s passes with one tangential plan, from `mesh` (pre-smoothed
+    /// as the plan says). With auto passes or a probe, one pass per submit with the signals
+    /// read back between them; `Ok(false)` when the probe's rule fires after the first pass.
+    fn run_passes(
+        &mut self,
+        mesh: &Mesh,
+        prepared: &Prepared,
+        opts: &DenoiseOptions,
+        plan: TangentialPlan,
+        probe: Option<f64>,
+        gpu_seconds: &mut f64,
+    ) -> Result<bool> {
+        let pre = crate::net::presmoothed(mesh, plan.presmooth);
+        let start = pre.as_ref().unwrap_or(mesh);
+        self.queue
+            .write_buffer(&prepared.target, 0, bytemuck::cast_slice(&start.positions));
+        let stepwise = opts.auto_passes || probe.is_some();
+        let (rounds, per_round) = if stepwise {
+            (opts.passes, 1)
+        } else {
+            (1, opts.passes)
+        };
+        let round_opts = DenoiseOptions {
+            passes: per_round,
+            relax: plan.relax,
+            presmooth: 0,
+            auto_relax: false,
+            ..opts.clone()
+        };
+        self.last_pass_signals.clear();
+        for round in 0..rounds {
+            let mut enc = self.device.create_command_encoder(&Default::default());
+            self.encode(&mut enc, prepared, &round_opts)?;
+            self.queue.submit([enc.finish()]);
+            if let Some(t) = &self.timer {
+                let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
+                    .chunks_exact(2)
+                    .map(|c| c[0] as u64 | ((c[1] as u64) << 32))
+                    .collect();
+                let period = self.queue.get_timestamp_period() as f64;
+                *gpu_seconds += ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9;
+            }
+            if !stepwise {
+                // A fixed count without a probe costs no extra round trip.
+                continue;
+            }
+            let signals = self.read_signals(prepared)?;
+            self.last_pass_signals.push(signals);
+            if round == 0 && probe.is_some_and(|r| crate::net::relax_fires(r, signals)) {
+                return Ok(false);
+            }
+            if opts.auto_passes && !crate::net::auto_continue(round + 1, opts.passes, signals) {
+                break;
+            }
+        }
+        Ok(true)
+    }
+
+    /// The last pass's signals: the network's noise sums (one float per chunk) and the flat
+    /// pair counts.
+    fn read_signals(&self, prepared: &Prepared) -> Result<PassSignals> {
+        let [sums, flat]: [Vec<u32>; 2] = read_back_many(
+            &self.device,
+            &self.queue,
+            &[
+                (&prepared.noise_sum, prepared.chunks.len()),
+                (&prepared.flat_pairs, 2),
+            ],
+        )?
+        .try_into()
+        .expect("two buffers read");
+        self.check_errors()?;
+        let sum: f64 = sums.iter().map(|&x| f32::from_bits(x) as f64).sum();
+        Ok(PassSignals {
+            noise_deg: crate::net::predicted_noise_deg(sum, prepared.patches),
+            flat_share: crate::net::flat_share(flat[0] as u64, flat[1] as u64),
+        })
+    }
+
     /// An error the device reported (only when it is our own device).
     pub fn check_errors(&self) -> Result<()> {
         match self.own.as_ref().and_then(|c| c.take_error()) {
@@ -684,10 +718,10 @@ impl GpuDenoiser {
         }
     }
 
-    /// With [`DenoiseOptions::auto_relax`], the last [`Self::denoise`]'s input
-    /// [`tangential_ratio`](crate::net::tangential_ratio) (the relaxation rule's signal).
-    pub fn last_tangential_ratio(&self) -> Option<f64> {
-        self.last_tangential_ratio
+    /// With [`DenoiseOptions::auto_relax`], what the last [`Self::denoise`]'s rule measured
+    /// and decided.
+    pub fn last_tangential(&self) -> Option<TangentialDecision> {
+        self.last_tangential
     }
 
     /// The model config.

@@ -4,13 +4,15 @@
 //! (`filter::relax_tangential`, then the vertex update again) undo much of it, but on an
 //! irregular mesh with noise along the normals only they move vertices away from where they
 //! belong. The signal tells the two apart on the input,
-//! before any pass, so both backends decide alike with no read-back: the **tangential ratio**,
-//! the energy of the ring offsets (vertex → mean of its ring) within the tangent plane over
-//! the energy along the vertex normal. Normal-direction noise adds only to the denominator,
-//! 3-D noise twice as much to the numerator as to the denominator. The threshold was chosen
-//! on the validation split and training meshes (docs/method.md).
+//! from two things: the **tangential ratio** of the input — the energy of the ring offsets
+//! (vertex → mean of its ring) within the tangent plane over the energy along the vertex
+//! normal; normal-direction noise adds only to the denominator, 3-D noise twice as much to the
+//! numerator as to the denominator — and the first pass's [`PassSignals`]. The first pass runs
+//! plain and is the probe: when [`relax_fires`], the run starts again from the input after
+//! one Taubin step, relaxing every pass (both backends, the same functions). Thresholds
+//! chosen on the validation split and training meshes (docs/method.md).
 
-use super::{DenoiseOptions, DenoiseStats};
+use super::PassSignals;
 use crate::{Mesh, Topology};
 
 /// Relax when the input's tangential ratio is at least this.
@@ -35,6 +37,22 @@ pub fn tangential_ratio(mesh: &Mesh, topo: &Topology) -> f64 {
     }
 }
 
+/// Relax only when the first pass's predicted input noise is at least this (°) …
+pub const AUTO_RELAX_NOISE_DEG: f64 = 60.0;
+
+/// … or its flat share at least this (a piecewise-flat part, where relaxing along the
+/// facets costs nothing even at light noise).
+pub const AUTO_RELAX_FLAT_SHARE: f64 = 0.3;
+
+/// The rule: the input's tangential ratio shows noise along the surface, and the first
+/// (plain) pass shows noise heavy enough or a flat-faceted part. Light noise on an irregular
+/// mesh has a high ratio from its own triangulation alone; relaxing there would only move
+/// vertices away from where they belong.
+pub fn relax_fires(ratio: f64, first: PassSignals) -> bool {
+    ratio >= AUTO_RELAX_RATIO
+        && (first.noise_deg >= AUTO_RELAX_NOISE_DEG || first.flat_share >= AUTO_RELAX_FLAT_SHARE)
+}
+
 /// What a run does against noise along the surface.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TangentialPlan {
@@ -44,29 +62,14 @@ pub struct TangentialPlan {
     pub presmooth: usize,
 }
 
-/// The plan of a run: `opts.relax` and `opts.presmooth`, or with `opts.auto_relax` those
-/// when the input's [`tangential_ratio`] reaches [`AUTO_RELAX_RATIO`] and nothing otherwise
-/// (the ratio is recorded in `stats`). Both backends call this.
-pub fn tangential_plan(
-    mesh: &Mesh,
-    topo: &Topology,
-    opts: &DenoiseOptions,
-    stats: &mut DenoiseStats,
-) -> TangentialPlan {
-    let asked = TangentialPlan {
-        relax: opts.relax,
-        presmooth: opts.presmooth,
-    };
-    if !opts.auto_relax {
-        return asked;
-    }
-    let ratio = tangential_ratio(mesh, topo);
-    stats.tangential_ratio = Some(ratio);
-    if ratio >= AUTO_RELAX_RATIO {
-        asked
-    } else {
-        TangentialPlan::default()
-    }
+/// What `--relax auto` measured and decided.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TangentialDecision {
+    /// The input's [`tangential_ratio`].
+    pub ratio: f64,
+    /// Whether [`relax_fires`] fired after the first pass (the run then started again from
+    /// the pre-smoothed input, relaxing every pass).
+    pub relaxed: bool,
 }
 
 /// `mesh` after `steps` Taubin steps (λ 0.5, μ −0.53: MeshLab's), or `None` for 0 steps.
@@ -113,34 +116,18 @@ mod tests {
     }
 
     #[test]
-    fn auto_relaxes_only_past_the_threshold() {
-        let m = noisy("iso:0.3");
-        let topo = Topology::new(&m);
-        let auto = crate::net::RelaxCount::Auto.apply(DenoiseOptions::default());
-        let mut stats = DenoiseStats::default();
-        let plan = tangential_plan(&m, &topo, &auto, &mut stats);
-        assert_eq!(
-            plan,
-            TangentialPlan {
-                relax: 1,
-                presmooth: 1
-            }
-        );
-        assert!(stats.tangential_ratio.unwrap() >= AUTO_RELAX_RATIO);
-        let m = noisy("normal:0.3");
-        let plan = tangential_plan(&m, &topo, &auto, &mut stats);
-        assert_eq!(plan, TangentialPlan::default());
-        // A fixed count ignores the signal and records none.
-        let fixed = crate::net::RelaxCount::Fixed(2).apply(DenoiseOptions::default());
-        let mut stats = DenoiseStats::default();
-        let plan = tangential_plan(&m, &topo, &fixed, &mut stats);
-        assert_eq!(
-            plan,
-            TangentialPlan {
-                relax: 2,
-                presmooth: 0
-            }
-        );
-        assert_eq!(stats.tangential_ratio, None);
+    fn relaxes_only_on_both_signals() {
+        let sig = |noise_deg, flat_share| PassSignals {
+            noise_deg,
+            flat_share,
+        };
+        let r = AUTO_RELAX_RATIO;
+        // Tangential evidence and heavy enough noise, or a flat-faceted part.
+        assert!(relax_fires(r, sig(AUTO_RELAX_NOISE_DEG, 0.0)));
+        assert!(relax_fires(r + 1.0, sig(10.0, AUTO_RELAX_FLAT_SHARE)));
+        // Light noise on a curved mesh: its own triangulation explains the ratio.
+        assert!(!relax_fires(r + 1.0, sig(AUTO_RELAX_NOISE_DEG - 1.0, 0.1)));
+        // No tangential evidence: never.
+        assert!(!relax_fires(r - 0.01, sig(120.0, 0.9)));
     }
 }

@@ -28,9 +28,9 @@ pub struct DenoiseOptions {
     /// (0: off). Host-side: [`GpuDenoiser::encode`](crate::gpu::GpuDenoiser::encode)
     /// refuses it, `denoise` applies it on both backends.
     pub presmooth: usize,
-    /// Decide relaxation and pre-smoothing from the input
-    /// ([`tangential_plan`](super::tangential_plan)): `relax` rounds and `presmooth` steps
-    /// when the input shows noise along the surface, none otherwise.
+    /// Decide relaxation and pre-smoothing by [`relax_fires`](super::relax_fires): the first
+    /// pass runs without either; when the rule fires after it, the run starts again with
+    /// `presmooth` steps and `relax` rounds per pass.
     pub auto_relax: bool,
 }
 
@@ -88,7 +88,7 @@ impl PassCount {
 
 /// Tangential relaxation: a fixed number of rounds per pass, or decided from the input
 /// (`auto`: [`AUTO_PRESMOOTH_STEPS`] Taubin steps on the input and [`AUTO_RELAX_ROUNDS`]
-/// rounds per pass when [`tangential_plan`](super::tangential_plan)'s rule fires).
+/// rounds per pass when [`relax_fires`](super::relax_fires)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RelaxCount {
     /// Exactly this many rounds per pass (0: off).
@@ -181,9 +181,8 @@ pub struct DenoiseStats {
     pub vertex_seconds: f64,
     /// Seconds overall.
     pub seconds: f64,
-    /// With [`DenoiseOptions::auto_relax`], the input's
-    /// [`tangential_ratio`](super::tangential_ratio).
-    pub tangential_ratio: Option<f64>,
+    /// With [`DenoiseOptions::auto_relax`], what the rule measured and decided.
+    pub tangential: Option<super::TangentialDecision>,
     /// What each pass run measured (the signals `--passes auto` decides by), one per pass.
     pub pass_signals: Vec<super::PassSignals>,
 }
