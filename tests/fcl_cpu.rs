@@ -351,11 +351,7 @@ fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
         let m = noise::add_noise(&clean, &spec.with_seed(4));
         let opts = relax.apply(DenoiseOptions::default());
         let (out, st) = cpu::denoise(&m, &topo, &model, &opts, &|_, _| {});
-        (
-            metrics::evaluate(&out, &clean).unwrap(),
-            out,
-            st.tangential,
-        )
+        (metrics::evaluate(&out, &clean).unwrap(), out, st.tangential)
     };
     let (auto, _, d) = run("iso:0.4", RelaxCount::Auto);
     let (off, _, _) = run("iso:0.4", RelaxCount::Fixed(0));

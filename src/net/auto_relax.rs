@@ -41,16 +41,21 @@ pub fn tangential_ratio(mesh: &Mesh, topo: &Topology) -> f64 {
 pub const AUTO_RELAX_NOISE_DEG: f64 = 60.0;
 
 /// … or its flat share at least this (a piecewise-flat part, where relaxing along the
-/// facets costs nothing even at light noise).
+/// facets costs little) …
 pub const AUTO_RELAX_FLAT_SHARE: f64 = 0.3;
+
+/// … with a predicted input noise of at least this (°): below it, even on a flat-faceted
+/// part the ratio comes from an irregular triangulation rather than from noise.
+pub const AUTO_RELAX_FLAT_NOISE_DEG: f64 = 35.0;
 
 /// The rule: the input's tangential ratio shows noise along the surface, and the first
 /// (plain) pass shows noise heavy enough or a flat-faceted part. Light noise on an irregular
 /// mesh has a high ratio from its own triangulation alone; relaxing there would only move
 /// vertices away from where they belong.
 pub fn relax_fires(ratio: f64, first: PassSignals) -> bool {
-    ratio >= AUTO_RELAX_RATIO
-        && (first.noise_deg >= AUTO_RELAX_NOISE_DEG || first.flat_share >= AUTO_RELAX_FLAT_SHARE)
+    let faceted =
+        first.flat_share >= AUTO_RELAX_FLAT_SHARE && first.noise_deg >= AUTO_RELAX_FLAT_NOISE_DEG;
+    ratio >= AUTO_RELAX_RATIO && (first.noise_deg >= AUTO_RELAX_NOISE_DEG || faceted)
 }
 
 /// What a run does against noise along the surface.
@@ -124,7 +129,15 @@ mod tests {
         let r = AUTO_RELAX_RATIO;
         // Tangential evidence and heavy enough noise, or a flat-faceted part.
         assert!(relax_fires(r, sig(AUTO_RELAX_NOISE_DEG, 0.0)));
-        assert!(relax_fires(r + 1.0, sig(10.0, AUTO_RELAX_FLAT_SHARE)));
+        assert!(relax_fires(
+            r + 1.0,
+            sig(AUTO_RELAX_FLAT_NOISE_DEG, AUTO_RELAX_FLAT_SHARE)
+        ));
+        // A flat-faceted part at light noise: an irregular triangulation, not noise.
+        assert!(!relax_fires(
+            r + 1.0,
+            sig(AUTO_RELAX_FLAT_NOISE_DEG - 1.0, 0.9)
+        ));
         // Light noise on a curved mesh: its own triangulation explains the ratio.
         assert!(!relax_fires(r + 1.0, sig(AUTO_RELAX_NOISE_DEG - 1.0, 0.1)));
         // No tangential evidence: never.
