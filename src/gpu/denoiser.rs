@@ -9,12 +9,9 @@ use super::layout::{merge, ChunkLayout};
 use super::network::{self, FaceInputs, NetScratch};
 pub use super::vertex_layout::VertexLayout;
 use super::weights::GpuWeights;
-use super::{read_back, read_back_many, storage, GpuContext};
-use crate::net::{
-    Architecture, Config, DenoiseOptions, Model, PassSignals, TangentialDecision, TangentialPlan,
-};
+use super::{storage, GpuContext};
+use crate::net::{Architecture, Config, DenoiseOptions, Model, PassSignals, TangentialDecision};
 use crate::{patch, Error, Mesh, Result, Topology};
-use glam::Vec3;
 use std::sync::Arc;
 
 /// A mesh's topology, patch layout, scratch buffers and recorded dispatches on the GPU, made
@@ -22,18 +19,18 @@ use std::sync::Arc;
 /// [`GpuDenoiser::encode`].
 pub struct Prepared {
     mesh: MeshBuffers,
-    chunks: Vec<ChunkLayout>,
+    pub(super) chunks: Vec<ChunkLayout>,
     geo: GeometryScratch,
     net: NetScratch,
     pos: wgpu::Buffer,
     /// Per chunk, Σ (1 − W^n) over its centre faces in the last pass (for `--passes auto`).
-    noise_sum: wgpu::Buffer,
+    pub(super) noise_sum: wgpu::Buffer,
     /// Coplanar and all edge-adjacent pairs of the last pass's filtered normals (the same).
-    flat_pairs: wgpu::Buffer,
-    target: wgpu::Buffer,
-    layout: VertexLayout,
+    pub(super) flat_pairs: wgpu::Buffer,
+    pub(super) target: wgpu::Buffer,
+    pub(super) layout: VertexLayout,
     /// Vertices in the host buffer (more than the mesh's where copies are split at seams).
-    host_vertices: usize,
+    pub(super) host_vertices: usize,
     /// Host copy of each welded vertex (gather), welded vertex of each host copy (scatter).
     first_copy: wgpu::Buffer,
     host_map: wgpu::Buffer,
@@ -116,18 +113,18 @@ pub struct GpuDenoiser {
     pub(super) weights: GpuWeights,
     pub(super) config: Config,
     pub(super) arch: Architecture,
-    own: Option<GpuContext>,
+    pub(super) own: Option<GpuContext>,
     max_chunk_patches: Option<usize>,
-    timer: Option<Timer>,
-    last_gpu_seconds: Option<f64>,
-    last_pass_signals: Vec<PassSignals>,
-    last_tangential: Option<TangentialDecision>,
+    pub(super) timer: Option<Timer>,
+    pub(super) last_gpu_seconds: Option<f64>,
+    pub(super) last_pass_signals: Vec<PassSignals>,
+    pub(super) last_tangential: Option<TangentialDecision>,
 }
 
 /// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
-struct Timer {
-    set: wgpu::QuerySet,
-    resolve: wgpu::Buffer,
+pub(super) struct Timer {
+    pub(super) set: wgpu::QuerySet,
+    pub(super) resolve: wgpu::Buffer,
 }
 
 impl GpuDenoiser {
@@ -567,147 +564,6 @@ impl GpuDenoiser {
     pub fn denoise(&mut self, mesh: &Mesh, opts: &DenoiseOptions) -> Result<Mesh> {
         let prepared = self.prepare_owned(mesh)?;
         self.denoise_prepared(mesh, &prepared, opts)
-    }
-
-    /// [`Self::denoise`] with a layout from [`Self::prepare_owned`] (or [`Self::prepare`] on
-    /// a packed buffer with `COPY_DST` and `COPY_SRC`): `mesh`'s positions are written into
-    /// the prepared vertex buffer first, so one `Prepared` serves many runs.
-    pub fn denoise_prepared(
-        &mut self,
-        mesh: &Mesh,
-        prepared: &Prepared,
-        opts: &DenoiseOptions,
-    ) -> Result<Mesh> {
-        let host = &prepared.target;
-        let need = wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
-        if prepared.layout != VertexLayout::PACKED
-            || prepared.host_vertices != prepared.vertices()
-            || !host.usage().contains(need)
-        {
-            return Err(Error::VertexBuffer(
-                "denoise_prepared needs a packed vertex buffer with COPY_DST and COPY_SRC (use prepare_owned)".into(),
-            ));
-        }
-        if mesh.num_vertices() != prepared.vertices() {
-            return Err(Error::VertexBuffer(format!(
-                "the mesh has {} vertices, the prepared layout {}",
-                mesh.num_vertices(),
-                prepared.vertices()
-            )));
-        }
-        // `--relax auto` (as on the CPU): the first pass runs plain and is the probe; when the
-        // rule fires after it, the run starts again from the pre-smoothed input, relaxing.
-        let asked = TangentialPlan {
-            relax: opts.relax,
-            presmooth: opts.presmooth,
-        };
-        let ratio = opts
-            .auto_relax
-            .then(|| crate::net::tangential_ratio(mesh, &Topology::new(mesh)));
-        let first = if ratio.is_some() {
-            TangentialPlan::default()
-        } else {
-            asked
-        };
-        let mut gpu_seconds = 0.0;
-        let mut relaxed = false;
-        if !self.run_passes(mesh, prepared, opts, first, ratio, &mut gpu_seconds)? {
-            relaxed = true;
-            self.run_passes(mesh, prepared, opts, asked, None, &mut gpu_seconds)?;
-        }
-        self.last_tangential = ratio.map(|ratio| TangentialDecision { ratio, relaxed });
-        if self.timer.is_some() {
-            self.last_gpu_seconds = Some(gpu_seconds);
-        }
-        let flat: Vec<f32> = read_back(&self.device, &self.queue, host, 3 * mesh.num_vertices())?;
-        self.check_errors()?;
-        let positions = flat
-            .chunks_exact(3)
-            .map(|c| Vec3::new(c[0], c[1], c[2]))
-            .collect();
-        Ok(Mesh {
-            positions,
-            faces: mesh.faces.clone(),
-        })
-    }
-
-    /// [`Self::denoise_prepared`]'s passes with one tangential plan, from `mesh` (pre-smoothed
-    /// as the plan says). With auto passes or a probe, one pass per submit with the signals
-    /// read back between them; `Ok(false)` when the probe's rule fires after the first pass.
-    fn run_passes(
-        &mut self,
-        mesh: &Mesh,
-        prepared: &Prepared,
-        opts: &DenoiseOptions,
-        plan: TangentialPlan,
-        probe: Option<f64>,
-        gpu_seconds: &mut f64,
-    ) -> Result<bool> {
-        let pre = crate::net::presmoothed(mesh, plan.presmooth);
-        let start = pre.as_ref().unwrap_or(mesh);
-        self.queue
-            .write_buffer(&prepared.target, 0, bytemuck::cast_slice(&start.positions));
-        let stepwise = opts.auto_passes || probe.is_some();
-        let (rounds, per_round) = if stepwise {
-            (opts.passes, 1)
-        } else {
-            (1, opts.passes)
-        };
-        let round_opts = DenoiseOptions {
-            passes: per_round,
-            relax: plan.relax,
-            presmooth: 0,
-            auto_relax: false,
-            ..opts.clone()
-        };
-        self.last_pass_signals.clear();
-        for round in 0..rounds {
-            let mut enc = self.device.create_command_encoder(&Default::default());
-            self.encode(&mut enc, prepared, &round_opts)?;
-            self.queue.submit([enc.finish()]);
-            if let Some(t) = &self.timer {
-                let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?
-                    .chunks_exact(2)
-                    .map(|c| c[0] as u64 | ((c[1] as u64) << 32))
-                    .collect();
-                let period = self.queue.get_timestamp_period() as f64;
-                *gpu_seconds += ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9;
-            }
-            if !stepwise {
-                // A fixed count without a probe costs no extra round trip.
-                continue;
-            }
-            let signals = self.read_signals(prepared)?;
-            self.last_pass_signals.push(signals);
-            if round == 0 && probe.is_some_and(|r| crate::net::relax_fires(r, signals)) {
-                return Ok(false);
-            }
-            if opts.auto_passes && !crate::net::auto_continue(round + 1, opts.passes, signals) {
-                break;
-            }
-        }
-        Ok(true)
-    }
-
-    /// The last pass's signals: the network's noise sums (one float per chunk) and the flat
-    /// pair counts.
-    fn read_signals(&self, prepared: &Prepared) -> Result<PassSignals> {
-        let [sums, flat]: [Vec<u32>; 2] = read_back_many(
-            &self.device,
-            &self.queue,
-            &[
-                (&prepared.noise_sum, prepared.chunks.len()),
-                (&prepared.flat_pairs, 2),
-            ],
-        )?
-        .try_into()
-        .expect("two buffers read");
-        self.check_errors()?;
-        let sum: f64 = sums.iter().map(|&x| f32::from_bits(x) as f64).sum();
-        Ok(PassSignals {
-            noise_deg: crate::net::predicted_noise_deg(sum, prepared.patches),
-            flat_share: crate::net::flat_share(flat[0] as u64, flat[1] as u64),
-        })
     }
 
     /// An error the device reported (only when it is our own device).

@@ -3,6 +3,7 @@
 //! [`trainer::GpuTrainer`], training on the GPU.
 
 mod adapters;
+mod denoise_run;
 pub mod denoiser;
 pub mod geometry;
 pub mod grad_ops;
