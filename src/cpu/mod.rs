@@ -15,8 +15,7 @@ use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
 use crate::net::{
     auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, presmoothed, relax_fires,
-    tangential_ratio, DenoiseOptions, DenoiseStats, Model, PassSignals, TangentialDecision,
-    TangentialPlan,
+    run_probed, tangential_ratio, DenoiseOptions, DenoiseStats, Model, PassSignals, TangentialPlan,
 };
 use crate::patch::{self, PatchSource};
 use crate::{Mesh, Topology};
@@ -70,7 +69,9 @@ pub fn denoise(
 }
 
 /// [`denoise`], calling `after_pass(pass, mesh, filtered_normals)` after each pass's vertex
-/// update (studies read every pass of one run instead of re-running shorter ones).
+/// update (studies read every pass of one run instead of re-running shorter ones). With
+/// `--relax auto`, a probe pass that the rule throws away is reported too, as pass 0 of the
+/// run that follows it.
 pub fn denoise_observed(
     mesh: &Mesh,
     topo: &Topology,
@@ -86,32 +87,23 @@ pub fn denoise_observed(
     };
     // `--relax auto`: the first pass runs plain and is the probe; when the rule fires after
     // it, the run starts again from the pre-smoothed input with relaxation (as on the GPU).
-    let asked = TangentialPlan {
-        relax: opts.relax,
-        presmooth: opts.presmooth,
-    };
-    let ratio = opts.auto_relax.then(|| tangential_ratio(mesh, topo));
-    let run = |plan, probe| Run {
-        mesh,
-        topo,
-        model,
+    let (cur, decision) = run_probed(
         opts,
-        plan,
-        probe,
-    };
-    let out = match ratio {
-        None => run(asked, None).passes(&mut stats, progress, after_pass),
-        Some(r) => run(TangentialPlan::default(), Some(r)).passes(&mut stats, progress, after_pass),
-    };
-    let (cur, relaxed) = match out {
-        Some(m) => (m, false),
-        None => {
-            stats.pass_signals.clear();
-            let m = run(asked, None).passes(&mut stats, progress, after_pass);
-            (m.expect("no probe, no restart"), true)
-        }
-    };
-    stats.tangential = ratio.map(|ratio| TangentialDecision { ratio, relaxed });
+        || tangential_ratio(mesh, topo),
+        |plan, probe| {
+            let run = Run {
+                mesh,
+                topo,
+                model,
+                opts,
+                plan,
+                probe,
+            };
+            Ok::<_, std::convert::Infallible>(run.passes(&mut stats, progress, after_pass))
+        },
+    )
+    .unwrap_or_else(|never| match never {});
+    stats.tangential = decision;
     stats.seconds = t0.elapsed().as_secs_f64();
     (cur, stats)
 }
@@ -128,7 +120,8 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
-    /// The passes; `None` when the probe says to start again with relaxation.
+    /// The passes (their signals replace any in `stats`); `None` when the probe says to start
+    /// again with relaxation.
     fn passes(
         &self,
         stats: &mut DenoiseStats,
@@ -149,6 +142,7 @@ impl Run<'_> {
         let layout_centroids = mesh.face_centroids();
         let chunk = opts.chunk.max(1);
         let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
+        stats.pass_signals.clear();
         for pass in 0..opts.passes {
             let t = std::time::Instant::now();
             let pf = PassFeatures::new(&cur, topo, cfg.mean_iters);

@@ -3,7 +3,7 @@
 
 use super::denoiser::{GpuDenoiser, Prepared, VertexLayout};
 use super::{read_back, read_back_many};
-use crate::net::{DenoiseOptions, PassSignals, TangentialDecision, TangentialPlan};
+use crate::net::{DenoiseOptions, PassSignals, TangentialPlan};
 use crate::{Error, Mesh, Result, Topology};
 use glam::Vec3;
 
@@ -36,25 +36,13 @@ impl GpuDenoiser {
         }
         // `--relax auto` (as on the CPU): the first pass runs plain and is the probe; when the
         // rule fires after it, the run starts again from the pre-smoothed input, relaxing.
-        let asked = TangentialPlan {
-            relax: opts.relax,
-            presmooth: opts.presmooth,
-        };
-        let ratio = opts
-            .auto_relax
-            .then(|| crate::net::tangential_ratio(mesh, &Topology::new(mesh)));
-        let first = if ratio.is_some() {
-            TangentialPlan::default()
-        } else {
-            asked
-        };
         let mut gpu_seconds = 0.0;
-        let mut relaxed = false;
-        if !self.run_passes(mesh, prepared, opts, first, ratio, &mut gpu_seconds)? {
-            relaxed = true;
-            self.run_passes(mesh, prepared, opts, asked, None, &mut gpu_seconds)?;
-        }
-        self.last_tangential = ratio.map(|ratio| TangentialDecision { ratio, relaxed });
+        let ((), decision) = crate::net::run_probed(
+            opts,
+            || crate::net::tangential_ratio(mesh, &Topology::new(mesh)),
+            |plan, probe| self.run_passes(mesh, prepared, opts, plan, probe, &mut gpu_seconds),
+        )?;
+        self.last_tangential = decision;
         if self.timer.is_some() {
             self.last_gpu_seconds = Some(gpu_seconds);
         }
@@ -72,7 +60,7 @@ impl GpuDenoiser {
 
     /// [`Self::denoise_prepared`]'s passes with one tangential plan, from `mesh` (pre-smoothed
     /// as the plan says). With auto passes or a probe, one pass per submit with the signals
-    /// read back between them; `Ok(false)` when the probe's rule fires after the first pass.
+    /// read back between them; `Ok(None)` when the probe's rule fires after the first pass.
     fn run_passes(
         &mut self,
         mesh: &Mesh,
@@ -81,7 +69,7 @@ impl GpuDenoiser {
         plan: TangentialPlan,
         probe: Option<f64>,
         gpu_seconds: &mut f64,
-    ) -> Result<bool> {
+    ) -> Result<Option<()>> {
         let pre = crate::net::presmoothed(mesh, plan.presmooth);
         let start = pre.as_ref().unwrap_or(mesh);
         self.queue
@@ -119,13 +107,13 @@ impl GpuDenoiser {
             let signals = self.read_signals(prepared)?;
             self.last_pass_signals.push(signals);
             if round == 0 && probe.is_some_and(|r| crate::net::relax_fires(r, signals)) {
-                return Ok(false);
+                return Ok(None);
             }
             if opts.auto_passes && !crate::net::auto_continue(round + 1, opts.passes, signals) {
                 break;
             }
         }
-        Ok(true)
+        Ok(Some(()))
     }
 
     /// The last pass's signals: the network's noise sums (one float per chunk) and the flat

@@ -12,7 +12,7 @@
 //! one Taubin step, relaxing every pass (both backends, the same functions). Thresholds
 //! chosen on the validation split and training meshes (docs/method.md).
 
-use super::PassSignals;
+use super::{DenoiseOptions, PassSignals};
 use crate::{Mesh, Topology};
 
 /// Relax when the input's tangential ratio is at least this.
@@ -77,6 +77,33 @@ pub struct TangentialDecision {
     pub relaxed: bool,
 }
 
+/// How both backends run `opts`'s tangential plan: `passes(plan, probe)` runs the passes
+/// from the input with `plan` and returns `None` only when given a probe (the input's
+/// tangential ratio) and [`relax_fires`] after its first pass. Without
+/// [`DenoiseOptions::auto_relax`] that is one run with the plan asked for; with it, a plain
+/// run probing first and, when it fires, a second run with the plan asked for (`ratio` is
+/// called once, then).
+pub fn run_probed<T, E>(
+    opts: &DenoiseOptions,
+    ratio: impl FnOnce() -> f64,
+    mut passes: impl FnMut(TangentialPlan, Option<f64>) -> Result<Option<T>, E>,
+) -> Result<(T, Option<TangentialDecision>), E> {
+    let asked = TangentialPlan {
+        relax: opts.relax,
+        presmooth: opts.presmooth,
+    };
+    let restart = "a run without a probe never asks to start again";
+    if !opts.auto_relax {
+        return Ok((passes(asked, None)?.expect(restart), None));
+    }
+    let ratio = ratio();
+    let (out, relaxed) = match passes(TangentialPlan::default(), Some(ratio))? {
+        Some(out) => (out, false),
+        None => (passes(asked, None)?.expect(restart), true),
+    };
+    Ok((out, Some(TangentialDecision { ratio, relaxed })))
+}
+
 /// `mesh` after `steps` Taubin steps (λ 0.5, μ −0.53: MeshLab's), or `None` for 0 steps.
 pub fn presmoothed(mesh: &Mesh, steps: usize) -> Option<Mesh> {
     (steps > 0).then(|| {
@@ -118,6 +145,61 @@ mod tests {
             let x = r(&noisy(s));
             assert!((AUTO_RELAX_RATIO..3.0).contains(&x), "{s}: {x}");
         }
+    }
+
+    #[test]
+    fn a_probe_that_fires_reruns_with_the_plan_asked_for() {
+        let auto = crate::net::RelaxCount::Auto.apply(DenoiseOptions::default());
+        for fires in [false, true] {
+            let mut calls = Vec::new();
+            let (out, d) = run_probed(
+                &auto,
+                || 2.0,
+                |plan, probe| {
+                    calls.push((plan, probe));
+                    Ok::<_, ()>((!(fires && probe.is_some())).then_some(plan))
+                },
+            )
+            .unwrap();
+            let asked = TangentialPlan {
+                relax: 1,
+                presmooth: 1,
+            };
+            let probe = (TangentialPlan::default(), Some(2.0));
+            let want = if fires {
+                vec![probe, (asked, None)]
+            } else {
+                vec![probe]
+            };
+            assert_eq!(calls, want);
+            assert_eq!(
+                out,
+                if fires {
+                    asked
+                } else {
+                    TangentialPlan::default()
+                }
+            );
+            assert_eq!(
+                d,
+                Some(TangentialDecision {
+                    ratio: 2.0,
+                    relaxed: fires
+                })
+            );
+        }
+        // A fixed plan: one run, no ratio.
+        let fixed = crate::net::RelaxCount::Fixed(2).apply(DenoiseOptions::default());
+        let (out, d) = run_probed(
+            &fixed,
+            || unreachable!(),
+            |plan, probe| {
+                assert_eq!(probe, None);
+                Ok::<_, ()>(Some(plan))
+            },
+        )
+        .unwrap();
+        assert_eq!((out.relax, d), (2, None));
     }
 
     #[test]
