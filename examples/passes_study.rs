@@ -1,8 +1,9 @@
 //! Picks `--passes auto`'s rule: for each mesh and noise, one run of P passes (default 3) and, after
 //! every pass, E_a and E_v against the clean mesh beside the candidate signals the rule could
-//! read: the network's predicted noise angle of that pass's input, and how piecewise-flat the
+//! read: the network's predicted noise angle of that pass's input, how piecewise-flat the
 //! filtered normals are (the share of edge-adjacent face pairs whose filtered normals lie
-//! within 1° and 2°). One CSV row per mesh, noise and pass on stdout.
+//! within 1° and 2°), and the pass's normal shift (mean angle between filtered and input
+//! normals). One CSV row per mesh, noise and pass on stdout.
 //!
 //! ```sh
 //! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4 [P]
@@ -34,7 +35,9 @@ fn main() -> fcl_gpu::Result<()> {
         .map_or(Ok(3), |s| s.parse())
         .expect("a pass count");
     let model = Model::builtin();
-    println!("mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2");
+    println!(
+        "mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2,shift_deg"
+    );
     for name in meshes.split(',') {
         let clean = io::read(&dir.join(format!("{name}.obj")))?.mesh;
         let topo = Topology::new(&clean);
@@ -58,14 +61,15 @@ fn main() -> fcl_gpu::Result<()> {
             );
             for (pass, e_a, e_v, flat) in rows {
                 println!(
-                    "{name},{spec},{},{e_a:.3},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4}",
+                    "{name},{spec},{},{e_a:.3},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4},{:.3}",
                     pass + 1,
                     e_v * 1e3,
                     stats.pass_signals[pass].noise_deg,
                     flat[0],
                     flat[1],
                     noisy_flat[0],
-                    noisy_flat[1]
+                    noisy_flat[1],
+                    stats.pass_signals[pass].shift_deg
                 );
             }
         }

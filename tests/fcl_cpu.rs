@@ -322,7 +322,7 @@ fn auto_passes_give_flat_parts_more_passes() {
         for (i, sig) in s.iter().enumerate() {
             assert!((0.0..=1.0).contains(&sig.flat_share), "{sig:?}");
             let went_on = i + 1 < s.len();
-            assert_eq!(auto_continue(i + 1, opts.passes, *sig), went_on, "{s:?}");
+            assert_eq!(auto_continue(opts.passes, &s[..=i]), went_on, "{s:?}");
         }
         s
     };

@@ -626,6 +626,9 @@ fn auto_passes_decide_alike_on_both_backends() {
                 (a.flat_share - b.flat_share).abs() < 0.002,
                 "{a:?} vs {b:?}"
             );
+            // The same normals, summed in f32 on the GPU; a face whose frame flips (the heavy
+            // case, below) moves the mean by at most 180° / faces.
+            assert!((a.shift_deg - b.shift_deg).abs() < 0.05, "{a:?} vs {b:?}");
         }
         // The heavy case is a tangled mesh (σ ≥ 0.7 ē in 3-D) where f32 against f64 frames
         // can flip a near-degenerate face's patch frame: a few vertices move apart, the mean

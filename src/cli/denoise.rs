@@ -174,10 +174,17 @@ fn auto_note(
     if opts.auto_passes {
         let est: Vec<String> = signals
             .iter()
-            .map(|s| format!("{:.1}° / {:.0}%", s.noise_deg, 100.0 * s.flat_share))
+            .map(|s| {
+                format!(
+                    "{:.1}° / {:.0}% / {:.2}°",
+                    s.noise_deg,
+                    100.0 * s.flat_share,
+                    s.shift_deg
+                )
+            })
             .collect();
         note += &format!(
-            " (auto: predicted input noise / flat pairs after {})",
+            " (auto: predicted input noise / flat pairs / normal shift after {})",
             est.join(" → ")
         );
     }

@@ -234,7 +234,8 @@ pub struct DenoiseArgs {
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// FCL passes P: a count, or `auto` (another pass after heavy predicted noise or on a
-    /// piecewise-flat surface, up to 3; README "Passes").
+    /// piecewise-flat surface, up to 4, the fourth only where the normals settle; README
+    /// "Passes").
     #[arg(long, default_value = "auto")]
     pub passes: PassCount,
     /// FCL tangential relaxation rounds per pass (0: off), or `auto` (one round when the

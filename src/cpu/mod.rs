@@ -14,8 +14,9 @@ pub use ops::*;
 use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
 use crate::net::{
-    auto_continue, flat_pair_counts, flat_share, predicted_noise_deg, presmoothed, relax_fires,
-    run_probed, tangential_ratio, DenoiseOptions, DenoiseStats, Model, PassSignals, TangentialPlan,
+    auto_continue, flat_pair_counts, flat_share, normal_shift_deg, normal_shift_sum,
+    predicted_noise_deg, presmoothed, relax_fires, run_probed, tangential_ratio, DenoiseOptions,
+    DenoiseStats, Model, PassSignals, TangentialPlan,
 };
 use crate::patch::{self, PatchSource};
 use crate::{Mesh, Topology};
@@ -194,13 +195,14 @@ impl Run<'_> {
             let signals = PassSignals {
                 noise_deg: predicted_noise_deg(one_minus_wn, nf),
                 flat_share: flat_share(flat, pairs),
+                shift_deg: normal_shift_deg(normal_shift_sum(&filtered, &pf.normals), nf),
             };
             stats.pass_signals.push(signals);
             after_pass(pass, &cur, &filtered);
             if pass == 0 && self.probe.is_some_and(|r| relax_fires(r, signals)) {
                 return None;
             }
-            if opts.auto_passes && !auto_continue(pass + 1, opts.passes, signals) {
+            if opts.auto_passes && !auto_continue(opts.passes, &stats.pass_signals) {
                 break;
             }
         }

@@ -109,31 +109,37 @@ impl GpuDenoiser {
             if round == 0 && probe.is_some_and(|r| crate::net::relax_fires(r, signals)) {
                 return Ok(None);
             }
-            if opts.auto_passes && !crate::net::auto_continue(round + 1, opts.passes, signals) {
+            if opts.auto_passes && !crate::net::auto_continue(opts.passes, &self.last_pass_signals)
+            {
                 break;
             }
         }
         Ok(Some(()))
     }
 
-    /// The last pass's signals: the network's noise sums (one float per chunk) and the flat
-    /// pair counts.
+    /// The last pass's signals: the network's noise sums (one float per chunk), the flat
+    /// pair counts and the normal shift's sum.
     fn read_signals(&self, prepared: &Prepared) -> Result<PassSignals> {
-        let [sums, flat]: [Vec<u32>; 2] = read_back_many(
+        let [sums, flat, shift]: [Vec<u32>; 3] = read_back_many(
             &self.device,
             &self.queue,
             &[
                 (&prepared.noise_sum, prepared.chunks.len()),
                 (&prepared.flat_pairs, 2),
+                (&prepared.normal_shift, 1),
             ],
         )?
         .try_into()
-        .expect("two buffers read");
+        .expect("three buffers read");
         self.check_errors()?;
         let sum: f64 = sums.iter().map(|&x| f32::from_bits(x) as f64).sum();
         Ok(PassSignals {
             noise_deg: crate::net::predicted_noise_deg(sum, prepared.patches),
             flat_share: crate::net::flat_share(flat[0] as u64, flat[1] as u64),
+            shift_deg: crate::net::normal_shift_deg(
+                f32::from_bits(shift[0]) as f64,
+                prepared.patches,
+            ),
         })
     }
 }

@@ -27,6 +27,8 @@ pub struct Prepared {
     pub(super) noise_sum: wgpu::Buffer,
     /// Coplanar and all edge-adjacent pairs of the last pass's filtered normals (the same).
     pub(super) flat_pairs: wgpu::Buffer,
+    /// Σ of the last pass's normal shift, radians (one f32).
+    pub(super) normal_shift: wgpu::Buffer,
     pub(super) target: wgpu::Buffer,
     pub(super) layout: VertexLayout,
     /// Vertices in the host buffer (more than the mesh's where copies are split at seams).
@@ -391,6 +393,7 @@ impl GpuDenoiser {
             pos: super::scratch(d, "pos", 3 * nv),
             noise_sum: super::scratch(d, "noise_sum", chunks.len().max(1)),
             flat_pairs: super::scratch(d, "flat_pairs", 2),
+            normal_shift: super::scratch(d, "normal_shift", 1),
             mesh: MeshBuffers::new(d, mesh, &topo),
             chunks,
             target: positions.clone(),
@@ -467,6 +470,15 @@ impl GpuDenoiser {
                 Kernel::FlatPairs,
                 &params4(m.faces as u32, 0, 0, 0),
                 &[&g.filtered, &m.fe_off, &m.fe, &p.flat_pairs],
+                (1, 1, 1),
+            );
+            // g.normal still holds the pass input's face normals.
+            k.dispatch(
+                d,
+                &mut net,
+                Kernel::NormalShift,
+                &params4(m.faces as u32, 0, 0, 0),
+                &[&g.filtered, &g.normal, &p.normal_shift],
                 (1, 1, 1),
             );
             let mut step = Program::new();

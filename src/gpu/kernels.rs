@@ -188,6 +188,8 @@ kernels! {
     CentreNoise = "centre_noise": "main", Params4, [Read, Read, ReadWrite];
     /// Coplanar edge-adjacent pairs of the filtered normals, and all pairs (`--passes auto`).
     FlatPairs = "flat_pairs": "main", Params4, [Read, Read, Read, ReadWrite];
+    /// Σ angle between filtered and input normals over all faces (`--passes auto`).
+    NormalShift = "normal_shift": "main", Params4, [Read, Read, ReadWrite];
     /// Adam update.
     Adam = "adam": "main", AdamParams, [Read, ReadWrite, ReadWrite, ReadWrite];
     /// dv from dy through an activation.

@@ -74,6 +74,7 @@ sources! {
     "split_sum" = ["split_sum"];
     "centre_noise" = ["centre_noise"];
     "flat_pairs" = ["flat_pairs"];
+    "normal_shift" = ["normal_shift"];
     "host_vertices" = ["host_vertices"];
 }
 

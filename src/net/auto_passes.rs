@@ -24,7 +24,25 @@ pub const AUTO_FLAT_SHARE: f64 = 0.54;
 pub const AUTO_FLAT_SHARE_PER_DEG: f64 = 0.003;
 
 /// `--passes auto`: the most passes.
-pub const AUTO_MAX_PASSES: usize = 3;
+pub const AUTO_MAX_PASSES: usize = 4;
+
+/// After this many passes, another one runs only while the last moved the normals by less
+/// than [`AUTO_SHIFT_DEG`] on average, or after heavy noise ([`AUTO_SHIFT_HEAVY_DEG`]).
+pub const AUTO_SHIFT_AFTER: usize = 3;
+
+/// Past the [`AUTO_SHIFT_AFTER`]th pass, another follows regardless of the shift when the
+/// first pass's input was predicted at least this noisy (degrees): after heavy noise the third
+/// pass still removes noise (its shift is 1.0–2.1° on the parts where a fourth pass lowers
+/// E_a by 7–15%), so the shift does not tell settling from drifting there.
+pub const AUTO_SHIFT_HEAVY_DEG: f64 = 80.0;
+
+/// The normal shift (mean angle between each face's filtered normal and its normal at the
+/// pass's input, degrees) below which a pass past the [`AUTO_SHIFT_AFTER`]th still follows.
+/// Piecewise-flat parts converge (their filtered normals settle onto the faces they come
+/// from: 0.3–0.86° after three passes on the validation and training meshes that gain from a
+/// fourth), while the filter keeps bending curved CAD surfaces towards planes the mesh does
+/// not follow (0.93–1.36° on those a fourth pass makes worse).
+pub const AUTO_SHIFT_DEG: f64 = 0.9;
 
 /// The cosine the flatness test compares with (the GPU's `FLAT_PAIR_COS`).
 pub fn flat_pair_cos() -> f32 {
@@ -40,6 +58,39 @@ pub struct PassSignals {
     /// Share of edge-adjacent face pairs whose filtered normals lie within
     /// [`FLAT_PAIR_DEG`] of each other ([`flat_share`]).
     pub flat_share: f64,
+    /// Mean angle between each face's filtered normal and its normal at the pass's input,
+    /// degrees ([`normal_shift_deg`]).
+    pub shift_deg: f64,
+}
+
+/// The angle between a filtered normal and the input normal of its face, radians, as
+/// atan2(|a × b|, a · b) (accurate for small angles, where acos is not); 0 where either is
+/// not a unit vector (degenerate faces). The GPU computes the same in
+/// `shaders/normal_shift.wgsl`.
+pub fn shift_angle(a: Vec3, b: Vec3) -> f32 {
+    if a.length_squared() < 0.25 || b.length_squared() < 0.25 {
+        0.0
+    } else {
+        a.cross(b).length().atan2(a.dot(b))
+    }
+}
+
+/// Σ over faces of [`shift_angle`] between `filtered` and `input` normals, radians.
+pub fn normal_shift_sum(filtered: &[Vec3], input: &[Vec3]) -> f64 {
+    filtered
+        .iter()
+        .zip(input)
+        .map(|(&a, &b)| shift_angle(a, b) as f64)
+        .sum()
+}
+
+/// The mean normal shift in degrees from its sum over `faces` faces (radians).
+pub fn normal_shift_deg(sum_rad: f64, faces: usize) -> f64 {
+    if faces == 0 {
+        0.0
+    } else {
+        (sum_rad / faces as f64).to_degrees()
+    }
 }
 
 /// Predicted mean noise angle, in degrees, from the sum over centre faces of 1 − W^n
@@ -89,12 +140,20 @@ pub fn flat_share_bound(noise_deg: f64) -> f64 {
     AUTO_FLAT_SHARE - AUTO_FLAT_SHARE_PER_DEG * noise_deg
 }
 
-/// Whether `--passes auto` runs another pass after `done` passes of at most `max`, the last
-/// of which measured `last`: on heavy noise, or on a piecewise-flat surface.
-pub fn auto_continue(done: usize, max: usize, last: PassSignals) -> bool {
+/// Whether `--passes auto` runs another pass of at most `max` after the passes that measured
+/// `passes` (in order): on heavy noise, or on a piecewise-flat surface; past the
+/// [`AUTO_SHIFT_AFTER`]th pass only after heavy noise or while the normals still settle.
+pub fn auto_continue(max: usize, passes: &[PassSignals]) -> bool {
+    let (Some(first), Some(last)) = (passes.first(), passes.last()) else {
+        return max > 0;
+    };
+    let done = passes.len();
     done < max
         && (last.noise_deg >= AUTO_THRESHOLD_DEG
             || last.flat_share >= flat_share_bound(last.noise_deg))
+        && (done < AUTO_SHIFT_AFTER
+            || first.noise_deg >= AUTO_SHIFT_HEAVY_DEG
+            || last.shift_deg < AUTO_SHIFT_DEG)
 }
 
 #[cfg(test)]
@@ -124,14 +183,54 @@ mod tests {
         let s = |noise_deg, flat_share| PassSignals {
             noise_deg,
             flat_share,
+            shift_deg: 2.0 * AUTO_SHIFT_DEG,
         };
-        assert!(!auto_continue(1, 3, s(10.0, 0.1)));
-        assert!(auto_continue(1, 3, s(AUTO_THRESHOLD_DEG, 0.1)));
+        assert!(!auto_continue(3, &[s(10.0, 0.1)]));
+        assert!(auto_continue(3, &[s(AUTO_THRESHOLD_DEG, 0.1)]));
         // Flatter than the bound at this noise: another pass; just under it: none.
         let bound = flat_share_bound(30.0);
         assert!(bound > 0.0 && bound < flat_share_bound(0.0));
-        assert!(auto_continue(1, 3, s(30.0, bound)));
-        assert!(!auto_continue(1, 3, s(30.0, bound - 1e-3)));
-        assert!(!auto_continue(3, 3, s(180.0, 1.0)));
+        assert!(auto_continue(3, &[s(30.0, bound)]));
+        assert!(!auto_continue(3, &[s(30.0, bound - 1e-3)]));
+        assert!(!auto_continue(3, &[s(180.0, 1.0); 3]));
+        assert!(auto_continue(3, &[]));
+        // Past the AUTO_SHIFT_AFTERth pass the shift decides too (before it, it does not),
+        // unless the first pass saw heavy noise.
+        let flat = s(1.0, 1.0);
+        let settled = PassSignals {
+            shift_deg: AUTO_SHIFT_DEG - 0.01,
+            ..flat
+        };
+        let light = s(AUTO_SHIFT_HEAVY_DEG - 1.0, 0.0);
+        let heavy = s(AUTO_SHIFT_HEAVY_DEG, 0.0);
+        let run = |first: PassSignals, then: PassSignals, n: usize| {
+            let mut v = vec![first];
+            v.resize(n, then);
+            auto_continue(AUTO_MAX_PASSES, &v)
+        };
+        let n = AUTO_SHIFT_AFTER;
+        assert!(run(light, flat, n - 1));
+        assert!(!run(light, flat, n));
+        assert!(run(light, settled, n));
+        assert!(run(heavy, flat, n));
+        assert!(!run(heavy, settled, AUTO_MAX_PASSES));
+    }
+
+    #[test]
+    fn normal_shift_is_the_mean_angle() {
+        let z = Vec3::Z;
+        let tilt = |deg: f32| {
+            let r = deg.to_radians();
+            Vec3::new(r.sin(), 0.0, r.cos())
+        };
+        assert_eq!(shift_angle(z, z), 0.0);
+        assert!((shift_angle(tilt(0.5), z).to_degrees() - 0.5).abs() < 1e-4);
+        assert!((shift_angle(tilt(120.0), z).to_degrees() - 120.0).abs() < 1e-3);
+        // A degenerate face (zero normal) counts as no shift, and still counts as a face.
+        let filtered = [tilt(1.0), tilt(3.0), z];
+        let input = [z, z, Vec3::ZERO];
+        let mean = normal_shift_deg(normal_shift_sum(&filtered, &input), 3);
+        assert!((mean - 4.0 / 3.0).abs() < 1e-4, "{mean}");
+        assert_eq!(normal_shift_deg(0.0, 0), 0.0);
     }
 }

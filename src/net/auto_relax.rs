@@ -207,6 +207,7 @@ mod tests {
         let sig = |noise_deg, flat_share| PassSignals {
             noise_deg,
             flat_share,
+            ..Default::default()
         };
         let r = AUTO_RELAX_RATIO;
         // Tangential evidence and heavy enough noise, or a flat-faceted part.
