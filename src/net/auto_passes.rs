@@ -32,16 +32,17 @@ pub const AUTO_SHIFT_AFTER: usize = 3;
 
 /// Past the [`AUTO_SHIFT_AFTER`]th pass, another follows regardless of the shift when the
 /// first pass's input was predicted at least this noisy (degrees): after heavy noise the third
-/// pass still removes noise (its shift is 1.0–2.1° on the parts where a fourth pass lowers
-/// E_a by 7–15%), so the shift does not tell settling from drifting there.
+/// pass still removes noise (its shift is 0.98–1.80° on the parts that reach it, where a
+/// fourth pass lowers E_a by 8–14%), so the shift does not tell settling from drifting there.
 pub const AUTO_SHIFT_HEAVY_DEG: f64 = 80.0;
 
 /// The normal shift (mean angle between each face's filtered normal and its normal at the
 /// pass's input, degrees) below which a pass past the [`AUTO_SHIFT_AFTER`]th still follows.
 /// Piecewise-flat parts converge (their filtered normals settle onto the faces they come
-/// from: 0.3–0.86° after three passes on the validation and training meshes that gain from a
-/// fourth), while the filter keeps bending curved CAD surfaces towards planes the mesh does
-/// not follow (0.93–1.36° on those a fourth pass makes worse).
+/// from: 0.28–0.86° after three passes on the validation and training meshes that gain from
+/// a fourth at light noise), while the filter keeps bending curved CAD surfaces towards
+/// planes the mesh does not follow (0.93–1.35° on those a fourth pass makes worse, all but
+/// one: cad at σ 0.1 ē, 0.70°; docs/method.md).
 pub const AUTO_SHIFT_DEG: f64 = 0.9;
 
 /// The cosine the flatness test compares with (the GPU's `FLAT_PAIR_COS`).
