@@ -18,47 +18,80 @@ const ACC: usize = 12;
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::{ACC, ITERS};
-    use std::arch::x86_64::*;
+    use std::arch::asm;
 
-    /// `ITERS × ACC` 16-lane FMAs; returns a value that depends on all of them.
-    #[target_feature(enable = "avx512f")]
-    pub unsafe fn fma512(seed: f32) -> f32 {
-        let mut acc = [_mm512_set1_ps(seed); ACC];
-        let a = _mm512_set1_ps(0.999_999);
-        let b = _mm512_set1_ps(1e-7);
-        for _ in 0..ITERS {
-            for x in acc.iter_mut() {
-                *x = _mm512_fmadd_ps(*x, a, b);
-            }
-        }
-        let mut s = _mm512_setzero_ps();
-        for x in acc {
-            s = _mm512_add_ps(s, x);
-        }
-        _mm512_reduce_add_ps(s)
+    // The loop is written out in assembly: `std::arch`'s AVX-512 intrinsics need a newer Rust
+    // than the crate's MSRV, and LLVM does not keep 12 array accumulators in registers.
+    macro_rules! chains {
+        ($fma:literal, $r:literal, $seed:expr) => {{
+            let (a, b) = (0.999_999f32, 1e-7f32);
+            let mut out = [0f32; 16];
+            assert_eq!(ACC, 12);
+            asm!(
+                concat!("vbroadcastss ", $r, "12, dword ptr [{a}]"),
+                concat!("vbroadcastss ", $r, "13, dword ptr [{b}]"),
+                concat!("vbroadcastss ", $r, "0, dword ptr [{s}]"),
+                concat!("vmovaps ", $r, "1, ", $r, "0"),
+                concat!("vmovaps ", $r, "2, ", $r, "0"),
+                concat!("vmovaps ", $r, "3, ", $r, "0"),
+                concat!("vmovaps ", $r, "4, ", $r, "0"),
+                concat!("vmovaps ", $r, "5, ", $r, "0"),
+                concat!("vmovaps ", $r, "6, ", $r, "0"),
+                concat!("vmovaps ", $r, "7, ", $r, "0"),
+                concat!("vmovaps ", $r, "8, ", $r, "0"),
+                concat!("vmovaps ", $r, "9, ", $r, "0"),
+                concat!("vmovaps ", $r, "10, ", $r, "0"),
+                concat!("vmovaps ", $r, "11, ", $r, "0"),
+                "2:",
+                concat!($fma, " ", $r, "0, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "1, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "2, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "3, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "4, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "5, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "6, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "7, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "8, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "9, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "10, ", $r, "12, ", $r, "13"),
+                concat!($fma, " ", $r, "11, ", $r, "12, ", $r, "13"),
+                "dec {n}",
+                "jnz 2b",
+                concat!("vaddps ", $r, "0, ", $r, "0, ", $r, "1"),
+                concat!("vaddps ", $r, "0, ", $r, "0, ", $r, "11"),
+                concat!("vmovups [{o}], ", $r, "0"),
+                a = in(reg) &a,
+                b = in(reg) &b,
+                s = in(reg) &$seed,
+                o = in(reg) out.as_mut_ptr(),
+                n = inout(reg) ITERS => _,
+                out("xmm0") _, out("xmm1") _, out("xmm2") _, out("xmm3") _,
+                out("xmm4") _, out("xmm5") _, out("xmm6") _, out("xmm7") _,
+                out("xmm8") _, out("xmm9") _, out("xmm10") _, out("xmm11") _,
+                out("xmm12") _, out("xmm13") _,
+            );
+            out.iter().sum::<f32>()
+        }};
     }
 
-    /// The same with 8-lane AVX2 FMAs.
+    /// `ITERS × ACC` independent 16-lane (zmm) FMAs; returns a value that depends on them.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn fma512(seed: f32) -> f32 {
+        unsafe { chains!("vfmadd213ps", "zmm", seed) }
+    }
+
+    /// The same with 8-lane (ymm) FMAs.
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn fma256(seed: f32) -> f32 {
-        let mut acc = [_mm256_set1_ps(seed); ACC];
-        let a = _mm256_set1_ps(0.999_999);
-        let b = _mm256_set1_ps(1e-7);
-        for _ in 0..ITERS {
-            for x in acc.iter_mut() {
-                *x = _mm256_fmadd_ps(*x, a, b);
-            }
-        }
-        let mut s = _mm256_setzero_ps();
-        for x in acc {
-            s = _mm256_add_ps(s, x);
-        }
-        let mut out = [0f32; 8];
-        _mm256_storeu_ps(out.as_mut_ptr(), s);
-        out.iter().sum()
+        unsafe { chains!("vfmadd213ps", "ymm", seed) }
     }
 }
 
+/// One measured form: its name, its f32 lanes, and the kernel.
+#[cfg(target_arch = "x86_64")]
+type Form = (&'static str, usize, fn(f32) -> f32);
+
+#[cfg(target_arch = "x86_64")]
 /// GFLOP/s of `threads` threads each running `f` once (best of 3).
 fn measure(threads: usize, lanes: usize, f: fn(f32) -> f32) -> f64 {
     let flops = (threads * ITERS * ACC * lanes * 2) as f64;
@@ -95,7 +128,7 @@ fn main() {
     println!("{model}, {cores} cores, {:.2} GHz nominal", mhz / 1000.0);
     #[cfg(target_arch = "x86_64")]
     {
-        let mut forms: Vec<(&str, usize, fn(f32) -> f32)> = Vec::new();
+        let mut forms: Vec<Form> = Vec::new();
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the feature was detected at run time.
             forms.push(("AVX-512", 16, |s| unsafe { x86::fma512(s) }));
