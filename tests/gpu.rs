@@ -258,6 +258,19 @@ fn tangential_relaxation_matches_the_cpu() {
         [false, true],
         "normal noise stays, 3-D noise relaxes"
     );
+    // A `Prepared` run twice: the host topology the ratio needs is built by the first run and
+    // kept; both runs decide and denoise as a fresh layout does.
+    for (spec, want) in ["normal:0.3", "iso:0.4"].iter().zip(&decided) {
+        let m = iso(procedural::sphere(3), spec);
+        let fresh = g.denoise(&m, &auto).unwrap();
+        let p = g.prepare_owned(&m).unwrap();
+        for run in 0..2 {
+            let again = g.denoise_prepared(&m, &p, &auto).unwrap();
+            let relaxed = g.last_tangential().map(|d| d.relaxed);
+            assert_eq!(relaxed, Some(*want), "{spec}, run {run}");
+            assert_eq!(fresh, again, "{spec}, run {run}");
+        }
+    }
     // Pre-smoothing is host-side: `encode` (which only records) refuses it clearly.
     let m = procedural::sphere(2);
     let prepared = g.prepare_owned(&m).unwrap();

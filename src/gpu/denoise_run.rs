@@ -10,7 +10,8 @@ use glam::Vec3;
 impl GpuDenoiser {
     /// [`Self::denoise`] with a layout from [`Self::prepare_owned`] (or [`Self::prepare`] on
     /// a packed buffer with `COPY_DST` and `COPY_SRC`): `mesh`'s positions are written into
-    /// the prepared vertex buffer first, so one `Prepared` serves many runs.
+    /// the prepared vertex buffer first, so one `Prepared` serves many runs of meshes with
+    /// the prepared mesh's faces (their patch layout stays the one `prepare` made).
     pub fn denoise_prepared(
         &mut self,
         mesh: &Mesh,
@@ -39,7 +40,10 @@ impl GpuDenoiser {
         let mut gpu_seconds = 0.0;
         let ((), decision) = crate::net::run_probed(
             opts,
-            || crate::net::tangential_ratio(mesh, &Topology::new(mesh)),
+            || {
+                let topo = prepared.host_topology.get_or_init(|| Topology::new(mesh));
+                crate::net::tangential_ratio(mesh, topo)
+            },
             |plan, probe| self.run_passes(mesh, prepared, opts, plan, probe, &mut gpu_seconds),
         )?;
         self.last_tangential = decision;

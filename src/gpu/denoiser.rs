@@ -37,6 +37,9 @@ pub struct Prepared {
     first_copy: wgpu::Buffer,
     host_map: wgpu::Buffer,
     programs: Programs,
+    /// The mesh's topology on the host: built by the first `--relax auto` run (its tangential
+    /// ratio) and kept, so later runs on the same layout do not rebuild it.
+    pub(super) host_topology: std::sync::OnceLock<Topology>,
     /// Patches (one per face).
     pub patches: usize,
     /// Nominal network FLOPs of one pass (spec §8).
@@ -403,6 +406,7 @@ impl GpuDenoiser {
             host_map: storage(d, "host_map", host_to_mesh),
             // Recorded below, once the buffers it binds exist.
             programs: Programs::default(),
+            host_topology: std::sync::OnceLock::new(),
             patches: nf,
             flops_per_pass: flops,
         };
