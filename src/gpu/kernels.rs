@@ -260,8 +260,8 @@ impl Kernel {
         }
     }
 
-    /// Whether the kernel takes one workgroup per item (patch, column) rather than one
-    /// thread per output.
+    /// Whether the kernel takes one workgroup per item (patch, column, a whole sum) rather
+    /// than one thread per output.
     pub fn per_item(self) -> bool {
         use Kernel::*;
         matches!(
@@ -275,6 +275,8 @@ impl Kernel {
                 | PatchSumSubgroup
                 | ColSum
                 | ColSumSubgroup
+                | CentreNoise
+                | NormalShift
         )
     }
 }

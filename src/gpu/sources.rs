@@ -72,9 +72,9 @@ sources! {
     "copy_block" = ["copy_block"];
     "loss_sum" = ["loss_sum"];
     "split_sum" = ["split_sum"];
-    "centre_noise" = ["centre_noise"];
+    "centre_noise" = ["per_group_workgroup", "centre_noise"];
     "flat_pairs" = ["flat_pairs"];
-    "normal_shift" = ["normal_shift"];
+    "normal_shift" = ["per_group_workgroup", "normal_shift"];
     "host_vertices" = ["host_vertices"];
 }
 
