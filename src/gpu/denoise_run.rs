@@ -95,6 +95,9 @@ impl GpuDenoiser {
         for round in 0..rounds {
             let mut enc = self.device.create_command_encoder(&Default::default());
             self.encode(&mut enc, prepared, &round_opts)?;
+            if stepwise {
+                self.encode_signals(&mut enc, prepared);
+            }
             self.queue.submit([enc.finish()]);
             if let Some(t) = &self.timer {
                 let ts: Vec<u64> = read_back::<u32>(&self.device, &self.queue, &t.resolve, 4)?

@@ -52,6 +52,8 @@ pub struct Prepared {
 struct Programs {
     /// Host vertex buffer → side 0.
     load: Program,
+    /// The last pass's flat pairs and normal shift (what `--passes auto` reads back).
+    signals: Program,
     /// Features, network and filtering of every chunk, reading each side.
     network: [Program; 2],
     /// One vertex-update step from each side to the other.
@@ -468,23 +470,6 @@ impl GpuDenoiser {
                     (1, 1, 1),
                 );
             }
-            k.dispatch(
-                d,
-                &mut net,
-                Kernel::FlatPairs,
-                &params4(m.faces as u32, 0, 0, 0),
-                &[&g.filtered, &m.fe_off, &m.fe, &p.flat_pairs],
-                (1, 1, 1),
-            );
-            // g.normal still holds the pass input's face normals.
-            k.dispatch(
-                d,
-                &mut net,
-                Kernel::NormalShift,
-                &params4(m.faces as u32, 0, 0, 0),
-                &[&g.filtered, &g.normal, &p.normal_shift],
-                (1, 1, 1),
-            );
             let mut step = Program::new();
             geometry::face_geometry(k, d, &mut step, m, side[i], &g.normal_m, &g.centroid);
             geometry::vertex_step(
@@ -510,10 +495,31 @@ impl GpuDenoiser {
             );
             (net, step, relax, store)
         };
+        // `--passes auto`'s flatness and shift of the pass just run, for `denoise` only: they
+        // read the filtered normals and the pass input's normals (g.normal), which the vertex
+        // update, relaxation and store leave alone.
+        let mut signals = Program::new();
+        k.dispatch(
+            d,
+            &mut signals,
+            Kernel::FlatPairs,
+            &params4(m.faces as u32, 0, 0, 0),
+            &[&g.filtered, &m.fe_off, &m.fe, &p.flat_pairs],
+            (1, 1, 1),
+        );
+        k.dispatch(
+            d,
+            &mut signals,
+            Kernel::NormalShift,
+            &params4(m.faces as u32, 0, 0, 0),
+            &[&g.filtered, &g.normal, &p.normal_shift],
+            (1, 1, 1),
+        );
         let (n0, v0, r0, s0) = per_side(0);
         let (n1, v1, r1, s1) = per_side(1);
         Programs {
             load,
+            signals,
             network: [n0, n1],
             vertex_step: [v0, v1],
             relax_step: [r0, r1],
@@ -580,6 +586,16 @@ impl GpuDenoiser {
     pub fn denoise(&mut self, mesh: &Mesh, opts: &DenoiseOptions) -> Result<Mesh> {
         let prepared = self.prepare_owned(mesh)?;
         self.denoise_prepared(mesh, &prepared, opts)
+    }
+
+    /// Records the flat-pair count and normal shift of the last pass [`Self::encode`]
+    /// recorded into `encoder` (`denoise`'s read-back between passes; hosts never need it).
+    pub(super) fn encode_signals(&self, encoder: &mut wgpu::CommandEncoder, prepared: &Prepared) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("fcl pass signals"),
+            timestamp_writes: None,
+        });
+        self.kernels.run(&mut pass, &prepared.programs.signals);
     }
 
     /// An error the device reported (only when it is our own device).
