@@ -19,6 +19,7 @@ pub mod features;
 pub mod filter;
 pub mod gpu;
 pub mod io;
+pub mod limits;
 pub mod mesh;
 pub mod metrics;
 pub mod net;

@@ -59,7 +59,7 @@ pub enum Backend {
 pub enum ModelCommand {
     /// Write a randomly initialised model (He-scaled truncated normal).
     Init {
-        /// Preset (paper, small, tiny) or a JSON config file.
+        /// Preset (paper, medium, small, tiny) or a JSON config file.
         #[arg(long, default_value = "small")]
         config: String,
         /// Output model file (.safetensors).
@@ -102,7 +102,7 @@ pub struct TrainArgs {
     /// Folder of clean meshes.
     #[arg(long, default_value = "../shared/data/train")]
     pub data: PathBuf,
-    /// Preset (paper, small, tiny) or a JSON config file.
+    /// Preset (paper, medium, small, tiny) or a JSON config file.
     #[arg(long, default_value = "small")]
     pub config: String,
     /// Where the trained model goes; the checkpoint and CSV go beside it.

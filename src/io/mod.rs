@@ -119,6 +119,23 @@ pub fn read(path: &Path) -> Result<LoadedMesh> {
 /// Reads a whole regular file, refusing devices, pipes and folders (which could be endless)
 /// and files larger than the memory available; reads at most the size known up front.
 pub fn read_file(path: &Path) -> Result<Vec<u8>> {
+    read_file_within(path, u64::MAX)
+}
+
+/// Largest config or CSV a command reads: far above any real one (a config is < 1 KB, a
+/// training CSV a few hundred bytes an epoch).
+pub const MAX_TEXT_FILE: u64 = 64 << 20;
+
+/// [`read_file`] for a small text file (a model config, a training CSV): at most
+/// [`MAX_TEXT_FILE`] bytes, UTF-8.
+pub fn read_text_file(path: &Path) -> Result<String> {
+    let bytes = read_file_within(path, MAX_TEXT_FILE)?;
+    String::from_utf8(bytes)
+        .map_err(|_| Error::Format(format!("{}: not UTF-8 text", path.display())))
+}
+
+/// [`read_file`], refusing files over `max` bytes.
+pub fn read_file_within(path: &Path, max: u64) -> Result<Vec<u8>> {
     use std::io::Read;
     let not_regular = |meta: &std::fs::Metadata| !meta.is_file();
     // Checked before opening too: opening a named pipe would block until a writer comes.
@@ -134,10 +151,17 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>> {
     };
     let (Some(file), false) = (file, not_regular(&meta)) else {
         return Err(Error::Invalid(format!(
-            "{}: not a regular file (a device, pipe or folder cannot be read as a mesh)",
+            "{}: not a regular file (a device, pipe or folder cannot be read)",
             path.display()
         )));
     };
+    if meta.len() > max {
+        return Err(Error::TooLarge(format!(
+            "{}: {} bytes, more than the {max} this file may have",
+            path.display(),
+            meta.len()
+        )));
+    }
     check_alloc(meta.len(), 1, "bytes of file").map_err(|e| prefix(path, e))?;
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(meta.len())

@@ -1,4 +1,4 @@
-//! The network's sizes (spec §8): the presets `paper`, `small`, `tiny`, config files and
+//! The network's sizes (spec §8): the presets `paper`, `medium`, `small`, `tiny`, config files and
 //! their validation.
 
 use super::arch::Architecture;
@@ -94,6 +94,22 @@ impl Config {
         }
     }
 
+    /// Every width ÷ 2 except N, r, I and the similarity FCs: between `small` and `paper`
+    /// (about a quarter of the paper's multiply-adds, four times `small`'s).
+    pub fn medium() -> Self {
+        Self {
+            name: "medium".into(),
+            mn_gc: [64, 64, 128],
+            mn_mlp: vec![256, 256, 64],
+            cls_gc: [64, 64, 128],
+            cls_fc: vec![128, 128],
+            mg_gc: [64, 64, 128],
+            mg_mlp: vec![256, 256],
+            sim_fc: vec![128, 128],
+            ..Self::paper()
+        }
+    }
+
     /// A toy network for tests: fast on lavapipe and in debug builds.
     pub fn tiny() -> Self {
         Self {
@@ -117,10 +133,10 @@ impl Config {
         match s {
             "paper" => Ok(Self::paper()),
             "small" => Ok(Self::small()),
+            "medium" => Ok(Self::medium()),
             "tiny" => Ok(Self::tiny()),
             path => {
-                let text =
-                    std::fs::read_to_string(path).map_err(|e| Error::io(Path::new(path), e))?;
+                let text = crate::io::read_text_file(Path::new(path))?;
                 let c: Self = serde_json::from_str(&text)
                     .map_err(|e| Error::Format(format!("{path}: bad model config: {e}")))?;
                 c.validate()?;

@@ -432,7 +432,7 @@ pub fn save_checkpoint(state: &TrainState, path: &Path) -> Result<()> {
 /// Reads a checkpoint written by [`save_checkpoint`].
 pub fn load_checkpoint(path: &Path) -> Result<TrainState> {
     use safetensors::SafeTensors;
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::io::read_file(path)?;
     let bad = |m: String| {
         Error::Format(format!(
             "{}: not a training checkpoint: {m}",
