@@ -13,31 +13,38 @@ pub struct Item {
     /// Its path relative to the folder it was found in (its file name when given directly):
     /// what an output folder keeps.
     pub rel: PathBuf,
+    /// Why the walk could not read this entry (a folder or file it could not list or
+    /// stat): the batch reports it as failed and goes on with the rest.
+    pub unreadable: Option<String>,
 }
 
 /// Whether `p`'s name marks it as an output of `tag` (`x-denoised.obj` for `denoised`), so a
 /// second run over the same folder does not take its own results for inputs.
 pub fn is_tagged_output(p: &Path, tag: &str) -> bool {
     p.file_stem()
-        .and_then(|s| s.to_str())
-        .is_some_and(|s| s.ends_with(&format!("-{tag}")))
+        .is_some_and(|s| s.as_encoded_bytes().ends_with(format!("-{tag}").as_bytes()))
 }
 
 /// The meshes `inputs` name: files as given, folders walked recursively (files with a mesh
-/// extension), sorted by path within each folder, duplicates dropped. Files inside `skip`
-/// (an output folder) and, when `tag` is given, files named like outputs of that tag are left
-/// out.
-pub fn collect(inputs: &[PathBuf], skip: Option<&Path>, tag: Option<&str>) -> Result<Vec<Item>> {
+/// extension), sorted by path within each folder, each file once however often it is named
+/// (`in` and `in/../in` are one folder). Files inside `skip` (an output folder) and, when
+/// `tag` is given, files named like outputs of that tag are left out. An entry the walk
+/// cannot read becomes an item with [`Item::unreadable`] set instead of failing the walk.
+pub fn collect(inputs: &[PathBuf], skip: Option<&Path>, tag: Option<&str>) -> Vec<Item> {
     let skip = skip.and_then(|s| s.canonicalize().ok());
     let mut items: Vec<Item> = Vec::new();
     for input in inputs {
         if input.is_dir() {
             let mut found = Vec::new();
-            walk(input, skip.as_deref(), &mut found)?;
-            found.sort();
-            for f in found {
+            walk(input, skip.as_deref(), &mut found);
+            found.sort_by(|a, b| a.0.cmp(&b.0));
+            for (f, unreadable) in found {
                 let rel = f.strip_prefix(input).unwrap_or(&f).to_path_buf();
-                items.push(Item { input: f, rel });
+                items.push(Item {
+                    input: f,
+                    rel,
+                    unreadable,
+                });
             }
         } else {
             // A file given by name is taken as it is (a missing one fails when it is read).
@@ -45,6 +52,7 @@ pub fn collect(inputs: &[PathBuf], skip: Option<&Path>, tag: Option<&str>) -> Re
             items.push(Item {
                 input: input.clone(),
                 rel,
+                unreadable: None,
             });
         }
     }
@@ -52,25 +60,43 @@ pub fn collect(inputs: &[PathBuf], skip: Option<&Path>, tag: Option<&str>) -> Re
         items.retain(|i| !is_tagged_output(&i.input, tag));
     }
     let mut seen = std::collections::HashSet::new();
-    items.retain(|i| seen.insert(i.input.clone()));
-    Ok(items)
+    items.retain(|i| seen.insert(i.input.canonicalize().unwrap_or_else(|_| i.input.clone())));
+    items
 }
 
-fn walk(dir: &Path, skip: Option<&Path>, out: &mut Vec<PathBuf>) -> Result<()> {
+fn walk(dir: &Path, skip: Option<&Path>, out: &mut Vec<(PathBuf, Option<String>)>) {
     if skip.is_some_and(|s| dir.canonicalize().is_ok_and(|d| d == s)) {
-        return Ok(());
+        return;
     }
-    for e in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
-        let p = e.map_err(|e| Error::io(dir, e))?.path();
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) => {
+            out.push((
+                dir.to_path_buf(),
+                Some(format!("cannot read this folder: {e}")),
+            ));
+            return;
+        }
+    };
+    for e in entries {
+        let p = match e {
+            Ok(e) => e.path(),
+            Err(e) => {
+                out.push((
+                    dir.to_path_buf(),
+                    Some(format!("cannot list this folder: {e}")),
+                ));
+                return;
+            }
+        };
         // Symlinked folders are not followed: a loop cannot make the walk endless.
-        let meta = std::fs::symlink_metadata(&p).map_err(|e| Error::io(&p, e))?;
-        if meta.is_dir() {
-            walk(&p, skip, out)?;
-        } else if is_mesh_file(&p) {
-            out.push(p);
+        match std::fs::symlink_metadata(&p) {
+            Ok(meta) if meta.is_dir() => walk(&p, skip, out),
+            Ok(_) if is_mesh_file(&p) => out.push((p, None)),
+            Ok(_) => {}
+            Err(e) => out.push((p, Some(format!("cannot read: {e}")))),
         }
     }
-    Ok(())
 }
 
 /// Whether `p` is a regular file with a mesh extension.
@@ -78,11 +104,16 @@ pub fn is_mesh_file(p: &Path) -> bool {
     p.is_file() && io::Format::from_path(p).is_ok()
 }
 
-/// `<stem>-<tag>.<ext>` beside `input` (a command's default output).
+/// `<stem>-<tag>.<ext>` beside `input` (a command's default output), byte for byte whatever
+/// the name's encoding.
 pub fn default_output(input: &Path, tag: &str) -> PathBuf {
-    let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
-    let ext = input.extension().and_then(|s| s.to_str()).unwrap_or("obj");
-    input.with_file_name(format!("{stem}-{tag}.{ext}"))
+    let mut name = input
+        .file_stem()
+        .unwrap_or(std::ffi::OsStr::new("mesh"))
+        .to_os_string();
+    name.push(format!("-{tag}."));
+    name.push(input.extension().unwrap_or(std::ffi::OsStr::new("obj")));
+    input.with_file_name(name)
 }
 
 /// Where the result of `item` goes: `outdir/rel` when an output folder is given (same file
@@ -91,6 +122,215 @@ pub fn output_path(item: &Item, outdir: Option<&Path>, tag: &str) -> PathBuf {
     match outdir {
         Some(d) => d.join(&item.rel),
         None => default_output(&item.input, tag),
+    }
+}
+
+/// Every item's output, decided before any work: an error naming both inputs when two
+/// would write one file (compared after resolving folders, so `out/x/../a.obj` is
+/// `out/a.obj`). Unreadable items get no output.
+pub fn plan_outputs(items: &[Item], outdir: Option<&Path>, tag: &str) -> Result<Vec<PathBuf>> {
+    let mut by_real: std::collections::HashMap<PathBuf, usize> = Default::default();
+    let mut outs = Vec::with_capacity(items.len());
+    for (k, item) in items.iter().enumerate() {
+        let out = output_path(item, outdir, tag);
+        if item.unreadable.is_none() {
+            if let Some(&j) = by_real.get(&io::real_path(&out)) {
+                return Err(Error::Usage(format!(
+                    "{} and {} would both be written to {}: give them different output folders or rename one",
+                    items[j].input.display(),
+                    item.input.display(),
+                    out.display()
+                )));
+            }
+            by_real.insert(io::real_path(&out), k);
+        }
+        outs.push(out);
+    }
+    Ok(outs)
+}
+
+/// The record a batch writes beside each output (`.NAME.fcl-done`, before the output
+/// itself): which input, in which state, with which settings it was made from, and the
+/// length and hash of every file written. A later run skips an output only when its record
+/// still holds, so a killed, clashing or foreign file is never trusted.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Record {
+    /// The tool and its version.
+    pub tool: String,
+    /// The input's resolved path (hex of its bytes: any name, UTF-8 or not).
+    pub input: String,
+    /// The input's length in bytes when it was read.
+    pub input_len: u64,
+    /// The input's modification time then (ns since the epoch).
+    pub input_mtime_ns: u128,
+    /// What was run (method and every option that changes the result).
+    pub settings: String,
+    /// Every file written: (path relative to the output's folder as hex, length, FNV-1a 64
+    /// hash as hex).
+    pub files: Vec<(String, u64, String)>,
+}
+
+/// What a batch may do with an output that may exist.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// No output yet (or our record says a part is missing): make it.
+    Missing,
+    /// Made by this tool from this input in its current state with these settings, every
+    /// file intact: skip it.
+    Done,
+    /// Ours, but the input changed since or a file is not what was written (a killed or
+    /// clashing run): make it again.
+    Stale(String),
+    /// A file this tool's batch did not write, or wrote from another input or with other
+    /// settings: leave it unless `--force`. The reason, in words.
+    Foreign(String),
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// FNV-1a, 64 bits: a cheap fingerprint of written bytes (not a defence against forgery,
+/// only against a file that is not what was written).
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+fn fnv1a_hex(bytes: &[u8]) -> String {
+    format!("{:016x}", fnv1a(bytes.iter().copied()))
+}
+
+/// `.NAME.fcl-done` beside `out`.
+pub fn record_path(out: &Path) -> PathBuf {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(out.file_name().unwrap_or(std::ffi::OsStr::new("out")));
+    name.push(".fcl-done");
+    out.with_file_name(name)
+}
+
+fn input_state(input: &Path) -> Result<(String, u64, u128)> {
+    let meta = std::fs::metadata(input).map_err(|e| Error::io(input, e))?;
+    let mtime = meta
+        .modified()
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_nanos());
+    let real = input.canonicalize().unwrap_or_else(|_| input.to_path_buf());
+    Ok((hex(real.as_os_str().as_encoded_bytes()), meta.len(), mtime))
+}
+
+impl Record {
+    /// The record of `files` (the main output first; every path relative to its folder
+    /// is kept) made from `input` with `settings`.
+    pub fn new(input: &Path, settings: &str, files: &[(PathBuf, Vec<u8>)]) -> Result<Self> {
+        let (input, input_len, input_mtime_ns) = input_state(input)?;
+        let dir = files
+            .first()
+            .and_then(|(p, _)| p.parent())
+            .unwrap_or(Path::new(""));
+        Ok(Self {
+            tool: format!("fcl-gpu {}", env!("CARGO_PKG_VERSION")),
+            input,
+            input_len,
+            input_mtime_ns,
+            settings: settings.to_string(),
+            files: files
+                .iter()
+                .map(|(p, b)| {
+                    let rel = p.strip_prefix(dir).unwrap_or(p);
+                    (
+                        hex(rel.as_os_str().as_encoded_bytes()),
+                        b.len() as u64,
+                        fnv1a_hex(b),
+                    )
+                })
+                .collect(),
+        })
+    }
+
+    /// Writes the record for the output `out` (atomically).
+    pub fn write(&self, out: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("a record serialises");
+        io::write_atomic(&record_path(out), text.as_bytes())
+    }
+
+    /// Whether the files this record names beside `out` are still what was written.
+    fn intact(&self, out: &Path) -> Option<String> {
+        let dir = out.parent().unwrap_or(Path::new(""));
+        for (name, len, hash) in &self.files {
+            let path = dir.join(unhex(name));
+            match io::read_file(&path) {
+                Ok(b) if b.len() as u64 == *len && &fnv1a_hex(&b) == hash => {}
+                Ok(_) => return Some(format!("{} is not what was written", path.display())),
+                Err(_) => return Some(format!("{} is missing", path.display())),
+            }
+        }
+        None
+    }
+}
+
+/// A path from the hex of its bytes ([`Record`]).
+fn unhex(h: &str) -> PathBuf {
+    let bytes: Vec<u8> = (0..h.len() / 2)
+        .filter_map(|i| u8::from_str_radix(h.get(2 * i..2 * i + 2)?, 16).ok())
+        .collect();
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStringExt;
+        PathBuf::from(std::ffi::OsString::from_vec(bytes))
+    }
+    #[cfg(not(unix))]
+    {
+        PathBuf::from(String::from_utf8_lossy(&bytes).into_owned())
+    }
+}
+
+/// What state the output `out` of `input` is in, for a batch run with `settings`.
+pub fn status(out: &Path, input: &Path, settings: &str) -> Status {
+    // The output first, then its record: a record is committed before its output, so an
+    // output seen here has its record in place by the time it is read (another worker may
+    // be committing the same output at this moment).
+    let exists = out.exists();
+    let record = io::read_text_file(&record_path(out))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Record>(&t).ok());
+    let Some(record) = record else {
+        return if exists {
+            Status::Foreign(format!(
+                "{} exists and was not written by a batch of this tool",
+                out.display()
+            ))
+        } else {
+            Status::Missing
+        };
+    };
+    let Ok((real, len, mtime)) = input_state(input) else {
+        return Status::Stale("the input cannot be read".into());
+    };
+    if record.input != real {
+        return Status::Foreign(format!(
+            "{} holds the result of another input",
+            out.display()
+        ));
+    }
+    if record.settings != settings {
+        return Status::Foreign(format!(
+            "{} was made with other settings ({})",
+            out.display(),
+            record.settings
+        ));
+    }
+    if !exists {
+        return Status::Missing;
+    }
+    if record.input_len != len || record.input_mtime_ns != mtime {
+        return Status::Stale("the input changed since".into());
+    }
+    match record.intact(out) {
+        Some(why) => Status::Stale(why),
+        None => Status::Done,
     }
 }
 
@@ -141,6 +381,7 @@ mod tests {
             .map(|k| Item {
                 input: PathBuf::from(format!("m{k}.obj")),
                 rel: PathBuf::from(format!("m{k}.obj")),
+                unreadable: None,
             })
             .collect()
     }
@@ -170,6 +411,7 @@ mod tests {
         let it = Item {
             input: PathBuf::from("scans/a/b.ply"),
             rel: PathBuf::from("a/b.ply"),
+            unreadable: None,
         };
         assert_eq!(
             output_path(&it, Some(Path::new("out")), "denoised"),

@@ -44,6 +44,10 @@ pub use wgpu;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
+    /// The command line or the options cannot be used as given (a value out of range, two
+    /// inputs that would write one output): refused before any work starts.
+    #[error("{0}")]
+    Usage(String),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -39,19 +39,21 @@ impl Count {
         }
     }
 
-    /// Parses a flag's text.
+    /// Parses a flag's text; the error says what is allowed (the caller names the flag).
     pub fn parse(&self, s: &str) -> Result<usize, String> {
-        s.trim()
-            .parse::<usize>()
-            .map_err(|_| self.reason(s))
-            .and_then(|v| self.check(v))
+        match s.trim().parse::<usize>() {
+            Ok(v) if (self.min..=self.max).contains(&v) => Ok(v),
+            _ => Err(self.allowed()),
+        }
+    }
+
+    /// What the option takes, in words.
+    pub fn allowed(&self) -> String {
+        format!("a whole number from {} to {}", self.min, self.max)
     }
 
     fn reason(&self, got: &str) -> String {
-        format!(
-            "{} {got}: a whole number from {} to {}",
-            self.name, self.min, self.max
-        )
+        format!("{} {got}: {}", self.name, self.allowed())
     }
 }
 
@@ -70,12 +72,12 @@ impl Real {
         }
     }
 
-    /// Parses a flag's text.
+    /// Parses a flag's text; the error says what is allowed (the caller names the flag).
     pub fn parse(&self, s: &str) -> Result<f64, String> {
-        s.trim()
-            .parse::<f64>()
-            .map_err(|_| self.reason(s))
-            .and_then(|v| self.check(v))
+        match s.trim().parse::<f64>() {
+            Ok(v) if self.check(v).is_ok() => Ok(v),
+            _ => Err(self.allowed()),
+        }
     }
 
     /// [`Self::parse`] as an `f32`.
@@ -83,12 +85,14 @@ impl Real {
         self.parse(s).map(|v| v as f32)
     }
 
-    fn reason(&self, got: &str) -> String {
+    /// What the option takes, in words.
+    pub fn allowed(&self) -> String {
         let lo = if self.open_min { "above" } else { "from" };
-        format!(
-            "{} {got}: a finite number {lo} {} up to {}",
-            self.name, self.min, self.max
-        )
+        format!("a finite number {lo} {} up to {}", self.min, self.max)
+    }
+
+    fn reason(&self, got: &str) -> String {
+        format!("{} {got}: {}", self.name, self.allowed())
     }
 }
 
@@ -232,12 +236,20 @@ pub const PEAK_GFLOPS: Real = Real {
     open_min: true,
     max: 1e7,
 };
-/// A view's azimuth or elevation in degrees (`render --view AZ,EL`).
-pub const VIEW_DEG: Real = Real {
-    name: "--view",
+/// A view's azimuth in degrees (`render --view AZ,EL`).
+pub const AZIMUTH: Real = Real {
+    name: "azimuth",
     min: -360.0,
     open_min: false,
     max: 360.0,
+};
+/// A view's elevation in degrees (`render --view AZ,EL`): short of the poles, where the
+/// camera's up direction is undefined.
+pub const ELEVATION: Real = Real {
+    name: "elevation",
+    min: -89.9,
+    open_min: false,
+    max: 89.9,
 };
 
 #[cfg(test)]
@@ -248,9 +260,12 @@ mod tests {
     fn counts_and_reals_refuse_what_is_out_of_range() {
         assert_eq!(PASSES.parse("4"), Ok(4));
         for bad in ["0", "65", "1e12", "-1", "", "x", "18446744073709551616"] {
-            let e = PASSES.parse(bad).unwrap_err();
-            assert!(e.starts_with("--passes "), "{e}");
+            assert_eq!(PASSES.parse(bad), Err("a whole number from 1 to 64".into()));
         }
+        assert_eq!(
+            PASSES.check(100),
+            Err("--passes 100: a whole number from 1 to 64".into())
+        );
         assert_eq!(VERTEX_ITERS.parse("0"), Ok(0));
         assert_eq!(LR.parse("0.001"), Ok(0.001));
         for bad in ["NaN", "inf", "-inf", "1e30", "0", "-0.1", "1e309"] {

@@ -2,13 +2,43 @@
 
 use clap::Parser;
 
+/// The exit-code rule of every command (README "Errors"): 0 done, 1 the work failed, 2 the
+/// command line was refused before any work; each error is one `error:` line.
 fn main() {
     quiet_mesa_runtime_dir();
-    let cli = fcl_gpu::cli::Cli::parse();
+    let cli = match fcl_gpu::cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                e.exit();
+            }
+            // clap's message without its usage block: the first line, and the command's
+            // --help for the rest.
+            let text = e.render().to_string();
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("error");
+            let first = first.strip_prefix("error: ").unwrap_or(first);
+            eprintln!("error: {} (see --help)", fcl_gpu::cli::one_line(first));
+            std::process::exit(2);
+        }
+    };
     if let Err(e) = fcl_gpu::cli::run(cli) {
         // One line, no backtrace: the message names the file and what is wrong.
-        eprintln!("error: {e}");
-        std::process::exit(1);
+        eprintln!("error: {}", fcl_gpu::cli::one_line(&e.to_string()));
+        let code = if matches!(e, fcl_gpu::Error::Usage(_)) {
+            2
+        } else {
+            1
+        };
+        std::process::exit(code);
     }
 }
 

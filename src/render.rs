@@ -44,9 +44,14 @@ impl std::str::FromStr for View {
                     format!("view '{s}': iso, front, back, left, right, top, bottom or AZ,EL in degrees")
                 };
                 let (a, e) = s.split_once(',').ok_or_else(bad)?;
+                let (az, el) = (crate::limits::AZIMUTH, crate::limits::ELEVATION);
                 Ok(View {
-                    azimuth: a.trim().parse().map_err(|_| bad())?,
-                    elevation: e.trim().parse().map_err(|_| bad())?,
+                    azimuth: az
+                        .parse_f32(a)
+                        .map_err(|w| format!("view '{s}': the azimuth must be {w}"))?,
+                    elevation: el
+                        .parse_f32(e)
+                        .map_err(|w| format!("view '{s}': the elevation must be {w}"))?,
                 })
             }
         }

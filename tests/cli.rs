@@ -477,13 +477,13 @@ fn taubin_denoise_and_eval_with_noise_kinds() {
         score(&out),
         score(&noisy)
     );
-    // A μ that does not undo the shrinking is refused.
+    // A μ that does not undo the shrinking is refused with the command line (exit 2).
     let r = common::bin()
         .args(["denoise", "--method", "taubin", "--mu", "-0.2", "--force"])
         .arg(&noisy)
         .output()
         .unwrap();
-    assert_eq!(r.status.code(), Some(1));
+    assert_eq!(r.status.code(), Some(2));
     // eval: two noise kinds, three methods side by side.
     let data = dir.path().join("data");
     std::fs::create_dir_all(&data).unwrap();

@@ -3,7 +3,8 @@
 //! meshes in parallel when the work runs on the CPU, and a summary table at the end.
 
 use super::common::*;
-use super::denoise::{denoise, GpuSlot, Job};
+use super::denoise::{make, GpuSlot, Job};
+use super::one_line;
 use crate::batch::{self, Item, Shard};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -15,14 +16,15 @@ use std::time::Instant;
 enum Outcome {
     /// Denoised: faces and seconds.
     Done(usize, f64),
-    /// Its output exists and `--force` was not given.
+    /// Its output is complete and current (made by this tool from this input with these
+    /// settings), and `--force` was not given.
     Skipped,
     /// The one-line reason.
     Failed(String),
 }
 
 /// Runs a batch: `inputs` (files and folders) into `outdir` (relative paths kept) or beside
-/// each input, the `shard` part only.
+/// each input, the `shard` part only (docs/batch.md: the batch contract).
 pub fn run(
     inputs: &[std::path::PathBuf],
     outdir: Option<&Path>,
@@ -33,7 +35,7 @@ pub fn run(
 ) -> Result<()> {
     if let Some(d) = outdir {
         if d.exists() && !d.is_dir() {
-            return Err(Error::Invalid(format!(
+            return Err(Error::Usage(format!(
                 "{}: with several inputs or a folder, -o names an output folder",
                 d.display()
             )));
@@ -41,45 +43,65 @@ pub fn run(
     }
     // Without an output folder results sit beside their inputs: never take them for inputs.
     let tag = outdir.is_none().then_some("denoised");
-    let mut items = batch::collect(inputs, outdir, tag)?;
-    if let Some(s) = shard {
-        items = s.select(items);
-    }
+    let all = batch::collect(inputs, outdir, tag);
+    let total = all.len();
+    let items = match shard {
+        Some(s) => s.select(all),
+        None => all,
+    };
+    // Every output decided, and collisions refused, before any work.
+    let outs = batch::plan_outputs(&items, outdir, "denoised")?;
     if items.is_empty() {
-        return Err(Error::Invalid("no meshes to denoise".into()));
+        let what = match shard {
+            Some(s) => format!(
+                "shard {}/{} holds none of the {total} meshes found",
+                s.index, s.count
+            ),
+            None => "no meshes found".into(),
+        };
+        if shard.is_some() {
+            say(quiet, &format!("nothing to do: {what}"));
+            return Ok(());
+        }
+        return Err(Error::Invalid(format!("no meshes to denoise ({what})")));
     }
+    let settings = job.settings();
     let pb = bar(quiet, items.len());
     pb.set_message("meshes");
     let faces_done = std::sync::atomic::AtomicUsize::new(0);
     let gpu = job.gpu(quiet)?;
-    let one = |item: &Item, gpu: &mut GpuSlot| {
-        let out = batch::output_path(item, outdir, "denoised");
-        let r = if out.exists() && !force {
-            Outcome::Skipped
-        } else {
-            let t = Instant::now();
-            let made = out
-                .parent()
-                .filter(|p| !p.as_os_str().is_empty())
-                .map_or(Ok(()), |p| {
-                    std::fs::create_dir_all(p).map_err(|e| Error::io(p, e))
-                });
-            match made.and_then(|_| denoise(&item.input, &out, job, gpu, force, true)) {
-                Ok((faces, _)) => {
-                    let all = faces_done.fetch_add(faces, std::sync::atomic::Ordering::Relaxed);
-                    pb.set_message(format!("meshes, {} faces denoised", all + faces));
-                    Outcome::Done(faces, t.elapsed().as_secs_f64())
-                }
-                Err(e) => {
-                    // Most errors already name their file.
-                    let (msg, name) = (e.to_string(), item.input.display().to_string());
-                    let msg = if msg.contains(&name) {
-                        msg
-                    } else {
-                        format!("{name}: {msg}")
-                    };
-                    pb.suspend(|| eprintln!("error: {msg}"));
-                    Outcome::Failed(msg)
+    let fail = |msg: String| {
+        let msg = one_line(&msg);
+        pb.suspend(|| eprintln!("error: {msg}"));
+        Outcome::Failed(msg)
+    };
+    let one = |k: usize, gpu: &mut GpuSlot| {
+        let (item, out) = (&items[k], &outs[k]);
+        let r = match (&item.unreadable, mesh_status(item, out, &settings, force)) {
+            (Some(why), _) => fail(format!("{}: {why}", item.input.display())),
+            (None, batch::Status::Done) => Outcome::Skipped,
+            (None, batch::Status::Foreign(why)) => {
+                fail(format!("{why} (use --force to replace it)"))
+            }
+            (None, _) => {
+                let t = Instant::now();
+                match make_one(item, out, job, gpu, &settings, force) {
+                    Ok(Some(faces)) => {
+                        let all = faces_done.fetch_add(faces, std::sync::atomic::Ordering::Relaxed);
+                        pb.set_message(format!("meshes, {} faces denoised", all + faces));
+                        Outcome::Done(faces, t.elapsed().as_secs_f64())
+                    }
+                    // Another worker finished it meanwhile.
+                    Ok(None) => Outcome::Skipped,
+                    Err(e) => {
+                        // Most errors already name their file.
+                        let (msg, name) = (e.to_string(), item.input.display().to_string());
+                        fail(if msg.contains(&name) {
+                            msg
+                        } else {
+                            format!("{name}: {msg}")
+                        })
+                    }
                 }
             }
         };
@@ -90,13 +112,13 @@ pub fn run(
         // One device: meshes in turn.
         Some(g) => {
             let mut slot = GpuSlot::ready(Some(g));
-            items.iter().map(|i| one(i, &mut slot)).collect()
+            (0..items.len()).map(|k| one(k, &mut slot)).collect()
         }
         None => {
             let slots: Vec<Mutex<Option<Outcome>>> =
                 items.iter().map(|_| Mutex::new(None)).collect();
-            items.par_iter().zip(&slots).for_each(|(i, s)| {
-                *s.lock().unwrap() = Some(one(i, &mut GpuSlot::ready(None)));
+            slots.par_iter().enumerate().for_each(|(k, s)| {
+                *s.lock().unwrap() = Some(one(k, &mut GpuSlot::ready(None)));
             });
             slots
                 .into_iter()
@@ -108,26 +130,74 @@ pub fn run(
     summary(&items, &outcomes, quiet)
 }
 
+/// What a batch may do with `item`'s output: with `--force` always make it again.
+fn mesh_status(item: &Item, out: &Path, settings: &str, force: bool) -> batch::Status {
+    if force || item.unreadable.is_some() {
+        batch::Status::Missing
+    } else {
+        batch::status(out, &item.input, settings)
+    }
+}
+
+/// Denoises `item` and commits its output: its record first, then the files, so an output
+/// that exists always has a record that tells whether it is complete. `None` when, without
+/// `--force`, another worker committed a complete output meanwhile.
+fn make_one(
+    item: &Item,
+    out: &Path,
+    job: &Job,
+    gpu: &mut GpuSlot,
+    settings: &str,
+    force: bool,
+) -> Result<Option<usize>> {
+    let first = mesh_status(item, out, settings, force);
+    let made = make(&item.input, out, job, gpu, true, &|loaded| {
+        for p in loaded.outputs_for(out) {
+            loaded.check_not_input(&p)?;
+            // A side file (a glTF's buffer, a copied image) this tool did not write.
+            if p != out && p.exists() && first == batch::Status::Missing && !force {
+                return Err(Error::Invalid(format!(
+                    "{} exists and was not written by a batch of this tool (use --force to replace it)",
+                    p.display()
+                )));
+            }
+        }
+        Ok(())
+    })?;
+    if !force && out.exists() {
+        match batch::status(out, &item.input, settings) {
+            batch::Status::Done => return Ok(None),
+            batch::Status::Foreign(why) => {
+                return Err(Error::Invalid(format!(
+                    "{why}, written while this mesh was being denoised (use --force to replace it)"
+                )))
+            }
+            _ => {}
+        }
+    }
+    batch::Record::new(&item.input, settings, &made.files)?.write(out)?;
+    crate::io::write_all_atomic(&made.files)?;
+    Ok(Some(made.faces))
+}
+
 /// Prints the table and fails when any mesh failed.
 fn summary(items: &[Item], outcomes: &[Outcome], quiet: bool) -> Result<()> {
     let (mut done, mut skipped, mut failed) = (0, 0, 0);
     let mut table = String::from("| mesh | faces | seconds | result |\n|---|---|---|---|\n");
     for (i, o) in items.iter().zip(outcomes) {
+        let name = one_line(&i.rel.display().to_string());
         let row = match o {
             Outcome::Done(f, s) => {
                 done += 1;
-                format!("| {} | {f} | {s:.2} | denoised |", i.rel.display())
+                format!("| {name} | {f} | {s:.2} | denoised |")
             }
             Outcome::Skipped => {
                 skipped += 1;
-                format!(
-                    "| {} | | | skipped (output exists; --force) |",
-                    i.rel.display()
-                )
+                format!("| {name} | | | skipped (done before: same input, same settings; --force redoes it) |")
             }
             Outcome::Failed(e) => {
                 failed += 1;
-                format!("| {} | | | failed: {e} |", i.rel.display())
+                format!("| {name} | | | failed: {e} |")
             }
         };
         table.push_str(&row);

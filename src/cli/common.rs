@@ -66,6 +66,21 @@ pub(super) fn stem(p: &Path) -> String {
         .to_string()
 }
 
+/// The output rule every command shares: `out` may not be a file the command reads (`reads`,
+/// compared once folders are resolved, even folders still to be created), even with `force`;
+/// an existing `out` is replaced only with `force`.
+pub(super) fn check_output(out: &Path, reads: &[&Path], force: bool) -> Result<()> {
+    let real = io::real_path(out);
+    if let Some(r) = reads.iter().find(|r| io::real_path(r) == real) {
+        return Err(Error::Invalid(format!(
+            "{} is {}, which this command reads: choose another output",
+            out.display(),
+            r.display()
+        )));
+    }
+    refuse_existing(out, force)
+}
+
 /// Refuses to replace `out` unless `force`.
 pub(super) fn refuse_existing(out: &Path, force: bool) -> Result<()> {
     if out.exists() && !force {

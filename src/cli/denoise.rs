@@ -36,7 +36,7 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
         }),
         Method::Taubin => {
             if !(lambda > 0.0 && mu < -lambda) {
-                return Err(Error::Invalid(format!(
+                return Err(Error::Usage(format!(
                     "Taubin needs λ > 0 and μ < −λ (got λ {lambda}, μ {mu})"
                 )));
             }
@@ -57,8 +57,22 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
             }
         }
     };
-    let single = input.len() == 1 && !input[0].is_dir() && shard.is_none();
+    // One file is one output even with --shard: -o names that file, and a shard that does
+    // not hold it has nothing to do.
+    let single = input.len() == 1 && !input[0].is_dir();
     if single {
+        if let Some(s) = shard {
+            if s.index != 0 {
+                say(
+                    quiet,
+                    &format!(
+                        "nothing to do: shard {}/{} holds none of the 1 mesh given",
+                        s.index, s.count
+                    ),
+                );
+                return Ok(());
+            }
+        }
         let out = output.unwrap_or_else(|| crate::batch::default_output(&input[0], "denoised"));
         // The GPU is opened only once the input has loaded: a bad file fails first, alone.
         let mut gpu = GpuSlot::pending();
@@ -81,6 +95,22 @@ pub(super) enum Job {
 }
 
 impl Job {
+    /// Everything that decides the result, in one line: a batch records it beside each
+    /// output and skips an output only when it matches.
+    pub(super) fn settings(&self) -> String {
+        match self {
+            Job::Bnf(p) => format!("bnf {p:?}"),
+            Job::Taubin(p) => format!("taubin {p:?}"),
+            Job::Fcl { model, opts, .. } => {
+                // The weights themselves: two model files of one name differ.
+                let h = crate::batch::fnv1a(model.tensors().iter().flat_map(|(name, t)| {
+                    name.bytes().chain(t.iter().flat_map(|v| v.to_le_bytes()))
+                }));
+                format!("fcl model '{}' {h:016x} {opts:?}", model.config.name)
+            }
+        }
+    }
+
     /// The GPU denoiser this job runs on, if any (made once, shared by every mesh of a batch).
     pub(super) fn gpu(&self, quiet: bool) -> Result<Option<GpuDenoiser>> {
         match self {
@@ -124,8 +154,44 @@ pub(super) fn denoise(
     // Cheap checks first, so a bad output path fails before any work.
     io::Format::from_path(out)?;
     refuse_existing(out, force)?;
+    let made = make(input, out, job, gpu, quiet, &|l| {
+        check_outputs(l, out, force)
+    })?;
+    io::write_all_atomic(&made.files)?;
+    let names: Vec<String> = made
+        .files
+        .iter()
+        .map(|(p, _)| p.display().to_string())
+        .collect();
+    Ok((
+        made.faces,
+        format!("{} -> {}", made.summary, names.join(", ")),
+    ))
+}
+
+/// A denoised mesh, encoded and not yet written.
+pub(super) struct Made {
+    /// Every file of the output (the main one first) and its bytes.
+    pub files: Vec<(std::path::PathBuf, Vec<u8>)>,
+    /// Faces of the mesh.
+    pub faces: usize,
+    /// What was done, in one line.
+    pub summary: String,
+}
+
+/// Reads `input`, runs `check` on it (the output rules), denoises it and encodes the
+/// result for `out` without writing anything.
+pub(super) fn make(
+    input: &Path,
+    out: &Path,
+    job: &Job,
+    gpu: &mut GpuSlot,
+    quiet: bool,
+    check: &dyn Fn(&io::LoadedMesh) -> Result<()>,
+) -> Result<Made> {
+    io::Format::from_path(out)?;
     let loaded = load(input, quiet)?;
-    check_outputs(&loaded, out, force)?;
+    check(&loaded)?;
     let topo = crate::Topology::new(&loaded.mesh);
     if let Some(w) = topo.warning() {
         say(quiet, &format!("warning: {w}"));
@@ -158,9 +224,11 @@ pub(super) fn denoise(
             fcl(&loaded.mesh, &topo, model, opts, g, quiet)?
         }
     };
-    let written = loaded.write(&result.positions, out)?;
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-    Ok((nf, format!("{summary} -> {}", names.join(", "))))
+    Ok(Made {
+        files: loaded.encode(&result.positions, out)?,
+        faces: nf,
+        summary,
+    })
 }
 
 /// With `--passes auto` / `--relax auto`, the signals that decided the pass count and the

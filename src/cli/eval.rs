@@ -27,9 +27,18 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         relax,
         vertex_iters,
         pictures,
+        force,
     } = a;
     if let Some(d) = denoised {
         return eval_pairs(&d, &clean, quiet);
+    }
+    if let Some(dir) = &pictures {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::Usage(format!(
+                "--pictures {}: a folder for the contact sheets",
+                dir.display()
+            )));
+        }
     }
     let no_fcl = no_fcl || !methods.contains(&EvalMethod::Fcl);
     let fcl = if no_fcl {
@@ -60,7 +69,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         &methods,
         &only,
         fcl.as_ref(),
-        pictures.as_deref(),
+        pictures.as_deref().map(|d| (d, force)),
         quiet,
     )
 }
@@ -68,14 +77,23 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
 fn eval_pairs(denoised: &Path, clean: &Path, quiet: bool) -> Result<()> {
     let pairs: Vec<(PathBuf, PathBuf)> = if denoised.is_dir() && clean.is_dir() {
         let den = list_meshes(denoised)?;
-        let mut pairs = Vec::new();
-        for c in list_meshes(clean)? {
-            let s = stem(&c);
-            for d in den.iter().filter(|d| {
-                let ds = stem(d);
-                ds == s || ds.starts_with(&format!("{s}-"))
-            }) {
-                pairs.push((d.clone(), c.clone()));
+        let cleans = list_meshes(clean)?;
+        let pairs = pair_by_name(&den, &cleans);
+        for c in &cleans {
+            if !pairs.iter().any(|(_, pc)| pc == c) {
+                say(quiet, &format!("warning: no denoised mesh in {} for the clean mesh {} (none is named {s}.* or {s}-*.*)", denoised.display(), c.display(), s = stem(c)));
+            }
+        }
+        for d in &den {
+            if !pairs.iter().any(|(pd, _)| pd == d) {
+                say(
+                    quiet,
+                    &format!(
+                        "warning: {} is named after no clean mesh in {}",
+                        d.display(),
+                        clean.display()
+                    ),
+                );
             }
         }
         if pairs.is_empty() {
@@ -87,7 +105,7 @@ fn eval_pairs(denoised: &Path, clean: &Path, quiet: bool) -> Result<()> {
         }
         pairs
     } else if denoised.is_dir() || clean.is_dir() {
-        return Err(Error::Invalid(
+        return Err(Error::Usage(
             "--denoised and --clean must both be files or both be folders".into(),
         ));
     } else {
@@ -119,20 +137,50 @@ fn eval_pairs(denoised: &Path, clean: &Path, quiet: bool) -> Result<()> {
     Ok(())
 }
 
+/// Pairs each denoised file with the clean mesh whose whole stem it carries (`X.*` or
+/// `X-*.*`), the longest such stem when several fit: `part-lp-denoised` belongs to
+/// `part-lp`, not `part`. Each denoised file pairs at most once; in clean-mesh order.
+fn pair_by_name(den: &[PathBuf], cleans: &[PathBuf]) -> Vec<(PathBuf, PathBuf)> {
+    let mut pairs: Vec<(PathBuf, PathBuf)> = Vec::new();
+    for d in den {
+        let ds = stem(d);
+        let best = cleans
+            .iter()
+            .filter(|c| {
+                let s = stem(c);
+                !s.is_empty() && (ds == s || ds.starts_with(&format!("{s}-")))
+            })
+            .max_by_key(|c| stem(c).len());
+        if let Some(c) = best {
+            pairs.push((d.clone(), c.clone()));
+        }
+    }
+    pairs.sort_by_key(|(d, c)| (cleans.iter().position(|x| x == c), d.clone()));
+    pairs
+}
+
 fn eval_synth(
     clean: &Path,
     specs: &[NoiseSpec],
     methods: &[EvalMethod],
     only: &[String],
     fcl: Option<&(Model, DenoiseOptions)>,
-    pictures: Option<&Path>,
+    pictures: Option<(&Path, bool)>,
     quiet: bool,
 ) -> Result<()> {
+    // The contact sheets' folder, and whether existing sheets may be replaced.
+    let (pictures, force) = match pictures {
+        Some((d, f)) => (Some(d), f),
+        None => (None, false),
+    };
     let mut files = if clean.is_dir() {
         list_meshes(clean)?
     } else {
         vec![clean.to_path_buf()]
     };
+    if files.is_empty() {
+        return Err(Error::Invalid(format!("no meshes in {}", clean.display())));
+    }
     if !only.is_empty() {
         for o in only {
             if !files.iter().any(|m| &stem(m) == o) {
@@ -145,12 +193,20 @@ fn eval_synth(
         files.retain(|m| only.contains(&stem(m)));
     }
     if specs.is_empty() {
-        return Err(Error::Invalid("synthesis mode needs --noise SPECS or --impulsive P (or give --denoised for pairs mode)".into()));
+        return Err(Error::Usage("synthesis mode needs --noise SPECS or --impulsive P (or give --denoised for pairs mode)".into()));
     }
     let meshes = files
         .iter()
         .map(|f| Ok((stem(f), io::read(f)?.mesh)))
         .collect::<Result<Vec<_>>>()?;
+    if let Some(dir) = pictures {
+        // Every contact sheet's name is known now: refuse before any work.
+        for (mesh, _) in &meshes {
+            for spec in specs {
+                refuse_existing(&sheet_path(dir, mesh, &spec.to_string()), force)?;
+            }
+        }
+    }
     let pb = bar(quiet, meshes.len() * specs.len());
     let ctx = pictures
         .map(|_| crate::gpu::GpuContext::new())
@@ -163,19 +219,9 @@ fn eval_synth(
         let view = "iso".parse().expect("a preset");
         let img =
             crate::render::contact_sheet(&ctx.device, &ctx.queue, clean, &meshes, 320, view, 30.0)?;
-        let name: String = format!("{mesh}-{noise}")
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         io::write_atomic(
-            &dir.join(format!("{name}.png")),
+            &sheet_path(dir, mesh, noise),
             &super::render::png_bytes(&img)?,
         )
     };
@@ -217,6 +263,22 @@ fn eval_synth(
         println!("{}", eval::summary_table(&rows, &kinds));
     }
     Ok(())
+}
+
+/// The contact sheet of `mesh` under `noise` in `dir`: `<mesh>-<noise>.png`, characters other
+/// than letters, digits, `.` and `-` as `_`.
+fn sheet_path(dir: &Path, mesh: &str, noise: &str) -> PathBuf {
+    let name: String = format!("{mesh}-{noise}")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    dir.join(format!("{name}.png"))
 }
 
 /// Mesh kinds ("CAD", "organic", ...) from a markdown table with `file` and `kind` columns in

@@ -12,6 +12,47 @@ mod train;
 
 pub use crate::batch::default_output;
 
+/// `s` on one line: newlines, tabs and other control characters written as escapes (`\n`),
+/// so that a file name holding one cannot split an error line or a table row.
+pub fn one_line(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control() => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// clap value parsers over the ranges in [`crate::limits`].
+mod parse {
+    use crate::limits::*;
+    macro_rules! count {
+        ($($f:ident: $c:ident),* $(,)?) => {$(
+            pub fn $f(s: &str) -> Result<usize, String> {
+                $c.parse(s)
+            }
+        )*};
+    }
+    macro_rules! real {
+        ($($f:ident: $c:ident -> $t:ty),* $(,)?) => {$(
+            pub fn $f(s: &str) -> Result<$t, String> {
+                $c.parse(s).map(|v| v as $t)
+            }
+        )*};
+    }
+    count!(vertex_iters: VERTEX_ITERS, normal_iters: NORMAL_ITERS, steps: STEPS,
+        epochs: EPOCHS, batch: BATCH, samples: SAMPLES, warmup: WARMUP, halve_at: HALVE_AT,
+        val_max_faces: VAL_MAX_FACES, size: PICTURE_SIZE);
+    real!(lambda: LAMBDA -> f32, mu: MU -> f32, lr: LR -> f32, impulsive: IMPULSIVE -> f32,
+        gaussian: GAUSSIAN -> f32, noise_impulsive: NOISE_IMPULSIVE -> f32,
+        max_deg: MAX_DEG -> f32, peak_gflops: PEAK_GFLOPS -> f64);
+}
+
 use crate::eval::EvalMethod;
 use crate::filter::{BnfParams, TaubinParams};
 use crate::net::{PassCount, RelaxCount};
@@ -109,29 +150,29 @@ pub struct TrainArgs {
     #[arg(long, default_value = "model.safetensors")]
     pub out: PathBuf,
     /// Epochs of the three stages (M_n, classifier, joint).
-    #[arg(long, value_delimiter = ',', default_values_t = [4usize, 4, 8])]
+    #[arg(long, value_delimiter = ',', default_values_t = [4usize, 4, 8], value_parser = parse::epochs)]
     pub epochs: Vec<usize>,
     /// Patches per batch.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, value_parser = parse::batch)]
     pub batch: usize,
     /// Base learning rate (warmed up over --warmup steps, halved at --halve-at epochs of each stage).
-    #[arg(long, default_value_t = 0.001)]
+    #[arg(long, default_value_t = 0.001, value_parser = parse::lr)]
     pub lr: f32,
     /// Steps of linear learning-rate warm-up at the start of each stage.
-    #[arg(long, default_value_t = crate::train::trainer::DEFAULT_WARMUP)]
+    #[arg(long, default_value_t = crate::train::trainer::DEFAULT_WARMUP, value_parser = parse::warmup)]
     pub warmup: usize,
     /// Epochs within a stage at which the learning rate halves.
-    #[arg(long, value_delimiter = ',', default_values_t = [3usize, 6])]
+    #[arg(long, value_delimiter = ',', default_values_t = [3usize, 6], value_parser = parse::halve_at)]
     pub halve_at: Vec<usize>,
     /// Centre faces sampled per noisy mesh per epoch (category-balanced).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = parse::samples)]
     pub samples: usize,
     /// Noise kinds, one noisy copy of each mesh per entry: spec strings (normal:0.2, iso:0.3,
     /// imp:0.5, normal:0.2+imp:0.2, ...; a bare number is normal:σ).
     #[arg(long, value_delimiter = ',', default_values = ["0.1", "0.2", "0.3"])]
     pub levels: Vec<NoiseSpec>,
-    /// Impulsive noise fractions, one more noisy copy per value.
-    #[arg(long, value_delimiter = ',')]
+    /// Impulsive noise fractions (above 0, up to 1), one more noisy copy per value.
+    #[arg(long, value_delimiter = ',', value_parser = parse::impulsive)]
     pub impulsive: Vec<f32>,
     /// Meshes held out for validation (never trained on).
     #[arg(long, value_delimiter = ',', default_values_t = ["cow".to_string(), "joint".to_string(), "star".to_string(), "lucy".to_string()])]
@@ -140,7 +181,7 @@ pub struct TrainArgs {
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Validate on held-out meshes up to this many faces (larger ones are skipped, loudly).
-    #[arg(long, default_value_t = 50_000)]
+    #[arg(long, default_value_t = 50_000, value_parser = parse::val_max_faces)]
     pub val_max_faces: usize,
     /// Skip validation.
     #[arg(long)]
@@ -205,7 +246,7 @@ pub struct GpuReportArgs {
     #[arg(long)]
     pub quick: bool,
     /// The device's fp32 peak in GFLOP/s, for the share column (a few GPUs are known).
-    #[arg(long)]
+    #[arg(long, value_parser = parse::peak_gflops, allow_negative_numbers = true)]
     pub peak_gflops: Option<f64>,
 }
 
@@ -246,19 +287,19 @@ pub struct DenoiseArgs {
     #[arg(long)]
     pub force: bool,
     /// BNF: normal filtering iterations.
-    #[arg(long, default_value_t = BnfParams::default().normal_iters)]
+    #[arg(long, default_value_t = BnfParams::default().normal_iters, value_parser = parse::normal_iters)]
     pub normal_iters: usize,
     /// Taubin: shrinking factor λ.
-    #[arg(long, default_value_t = TaubinParams::default().lambda)]
+    #[arg(long, default_value_t = TaubinParams::default().lambda, value_parser = parse::lambda)]
     pub lambda: f32,
     /// Taubin: inflating factor μ (below −λ).
-    #[arg(long, default_value_t = TaubinParams::default().mu, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = TaubinParams::default().mu, allow_negative_numbers = true, value_parser = parse::mu)]
     pub mu: f32,
     /// Taubin: steps (one λ and one μ pass each).
-    #[arg(long, default_value_t = TaubinParams::default().steps)]
+    #[arg(long, default_value_t = TaubinParams::default().steps, value_parser = parse::steps)]
     pub steps: usize,
     /// Vertex update iterations [default: 10 for BNF, 10 per FCL pass].
-    #[arg(long)]
+    #[arg(long, value_parser = parse::vertex_iters)]
     pub vertex_iters: Option<usize>,
 }
 
@@ -275,10 +316,10 @@ pub struct NoiseArgs {
     #[arg(long)]
     pub noise: Option<NoiseSpec>,
     /// Gaussian σ in units of the mean edge length.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = 0.2, value_parser = parse::gaussian)]
     pub gaussian: f32,
     /// Fraction of vertices hit by impulsive noise (σ = 0.5 ē).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = parse::noise_impulsive)]
     pub impulsive: f32,
     /// Displace along random directions instead of the vertex normals.
     #[arg(long)]
@@ -308,7 +349,7 @@ pub struct EvalArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_values = ["noisy", "bnf", "taubin", "fcl"])]
     pub methods: Vec<EvalMethod>,
     /// Also an impulsive-noise level with this fraction of vertices (synthesis mode).
-    #[arg(long)]
+    #[arg(long, value_parser = parse::impulsive)]
     pub impulsive: Option<f32>,
     /// Only these meshes (file stems), comma separated.
     #[arg(long, value_delimiter = ',')]
@@ -328,14 +369,17 @@ pub struct EvalArgs {
     /// FCL tangential relaxation rounds per pass, or `auto`.
     #[arg(long, default_value = "auto")]
     pub relax: RelaxCount,
-    /// FCL vertex iterations per pass (with --model).
-    #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS)]
+    /// FCL vertex iterations per pass.
+    #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS, value_parser = parse::vertex_iters)]
     pub vertex_iters: usize,
     /// Write a contact sheet per mesh and noise into this folder (synthesis mode): each
     /// method's result then the clean mesh, their error heat maps below (needs a GPU adapter;
     /// lavapipe is fine).
     #[arg(long)]
     pub pictures: Option<PathBuf>,
+    /// Replace contact sheets that exist (with --pictures).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of `fcl-gpu plot`.
@@ -346,6 +390,9 @@ pub struct PlotArgs {
     /// Output PNG.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Parses the arguments and runs the command.
@@ -376,7 +423,7 @@ pub struct RenderArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Width and height in pixels.
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = 512, value_parser = parse::size)]
     pub size: u32,
     /// View: iso, front, back, left, right, top, bottom, or AZ,EL in degrees.
     #[arg(long, default_value = "iso", allow_hyphen_values = true)]
@@ -388,7 +435,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub clean: Option<PathBuf>,
     /// Top of the error scale in degrees (with --clean).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = parse::max_deg)]
     pub max_deg: f32,
     /// Overwrite an existing output file.
     #[arg(long)]

@@ -3,7 +3,8 @@
 use super::common::*;
 use super::{ModelCommand, PlotArgs};
 use crate::net::{Config, Model, Precision};
-use crate::{gpu, io, Error, Result};
+use crate::{gpu, io, Result};
+use std::path::Path;
 
 /// Runs `fcl-gpu model ...`.
 pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
@@ -15,7 +16,7 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
             f16,
             force,
         } => {
-            refuse_existing(&output, force)?;
+            check_output(&output, &[Path::new(&config)], force)?;
             let m = Model::init(Config::from_name_or_file(&config)?, seed)?;
             m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
             say(
@@ -35,7 +36,7 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
             f16,
             force,
         } => {
-            refuse_existing(&output, force)?;
+            check_output(&output, &[&input], force)?;
             let m = Model::load(&input)?;
             m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
             say(
@@ -79,8 +80,9 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
 
 /// Runs `fcl-gpu plot`.
 pub fn plot(a: PlotArgs, quiet: bool) -> Result<()> {
-    let PlotArgs { csv, output } = a;
-    let text = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+    let PlotArgs { csv, output, force } = a;
+    check_output(&output, &[&csv], force)?;
+    let text = io::read_text_file(&csv)?;
     io::write_atomic(&output, &crate::train::plot::loss_png(&text)?)?;
     say(quiet, &format!("wrote {}", output.display()));
     Ok(())

@@ -33,11 +33,12 @@ pub fn run(a: NoiseArgs, quiet: bool) -> Result<()> {
 
 fn add_noise(input: &Path, out: &Path, spec: &NoiseSpec, force: bool, quiet: bool) -> Result<()> {
     if !(spec.gaussian >= 0.0 && (0.0..=1.0).contains(&spec.impulsive)) {
-        return Err(Error::Invalid(
+        return Err(Error::Usage(
             "--gaussian must be ≥ 0 and --impulsive within 0..1".into(),
         ));
     }
     io::Format::from_path(out)?;
+    check_output(out, &[input], force)?;
     let loaded = load(input, quiet)?;
     check_outputs(&loaded, out, force)?;
     let noisy = noise::add_noise(&loaded.mesh, spec);

@@ -8,7 +8,9 @@ use crate::{io, Error, Result};
 
 /// Runs `fcl-gpu render`.
 pub fn run(a: RenderArgs, quiet: bool) -> Result<()> {
-    refuse_existing(&a.output, a.force)?;
+    let mut reads = vec![a.input.as_path()];
+    reads.extend(a.clean.as_deref());
+    check_output(&a.output, &reads, a.force)?;
     let mesh = load(&a.input, quiet)?.mesh;
     let colors = match &a.clean {
         Some(c) => {

@@ -13,6 +13,7 @@ use std::time::Instant;
 /// Runs `fcl-gpu train`.
 pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     let (ckpt, csv) = trainer::side_paths(&a.out);
+    check_train_outputs(&a, &ckpt, &csv)?;
     let mut state = start_or_resume(&a, &ckpt, &csv, quiet)?;
     let levels = noise_levels(&a, &mut state, quiet)?;
     let cfg = state.model.config.clone();
@@ -24,7 +25,7 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     }
     let t0 = Instant::now();
     let pb = std::cell::RefCell::new(ProgressBar::hidden());
-    let mut rows = std::fs::read_to_string(&csv).map_err(|e| Error::io(&csv, e))?;
+    let mut rows = io::read_text_file(&csv)?;
     let bsz = state.train.batch.max(1);
     let on_batch = |stage: usize, i: usize, n: usize, l: &crate::net::Losses| {
         let p = pb.borrow();
@@ -92,6 +93,37 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     Ok(())
 }
 
+/// The output rule for training: the model, checkpoint and CSV may not be any file the run
+/// reads (a training mesh, the config file, the checkpoint resumed from — except the
+/// checkpoint beside `--out` itself, which a resumed run goes on updating).
+fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
+    if a.out.extension().and_then(|e| e.to_str()) != Some("safetensors") {
+        return Err(Error::Usage(format!(
+            "--out {}: a model file ends in .safetensors",
+            a.out.display()
+        )));
+    }
+    let mut reads: Vec<std::path::PathBuf> = Vec::new();
+    if a.data.is_dir() {
+        reads.extend(list_meshes(&a.data)?);
+    }
+    let config = Path::new(&a.config);
+    if config.is_file() {
+        reads.push(config.to_path_buf());
+    }
+    if let Some(r) = &a.resume {
+        if io::real_path(r) != io::real_path(ckpt) {
+            reads.push(r.clone());
+        }
+    }
+    let reads: Vec<&Path> = reads.iter().map(|p| p.as_path()).collect();
+    for out in [a.out.as_path(), ckpt, csv] {
+        // Existing outputs are checked with the resume rules below.
+        check_output(out, &reads, true)?;
+    }
+    Ok(())
+}
+
 /// A fresh training state from the flags, or the checkpoint `--resume` names.
 fn start_or_resume(
     a: &TrainArgs,
@@ -125,7 +157,7 @@ fn start_or_resume(
                 }
             }
             if a.epochs.len() != 3 {
-                return Err(Error::Invalid(
+                return Err(Error::Usage(
                     "--epochs takes three numbers: stage 1, 2, 3".into(),
                 ));
             }
@@ -188,7 +220,7 @@ fn training_data(
     }
     files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
     if levels.is_empty() {
-        return Err(Error::Invalid(
+        return Err(Error::Usage(
             "no noise levels (--levels / --impulsive)".into(),
         ));
     }

@@ -18,6 +18,7 @@ impl GpuDenoiser {
         prepared: &Prepared,
         opts: &DenoiseOptions,
     ) -> Result<Mesh> {
+        opts.validate()?;
         let host = &prepared.target;
         let need = wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
         if prepared.layout != VertexLayout::PACKED

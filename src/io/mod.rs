@@ -297,6 +297,14 @@ impl LoadedMesh {
     /// written to temporary files first and renamed only when every one is complete, the
     /// main file last; none may be a file the input was read from.
     pub fn write(&self, positions: &[Vec3], path: &Path) -> Result<Vec<PathBuf>> {
+        let files = self.encode(positions, path)?;
+        write_all_atomic(&files)?;
+        Ok(files.into_iter().map(|(p, _)| p).collect())
+    }
+
+    /// What [`Self::write`] would write, without writing it: every file and its bytes, the
+    /// main file first (a batch records them before it commits them).
+    pub fn encode(&self, positions: &[Vec3], path: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>> {
         assert_eq!(positions.len(), self.mesh.num_vertices());
         if let Some((i, _)) = positions.iter().enumerate().find(|(_, p)| !p.is_finite()) {
             return Err(Error::Invalid(format!(
@@ -325,8 +333,7 @@ impl LoadedMesh {
             }
             (_, f) => vec![(path.into(), write_plain(&new_mesh, f)?)],
         };
-        write_all_atomic(&files)?;
-        Ok(files.into_iter().map(|(p, _)| p).collect())
+        Ok(files)
     }
 
     /// Every file that writing to `path` would create (for overwrite checks before work starts).
@@ -358,17 +365,38 @@ impl LoadedMesh {
     }
 }
 
-/// A path with its folder resolved (the file itself need not exist).
-fn real_path(p: &Path) -> PathBuf {
+/// A path with every folder that exists resolved (symlinks, `..`) and the rest, which does
+/// not exist yet, normalised by its names: what the path will mean once missing folders are
+/// created (`./sub/../in.obj` is `./in.obj` even before `sub/` exists).
+pub fn real_path(p: &Path) -> PathBuf {
     if let Ok(r) = p.canonicalize() {
         return r;
     }
-    let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
-    let dir = dir.unwrap_or(Path::new("."));
-    match (dir.canonicalize(), p.file_name()) {
-        (Ok(d), Some(n)) => d.join(n),
-        _ => p.to_path_buf(),
+    let abs = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir()
+            .map(|d| d.join(p))
+            .unwrap_or_else(|_| p.to_path_buf())
+    };
+    // The longest prefix that exists, resolved; the rest appended name by name.
+    let comps: Vec<std::path::Component> = abs.components().collect();
+    for k in (0..comps.len()).rev() {
+        let head: PathBuf = comps[..k].iter().collect();
+        if let Ok(mut r) = head.canonicalize() {
+            for c in &comps[k..] {
+                match c {
+                    std::path::Component::ParentDir => {
+                        r.pop();
+                    }
+                    std::path::Component::CurDir => {}
+                    c => r.push(c),
+                }
+            }
+            return r;
+        }
     }
+    abs
 }
 
 /// Writes a mesh with no source file to keep (new data, or another format than the input).
@@ -394,31 +422,39 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_all_atomic(&[(path.to_path_buf(), bytes.to_vec())])
 }
 
-/// Marks our temporary files: `.NAME.fcl-PID.tmp`.
-const TMP_TAG: &str = ".fcl-";
+/// Marks our temporary files: `.NAME.fcl-PID-SEQ.tmp`, NAME the output's own name byte for
+/// byte (any name, UTF-8 or not), SEQ a counter: no two writes share one, in any process.
+const TMP_TAG: &[u8] = b".fcl-";
 
 fn tmp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    path.with_file_name(format!(".{name}{TMP_TAG}{}.tmp", std::process::id()))
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static SEQ: AtomicU64 = AtomicU64::new(0);
+    let seq = SEQ.fetch_add(1, Ordering::Relaxed);
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or(std::ffi::OsStr::new("out")));
+    name.push(format!(".fcl-{}-{seq}.tmp", std::process::id()));
+    path.with_file_name(name)
 }
 
 /// Removes temporary files of ours beside `path` that a killed run left behind (their
 /// process is gone), so a crash costs nothing visible after the next run.
 fn clean_stale_tmp(path: &Path) {
-    let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+    let Some(name) = path.file_name() else {
         return;
     };
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
     let Ok(entries) = std::fs::read_dir(dir.unwrap_or(Path::new("."))) else {
         return;
     };
-    let prefix = format!(".{name}{TMP_TAG}");
+    let prefix = [b".", name.as_encoded_bytes(), TMP_TAG].concat();
     for e in entries.flatten() {
         let f = e.file_name();
         let Some(pid) = f
-            .to_str()
-            .and_then(|f| f.strip_prefix(&prefix))
-            .and_then(|r| r.strip_suffix(".tmp"))
+            .as_encoded_bytes()
+            .strip_prefix(prefix.as_slice())
+            .and_then(|r| r.strip_suffix(b".tmp"))
+            .and_then(|r| std::str::from_utf8(r).ok())
+            .and_then(|r| r.split('-').next())
             .and_then(|p| p.parse::<u32>().ok())
         else {
             continue;

@@ -34,6 +34,22 @@ pub struct DenoiseOptions {
     pub auto_relax: bool,
 }
 
+impl DenoiseOptions {
+    /// An error naming the first field outside its range ([`crate::limits`]): the same
+    /// ranges the command line parses with.
+    pub fn validate(&self) -> crate::Result<()> {
+        use crate::limits::{CHUNK, PASSES, PRESMOOTH, RELAX, VERTEX_ITERS};
+        PASSES
+            .check(self.passes)
+            .and(VERTEX_ITERS.check(self.vertex_iters))
+            .and(RELAX.check(self.relax))
+            .and(PRESMOOTH.check(self.presmooth))
+            .and(CHUNK.check(self.chunk))
+            .map(|_| ())
+            .map_err(crate::Error::Usage)
+    }
+}
+
 /// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
 pub const DEFAULT_VERTEX_ITERS: usize = 10;
 
@@ -51,10 +67,10 @@ impl std::str::FromStr for PassCount {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "auto" => Ok(Self::Auto),
-            _ => match s.parse::<usize>() {
-                Ok(n) if n >= 1 => Ok(Self::Fixed(n)),
-                _ => Err(format!("passes '{s}': a count of at least 1, or 'auto'")),
-            },
+            _ => crate::limits::PASSES
+                .parse(s)
+                .map(Self::Fixed)
+                .map_err(|w| format!("{w}, or 'auto'")),
         }
     }
 }
@@ -109,10 +125,10 @@ impl std::str::FromStr for RelaxCount {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "auto" => Ok(Self::Auto),
-            _ => s
-                .parse::<usize>()
+            _ => crate::limits::RELAX
+                .parse(s)
                 .map(Self::Fixed)
-                .map_err(|_| format!("relax '{s}': a count of rounds (0: off), or 'auto'")),
+                .map_err(|w| format!("{w} (0: off), or 'auto'")),
         }
     }
 }

@@ -38,9 +38,9 @@ pub(super) fn percent_decode(uri: &str) -> Option<String> {
 }
 
 /// Percent-encodes a file name for use as a relative URI.
-pub(super) fn percent_encode(name: &str) -> String {
+pub(super) fn percent_encode(name: &[u8]) -> String {
     let mut s = String::with_capacity(name.len());
-    for &c in name.as_bytes() {
+    for &c in name {
         if c.is_ascii_alphanumeric() || b"-._~".contains(&c) {
             s.push(c as char);
         } else {

@@ -67,12 +67,16 @@ impl GltfSource {
     }
 
     fn side_file(&self, path: &Path, b: usize) -> PathBuf {
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
-        let name = if self.written_buffers(false).len() == 1 {
-            format!("{stem}.bin")
+        // The output's stem byte for byte: two outputs never share a buffer file.
+        let mut name = path
+            .file_stem()
+            .unwrap_or(std::ffi::OsStr::new("out"))
+            .to_os_string();
+        if self.written_buffers(false).len() == 1 {
+            name.push(".bin");
         } else {
-            format!("{stem}.{b}.bin")
-        };
+            name.push(format!(".{b}.bin"));
+        }
         path.with_file_name(name)
     }
 
@@ -135,9 +139,9 @@ impl GltfSource {
                 format!("data:application/octet-stream;base64,{data}")
             } else {
                 let side = self.side_file(path, b);
-                let name = side.file_name().unwrap().to_string_lossy().into_owned();
+                let name = percent_encode(side.file_name().unwrap().as_encoded_bytes());
                 files.push((side, buffers[b].clone()));
-                percent_encode(&name)
+                name
             };
             edits.push(Edit::Set(at, "uri", serde_json::to_string(&uri).unwrap()));
         }
