@@ -80,7 +80,7 @@ pub enum Method {
     Bnf,
     /// Taubin λ|μ smoothing (uniform weights), what MeshLab users reach for.
     Taubin,
-    /// FCL filtering coefficients (needs a model; arrives with the FCL pipeline).
+    /// FCL filtering coefficients: the built-in model, or --model FILE.
     Fcl,
 }
 
@@ -219,7 +219,8 @@ pub enum Command {
     /// Score denoised meshes against clean ones (E_a, E_v, E_s).
     ///
     /// Pairs: `--denoised A --clean B` (files, or folders matched by name: X.ext in the clean
-    /// folder pairs with X.* and X-*.* in the denoised one). Synthesis: `--clean DIR --noise
+    /// folder pairs with X.* and X-*.* in the denoised one, the longest such X when several
+    /// fit; a mesh without a partner is named in a warning). Synthesis: `--clean DIR --noise
     /// 0.1,0.2` noises every clean mesh, denoises it with each method and prints a table.
     Eval(EvalArgs),
     /// Draw a mesh as a PNG (headless GPU; lavapipe is fine), optionally coloured by its
