@@ -653,6 +653,32 @@ fn devices_are_refused_for_every_file_read() {
     }
 }
 
+// Beyond the list: an output path that names a device or pipe is never replaced by a file.
+#[cfg(unix)]
+#[test]
+fn an_output_never_replaces_a_pipe_or_folder() {
+    use std::os::unix::fs::FileTypeExt;
+    let d = common::tempdir();
+    let fifo = d.path().join("p.safetensors");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let folder = d.path().join("f.safetensors");
+    std::fs::create_dir(&folder).unwrap();
+    for out in [&fifo, &folder] {
+        let r = fcl(&["model", "init", "--config", "tiny", "-o", s(out), "--force"]);
+        assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+        assert!(stderr(&r).contains("not a regular file"), "{}", stderr(&r));
+    }
+    assert!(std::fs::symlink_metadata(&fifo)
+        .unwrap()
+        .file_type()
+        .is_fifo());
+    assert!(folder.is_dir());
+}
+
 // 10. An empty shard is a success with nothing to do.
 #[test]
 fn an_empty_shard_is_a_success() {

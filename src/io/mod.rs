@@ -483,6 +483,18 @@ pub fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
             let _ = std::fs::remove_file(t);
         }
     };
+    // A rename would replace a device, pipe or folder's entry with a regular file (as root,
+    // `-o /dev/null` would lose the device): only regular files (or links) are replaced.
+    for (path, _) in files {
+        if let Ok(meta) = std::fs::symlink_metadata(path) {
+            if !meta.is_file() && !meta.file_type().is_symlink() {
+                return Err(Error::Invalid(format!(
+                    "{}: not a regular file (a device, pipe or folder is never replaced by an output)",
+                    path.display()
+                )));
+            }
+        }
+    }
     for (path, bytes) in files {
         clean_stale_tmp(path);
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
