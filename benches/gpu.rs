@@ -69,7 +69,7 @@ fn mesh(name: &str, fallback: usize) -> (String, Mesh) {
 
 fn bench_denoise(cfg: Config, name: &str, m: &Mesh) {
     let model = Model::init(cfg.clone(), 1).unwrap();
-    let opts = DenoiseOptions::default();
+    let opts = DenoiseOptions::plain();
     let mut g = GpuDenoiser::with_own_device(&model).unwrap();
     let timed = g.set_profiling(true);
     let prepared = g.prepare_owned(m).unwrap();

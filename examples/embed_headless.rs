@@ -187,7 +187,7 @@ pub fn run(out: &Path, normals: bool) -> fcl_gpu::Result<Report> {
     // One encoder: draw, denoise in place, draw again.
     let mut enc = device.create_command_encoder(&Default::default());
     let before = r.draw(&device, &mut enc, &vb, n);
-    den.encode(&mut enc, &prepared, &DenoiseOptions::default())?;
+    den.encode(&mut enc, &prepared, &DenoiseOptions::plain())?;
     let after = r.draw(&device, &mut enc, &vb, n);
     let truth = r.draw(&device, &mut enc, &clean_vb, n);
     queue.submit([enc.finish()]);

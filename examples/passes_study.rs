@@ -45,7 +45,7 @@ fn main() -> fcl_gpu::Result<()> {
             let spec: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
             let noisy = fcl_gpu::noise::add_noise(&clean, &spec.clone().with_seed(0));
             let noisy_flat = flat_shares(&noisy.face_normals(), &topo, &[1.0, 2.0]);
-            let opts = PassCount::Fixed(passes).apply(DenoiseOptions::default());
+            let opts = PassCount::Fixed(passes).apply(DenoiseOptions::plain());
             let mut rows = Vec::new();
             let (_, stats) = cpu::denoise_observed(
                 &noisy,

@@ -17,7 +17,7 @@ use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Mesh, Topology};
 /// per pass), `preN` (N Taubin steps, then
 /// FCL), `preNrM` (the same with M rounds), `taubin` (MeshLab's 10 steps).
 fn run(variant: &str, noisy: &Mesh, topo: &Topology, model: &Model) -> (Mesh, usize) {
-    let auto = PassCount::Auto.apply(DenoiseOptions::default());
+    let auto = PassCount::Auto.apply(DenoiseOptions::plain());
     let fcl = |m: &Mesh, relax: RelaxCount| {
         let opts = relax.apply(auto.clone());
         let (out, stats) = cpu::denoise(m, topo, model, &opts, &|_, _| {});

@@ -204,7 +204,7 @@ impl App {
         let mut enc = g.device.create_command_encoder(&Default::default());
         if std::mem::take(&mut self.denoise) {
             g.denoiser
-                .encode(&mut enc, &g.prepared, &DenoiseOptions::default())?;
+                .encode(&mut enc, &g.prepared, &DenoiseOptions::plain())?;
         }
         let view = frame.texture.create_view(&Default::default());
         let mut pass = render::begin_pass(&mut enc, &view, &g.depth, wgpu::Color::WHITE);

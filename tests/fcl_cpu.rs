@@ -315,7 +315,7 @@ fn chunking_does_not_change_the_result() {
         &model,
         &DenoiseOptions {
             chunk: 1000,
-            ..Default::default()
+            ..DenoiseOptions::plain()
         },
         &|_, _| {},
     );
@@ -325,7 +325,7 @@ fn chunking_does_not_change_the_result() {
         &model,
         &DenoiseOptions {
             chunk: 7,
-            ..Default::default()
+            ..DenoiseOptions::plain()
         },
         &|_, _| {},
     );
@@ -349,7 +349,7 @@ fn chunking_does_not_change_the_result() {
 fn auto_passes_give_flat_parts_more_passes() {
     use fcl_gpu::net::{auto_continue, PassCount};
     let model = Model::builtin();
-    let opts = PassCount::Auto.apply(DenoiseOptions::default());
+    let opts = PassCount::Auto.apply(DenoiseOptions::plain());
     let run = |clean: Mesh, spec: &str| {
         let spec: noise::NoiseSpec = spec.parse().unwrap();
         let m = noise::add_noise(&clean, &spec.with_seed(3));
@@ -386,7 +386,7 @@ fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
     let run = |spec: &str, relax: RelaxCount| {
         let spec: noise::NoiseSpec = spec.parse().unwrap();
         let m = noise::add_noise(&clean, &spec.with_seed(4));
-        let opts = relax.apply(DenoiseOptions::default());
+        let opts = relax.apply(DenoiseOptions::plain());
         let (out, st) = cpu::denoise(&m, &topo, &model, &opts, &|_, _| {});
         (metrics::evaluate(&out, &clean).unwrap(), out, st.tangential)
     };

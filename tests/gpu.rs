@@ -186,22 +186,18 @@ fn check_denoise_on(g: &mut GpuDenoiser, model: &Model, mesh: &Mesh, opts: &Deno
 
 #[test]
 fn whole_denoise_matches_the_cpu() {
-    check_denoise(
-        &noisy_cube(6, 3),
-        &Config::tiny(),
-        &DenoiseOptions::default(),
-    );
+    check_denoise(&noisy_cube(6, 3), &Config::tiny(), &DenoiseOptions::plain());
     check_denoise(
         &noisy_cube(4, 4),
         &Config::tiny(),
         &DenoiseOptions {
             passes: 2,
             vertex_iters: 5,
-            ..Default::default()
+            ..DenoiseOptions::plain()
         },
     );
     if let Some(m) = real_mesh() {
-        check_denoise(&m, &Config::small(), &DenoiseOptions::default());
+        check_denoise(&m, &Config::small(), &DenoiseOptions::plain());
     }
 }
 
@@ -219,12 +215,12 @@ fn tangential_relaxation_matches_the_cpu() {
         passes: 2,
         vertex_iters: 5,
         relax: 2,
-        ..Default::default()
+        ..DenoiseOptions::plain()
     };
     check_denoise(&iso(noisy_cube(5, 2), "iso:0.3"), &Config::tiny(), &rounds);
     let grid = DenoiseOptions {
         relax: 1,
-        ..Default::default()
+        ..DenoiseOptions::plain()
     };
     check_denoise(
         &iso(procedural::grid(14, 11), "iso:0.2"),
@@ -234,7 +230,7 @@ fn tangential_relaxation_matches_the_cpu() {
     let pre = DenoiseOptions {
         presmooth: 1,
         relax: 1,
-        ..Default::default()
+        ..DenoiseOptions::plain()
     };
     check_denoise(
         &iso(procedural::sphere(3), "iso:0.3"),
@@ -243,7 +239,7 @@ fn tangential_relaxation_matches_the_cpu() {
     );
     let model = Model::builtin();
     let Some(mut g) = gpu(&model) else { return };
-    let auto = fcl_gpu::net::RelaxCount::Auto.apply(DenoiseOptions::default());
+    let auto = fcl_gpu::net::RelaxCount::Auto.apply(DenoiseOptions::plain());
     let mut decided = Vec::new();
     for spec in ["normal:0.3", "iso:0.4"] {
         let m = iso(procedural::sphere(3), spec);
@@ -277,7 +273,7 @@ fn tangential_relaxation_matches_the_cpu() {
     let mut enc = g.device().create_command_encoder(&Default::default());
     let pre = DenoiseOptions {
         presmooth: 1,
-        ..Default::default()
+        ..DenoiseOptions::plain()
     };
     let err = g.encode(&mut enc, &prepared, &pre).unwrap_err();
     assert!(matches!(err, fcl_gpu::Error::Unsupported(_)), "{err}");
@@ -300,10 +296,10 @@ fn every_kernel_variant_matches_the_cpu() {
         let two = DenoiseOptions {
             passes: 2,
             vertex_iters: 5,
-            ..Default::default()
+            ..DenoiseOptions::plain()
         };
         let mut g = den(&tiny).unwrap();
-        check_denoise_on(&mut g, &tiny, &noisy_cube(6, 3), &DenoiseOptions::default());
+        check_denoise_on(&mut g, &tiny, &noisy_cube(6, 3), &DenoiseOptions::plain());
         check_denoise_on(&mut g, &tiny, &noisy_cube(4, 4), &two);
         // The adapter's own variant already does this in whole_denoise_matches_the_cpu.
         let auto = Variant::for_adapter(&c.info, features);
@@ -313,7 +309,7 @@ fn every_kernel_variant_matches_the_cpu() {
                 &mut den(&small).unwrap(),
                 &small,
                 &m,
-                &DenoiseOptions::default(),
+                &DenoiseOptions::plain(),
             );
         }
     }
@@ -339,7 +335,7 @@ fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
     let model = Model::builtin();
     let mut meshes = vec![("cube", noisy_cube(10, 11))];
     meshes.extend(real_mesh().map(|m| ("cow", m)));
-    let opts = DenoiseOptions::default();
+    let opts = DenoiseOptions::plain();
     let features = c.device.features();
     let real_gpu = if Variant::Subgroup.available(features) {
         Variant::Subgroup
@@ -374,7 +370,7 @@ fn chunked_equals_unchunked() {
     let model = Model::init(Config::tiny(), 2).unwrap();
     let Some(mut g) = gpu(&model) else { return };
     let m = noisy_cube(5, 7);
-    let opts = DenoiseOptions::default();
+    let opts = DenoiseOptions::plain();
     let one = g.denoise(&m, &opts).unwrap();
     g.set_max_chunk_patches(Some(37));
     let p = g.prepare_owned(&m).unwrap();
@@ -389,7 +385,7 @@ fn encode_on_a_host_device_moves_a_strided_vertex_buffer_like_denoise() {
     let model = Model::init(Config::tiny(), 5).unwrap();
     let Some(mut own) = gpu(&model) else { return };
     let m = noisy_cube(5, 9);
-    let opts = DenoiseOptions::default();
+    let opts = DenoiseOptions::plain();
     let want = own.denoise(&m, &opts).unwrap();
 
     // A renderer's device and an interleaved vertex buffer: [uv(2) | pos(3) | pad(3)] floats.
@@ -440,7 +436,7 @@ fn encode_on_a_seam_split_buffer_moves_every_copy_and_rewrites_normals() {
     let model = Model::init(Config::tiny(), 5).unwrap();
     let Some(mut own) = gpu(&model) else { return };
     let m = noisy_cube(5, 9);
-    let want = own.denoise(&m, &DenoiseOptions::default()).unwrap();
+    let want = own.denoise(&m, &DenoiseOptions::plain()).unwrap();
     let want_n = want.vertex_normals();
     // Every vertex once, then a second copy of every third one (as a UV seam would give).
     let mut map: Vec<u32> = (0..m.num_vertices() as u32).collect();
@@ -465,7 +461,7 @@ fn encode_on_a_seam_split_buffer_moves_every_copy_and_rewrites_normals() {
     let den = GpuDenoiser::new(&device, own.queue(), &model).unwrap();
     let prepared = den.prepare_split(&m, &vb, layout, &map).unwrap();
     let mut enc = device.create_command_encoder(&Default::default());
-    den.encode(&mut enc, &prepared, &DenoiseOptions::default())
+    den.encode(&mut enc, &prepared, &DenoiseOptions::plain())
         .unwrap();
     own.queue().submit([enc.finish()]);
     let out: Vec<f32> = fcl_gpu::gpu::read_back(&device, own.queue(), &vb, data.len()).unwrap();
@@ -513,7 +509,7 @@ fn encode_creates_no_buffers_or_bind_groups() {
     for passes in [1, 3] {
         let opts = DenoiseOptions {
             passes,
-            ..Default::default()
+            ..DenoiseOptions::plain()
         };
         den.encode(&mut enc, &prepared, &opts).unwrap();
     }
@@ -583,7 +579,7 @@ fn shipped_model_gives_the_same_result_on_gpu_and_cpu() {
     check_denoise_with(
         &Model::builtin(),
         &noisy_cube(6, 21),
-        &DenoiseOptions::default(),
+        &DenoiseOptions::plain(),
     );
 }
 
@@ -596,7 +592,7 @@ fn auto_passes_decide_alike_on_both_backends() {
     let model = Model::builtin();
     let Some(mut g) = gpu(&model) else { return };
     g.set_max_chunk_patches(Some(500)); // several chunks: the per-chunk sums add up
-    let opts = fcl_gpu::net::PassCount::Auto.apply(DenoiseOptions::default());
+    let opts = fcl_gpu::net::PassCount::Auto.apply(DenoiseOptions::plain());
     let light = noise::add_noise(
         &procedural::sphere(4),
         &"normal:0.05"

@@ -11,7 +11,7 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Runs `fcl-gpu denoise`.
-pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
+pub fn run(a: DenoiseArgs, quiet: bool, verbose: bool) -> Result<()> {
     let DenoiseArgs {
         input,
         shard,
@@ -43,10 +43,7 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
             Job::Taubin(TaubinParams { lambda, mu, steps })
         }
         Method::Fcl => {
-            let opts = relax.apply(passes.apply(DenoiseOptions {
-                vertex_iters: vertex_iters.unwrap_or(crate::net::DEFAULT_VERTEX_ITERS),
-                ..Default::default()
-            }));
+            let opts = DenoiseOptions::from_counts(passes, relax, vertex_iters);
             Job::Fcl {
                 model: Box::new(match &model {
                     Some(p) => Model::load(p)?,
@@ -54,6 +51,7 @@ pub fn run(a: DenoiseArgs, quiet: bool) -> Result<()> {
                 }),
                 opts,
                 backend,
+                verbose,
             }
         }
     };
@@ -91,6 +89,8 @@ pub(super) enum Job {
         model: Box<Model>,
         opts: DenoiseOptions,
         backend: Backend,
+        /// The summary with the auto rules' numbers and each stage's time.
+        verbose: bool,
     },
 }
 
@@ -219,9 +219,14 @@ pub(super) fn make(
             );
             (r, s)
         }
-        Job::Fcl { model, opts, .. } => {
+        Job::Fcl {
+            model,
+            opts,
+            verbose,
+            ..
+        } => {
             let g = gpu.get(job, quiet)?;
-            fcl(&loaded.mesh, &topo, model, opts, g, quiet)?
+            fcl(&loaded.mesh, &topo, model, opts, g, quiet, *verbose)?
         }
     };
     Ok(Made {
@@ -269,30 +274,43 @@ fn auto_note(
 
 /// The GPU `backend` asks for: `auto` takes a hardware GPU and otherwise none (the CPU).
 fn pick_gpu(model: &Model, backend: Backend, quiet: bool) -> Result<Option<GpuDenoiser>> {
-    let gpu = match backend {
-        Backend::Cpu => None,
-        Backend::Gpu => Some(GpuDenoiser::with_own_device(model)?),
-        Backend::Auto => match GpuDenoiser::with_own_device(model) {
-            // A software rasteriser (lavapipe, llvmpipe, WARP) is several times slower
-            // than the CPU reference: auto only takes real GPUs.
-            Ok(g) if g.is_software() => {
-                say(quiet, &format!("note: only a software GPU ({}) is available; the CPU reference is faster (force it with --backend gpu)", g.adapter().unwrap_or_default()));
-                None
-            }
-            Ok(g) => Some(g),
-            Err(e) => {
-                say(
-                    quiet,
-                    &format!("warning: {e}; falling back to the CPU reference"),
-                );
-                None
-            }
-        },
+    use crate::gpu::backend;
+    let choice = match backend {
+        Backend::Auto => backend::Backend::Auto,
+        Backend::Gpu => backend::Backend::Gpu,
+        Backend::Cpu => backend::Backend::Cpu,
     };
+    let (gpu, note) = backend::open(model, choice)?;
+    if let Some(n) = note {
+        say(quiet, &n);
+    }
     if let Some(g) = &gpu {
         say(quiet, &format!("GPU: {}", g.adapter().unwrap_or_default()));
     }
     Ok(gpu)
+}
+
+/// What a person reads after a denoise: what ran, on what, how long (`-v` adds the numbers
+/// the auto rules decided by and the time of each stage).
+fn short_summary(
+    on: &str,
+    model: &Model,
+    faces: usize,
+    passes: usize,
+    relaxed: bool,
+    t: Instant,
+) -> String {
+    format!(
+        "FCL ({on}, '{}' model): {faces} faces, {passes} pass{}{}, {:.2} s",
+        model.config.name,
+        if passes == 1 { "" } else { "es" },
+        if relaxed {
+            ", relaxed along the surface"
+        } else {
+            ""
+        },
+        t.elapsed().as_secs_f64()
+    )
 }
 
 /// FCL on `gpu`, or on the CPU without one: the result and its one-line summary.
@@ -303,6 +321,7 @@ fn fcl(
     opts: &DenoiseOptions,
     gpu: Option<&mut GpuDenoiser>,
     quiet: bool,
+    verbose: bool,
 ) -> Result<(crate::Mesh, String)> {
     let t = Instant::now();
     let nf = mesh.num_faces();
@@ -321,6 +340,10 @@ fn fcl(
                 opts.passes
             };
             let flops = prepared.flops_per_pass * ran as f64;
+            let relaxed = g.last_tangential().is_some_and(|d| d.relaxed);
+            if !verbose {
+                return Ok((r, short_summary("GPU", model, nf, ran, relaxed, t)));
+            }
             let s = format!(
                 "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
                 model.config.name,
@@ -341,6 +364,11 @@ fn fcl(
                 pb.set_position(done as u64)
             });
             pb.finish_and_clear();
+            let relaxed = st.tangential.is_some_and(|d| d.relaxed);
+            if !verbose {
+                let ran = st.pass_signals.len();
+                return Ok((r, short_summary("CPU", model, nf, ran, relaxed, t)));
+            }
             let s = format!(
                 "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal; features {:.2} s, patches {:.2} s, filtering {:.2} s, vertex update {:.2} s)",
                 model.config.name,

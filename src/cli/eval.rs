@@ -50,7 +50,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         };
         let opts = relax.apply(passes.apply(DenoiseOptions {
             vertex_iters,
-            ..Default::default()
+            ..DenoiseOptions::plain()
         }));
         Some((model, opts))
     };

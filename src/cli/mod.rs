@@ -68,6 +68,9 @@ pub struct Cli {
     /// Print nothing but errors.
     #[arg(long, short, global = true)]
     pub quiet: bool,
+    /// Say more: the numbers the auto rules decided by, each stage's time.
+    #[arg(long, short, global = true)]
+    pub verbose: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -214,7 +217,7 @@ pub enum TrainBackend {
 pub enum Command {
     /// Remove noise from mesh files (one file, several, or folders).
     Denoise(DenoiseArgs),
-    /// Add synthetic noise to a mesh (spec §6).
+    /// Add synthetic noise to a mesh (Gaussian, impulsive, mixed or sensor-like).
     Noise(NoiseArgs),
     /// Score denoised meshes against clean ones (E_a, E_v, E_s).
     ///
@@ -226,7 +229,7 @@ pub enum Command {
     /// Draw a mesh as a PNG (headless GPU; lavapipe is fine), optionally coloured by its
     /// per-face normal error against a clean mesh.
     Render(RenderArgs),
-    /// Train an FCL model on clean meshes (spec §6's three stages).
+    /// Train an FCL model on clean meshes (M_n, then the classifier, then everything jointly).
     Train(TrainArgs),
     /// Draw the loss curves of a training CSV as a PNG.
     Plot(PlotArgs),
@@ -400,7 +403,7 @@ pub struct PlotArgs {
 pub fn run(cli: Cli) -> Result<()> {
     let quiet = cli.quiet;
     match cli.command {
-        Command::Denoise(a) => denoise::run(a, quiet),
+        Command::Denoise(a) => denoise::run(a, quiet, cli.verbose),
         Command::Noise(a) => noise::run(a, quiet),
         Command::Eval(a) => eval::run(a, quiet),
         Command::Train(a) => train::run(a, quiet),
@@ -412,6 +415,26 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::GpuReport(a) => model::gpu_report(a, quiet),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_library_defaults_are_the_command_lines() {
+        let cli = Cli::try_parse_from(["fcl-gpu", "denoise", "scan.glb"]).unwrap();
+        let Command::Denoise(a) = cli.command else {
+            panic!("a denoise command")
+        };
+        assert_eq!(a.method, Method::Fcl);
+        assert_eq!(a.backend, Backend::Auto);
+        let opts = crate::net::DenoiseOptions::from_counts(a.passes, a.relax, a.vertex_iters);
+        assert_eq!(opts, crate::net::DenoiseOptions::default());
+        // And the defaults are the auto rules, not the plain pipeline.
+        assert!(opts.auto_passes && opts.auto_relax);
+        assert_ne!(opts, crate::net::DenoiseOptions::plain());
     }
 }
 

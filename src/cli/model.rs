@@ -72,7 +72,12 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
                 c.mg_gc, c.mg_mlp, c.sim_fc
             );
             println!("  parameters: {}", c.parameter_count());
-            println!("  FLOPs per patch (spec §8, nominal): {:.1} M at 70 valid faces, {:.1} M at N = {}", c.flops_per_patch(70) / 1e6, c.flops_per_patch(c.n) / 1e6, c.n);
+            println!(
+                "  FLOPs per patch (nominal): {:.1} M at 70 valid faces, {:.1} M at N = {}",
+                c.flops_per_patch(70) / 1e6,
+                c.flops_per_patch(c.n) / 1e6,
+                c.n
+            );
             Ok(())
         }
     }

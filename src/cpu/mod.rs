@@ -81,6 +81,46 @@ pub fn denoise_observed(
     progress: &dyn Fn(usize, usize),
     after_pass: &mut dyn FnMut(usize, &Mesh, &[Vec3]),
 ) -> (Mesh, DenoiseStats) {
+    denoise_run(mesh, topo, model, opts, progress, after_pass, &|| true)
+        .expect("a run that always keeps going finishes")
+}
+
+/// [`denoise`] that asks `keep_going()` before every chunk of patches (and so between
+/// passes): `None` as soon as it answers false (an interrupt from a host such as Python).
+pub fn denoise_until(
+    mesh: &Mesh,
+    topo: &Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    progress: &dyn Fn(usize, usize),
+    keep_going: &dyn Fn() -> bool,
+) -> Option<(Mesh, DenoiseStats)> {
+    denoise_run(
+        mesh,
+        topo,
+        model,
+        opts,
+        progress,
+        &mut |_, _, _| {},
+        keep_going,
+    )
+}
+
+fn denoise_run(
+    mesh: &Mesh,
+    topo: &Topology,
+    model: &Model,
+    opts: &DenoiseOptions,
+    progress: &dyn Fn(usize, usize),
+    after_pass: &mut dyn FnMut(usize, &Mesh, &[Vec3]),
+    keep_going: &dyn Fn() -> bool,
+) -> Option<(Mesh, DenoiseStats)> {
+    let stopped = std::cell::Cell::new(false);
+    let keep_going = || {
+        let go = !stopped.get() && keep_going();
+        stopped.set(!go);
+        go
+    };
     let t0 = std::time::Instant::now();
     let mut stats = DenoiseStats {
         faces: mesh.num_faces(),
@@ -99,14 +139,18 @@ pub fn denoise_observed(
                 opts,
                 plan,
                 probe,
+                keep_going: &keep_going,
             };
             Ok::<_, std::convert::Infallible>(run.passes(&mut stats, progress, after_pass))
         },
     )
     .unwrap_or_else(|never| match never {});
+    if stopped.get() {
+        return None;
+    }
     stats.tangential = decision;
     stats.seconds = t0.elapsed().as_secs_f64();
-    (cur, stats)
+    Some((cur, stats))
 }
 
 /// One run of the passes with a fixed tangential plan.
@@ -118,6 +162,8 @@ struct Run<'a> {
     plan: TangentialPlan,
     /// `--relax auto`'s probe: the input's tangential ratio, checked after the first pass.
     probe: Option<f64>,
+    /// Asked before every chunk; false ends the run (its result is then discarded).
+    keep_going: &'a dyn Fn() -> bool,
 }
 
 impl Run<'_> {
@@ -152,6 +198,9 @@ impl Run<'_> {
             let mut filtered = Vec::with_capacity(nf);
             let mut one_minus_wn = 0.0f64;
             for start in (0..nf).step_by(chunk) {
+                if !(self.keep_going)() {
+                    return Some(cur);
+                }
                 let t = std::time::Instant::now();
                 let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
                 let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);

@@ -90,6 +90,7 @@ impl GpuDenoiser {
             relax: plan.relax,
             presmooth: 0,
             auto_relax: false,
+            auto_passes: false,
             ..opts.clone()
         };
         self.last_pass_signals.clear();

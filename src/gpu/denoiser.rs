@@ -101,7 +101,7 @@ impl Prepared {
 ///
 /// // Simplest: a device of its own.
 /// let mut den = GpuDenoiser::with_own_device(&model)?;
-/// let clean = den.denoise(&mesh, &DenoiseOptions::default())?;
+/// let clean = den.denoise(&mesh, &DenoiseOptions::plain())?;
 ///
 /// // In a renderer: the host's device, queue, encoder and vertex buffer (STORAGE usage).
 /// # let (device, queue) = (den.device().clone(), den.queue().clone());
@@ -109,7 +109,7 @@ impl Prepared {
 /// let den = GpuDenoiser::new(&device, &queue, &model)?;
 /// let prepared = den.prepare(&mesh, &vertex_buffer, VertexLayout::PACKED)?; // once
 /// let mut encoder = device.create_command_encoder(&Default::default());
-/// den.encode(&mut encoder, &prepared, &DenoiseOptions::default())?; // records only
+/// den.encode(&mut encoder, &prepared, &DenoiseOptions::plain())?; // records only
 /// queue.submit([encoder.finish()]); // the host decides when
 /// # Ok(()) }
 /// ```
@@ -531,14 +531,23 @@ impl GpuDenoiser {
     /// filtering and K vertex iterations, moving the positions of the vertex buffer given to
     /// [`Self::prepare`] in place. Only sets pipelines and bind groups made by `prepare` and
     /// dispatches: nothing is allocated and nothing is submitted. Counts are explicit here:
-    /// `opts.passes` passes and `opts.relax` relaxation rounds per pass (the `auto` rules
-    /// are [`Self::denoise`]'s).
+    /// `opts.passes` passes and `opts.relax` relaxation rounds per pass. The `auto` rules
+    /// ([`DenoiseOptions::default`], what the command line does) decide from numbers read
+    /// back after each pass, which a recording that is submitted later cannot do, so
+    /// `encode` refuses them: give fixed counts ([`DenoiseOptions::plain`]), or call
+    /// [`Self::denoise`], which submits and decides.
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         prepared: &Prepared,
         opts: &DenoiseOptions,
     ) -> Result<()> {
+        opts.validate()?;
+        if opts.auto_passes || opts.auto_relax {
+            return Err(Error::Unsupported(
+                "encode records fixed counts (auto passes and auto relaxation read the GPU back between passes): use DenoiseOptions::plain() or fixed counts, or denoise".into(),
+            ));
+        }
         if opts.presmooth > 0 {
             return Err(Error::Unsupported(
                 "pre-smoothing (DenoiseOptions::presmooth) runs on the host in denoise; encode records passes only".into(),
@@ -583,6 +592,7 @@ impl GpuDenoiser {
     }
 
     /// Denoises `mesh` and returns the result (submits and waits: the convenience path).
+    /// With [`DenoiseOptions::default`] it does what `fcl-gpu denoise` does.
     pub fn denoise(&mut self, mesh: &Mesh, opts: &DenoiseOptions) -> Result<Mesh> {
         let prepared = self.prepare_owned(mesh)?;
         self.denoise_prepared(mesh, &prepared, opts)

@@ -3,6 +3,7 @@
 //! [`trainer::GpuTrainer`], training on the GPU.
 
 mod adapters;
+pub mod backend;
 mod denoise_run;
 pub mod denoiser;
 pub mod geometry;

@@ -277,7 +277,7 @@ fn denoise_row(
     let mut g = GpuDenoiser::with_kernels(&ctx.device, &ctx.queue, kernels.clone(), &model)?;
     let timed = g.set_profiling(true);
     let prepared = g.prepare_owned(mesh)?;
-    let opts = DenoiseOptions::default();
+    let opts = DenoiseOptions::plain();
     let t = Instant::now();
     g.denoise_prepared(mesh, &prepared, &opts)?;
     let wall = t.elapsed().as_secs_f64();
@@ -300,7 +300,7 @@ fn check_row(ctx: &GpuContext, kernels: &Arc<Kernels>, quick: bool, tol: f64) ->
     let model = Model::builtin();
     let mesh = noisy(&procedural::cube(if quick { 4 } else { 40 }));
     let mut g = GpuDenoiser::with_kernels(&ctx.device, &ctx.queue, kernels.clone(), &model)?;
-    let opts = DenoiseOptions::default();
+    let opts = DenoiseOptions::plain();
     let t = Instant::now();
     let got = g.denoise(&mesh, &opts)?;
     let wall = t.elapsed().as_secs_f64();

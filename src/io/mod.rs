@@ -209,6 +209,22 @@ pub fn read_bytes(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<L
     })
 }
 
+/// A mesh from plain arrays (a Python caller's vertices and faces), checked and welded as a
+/// file's would be: the welded mesh and, per given vertex, its welded index (so a result
+/// scatters back to the caller's vertex order).
+pub fn from_arrays(positions: Vec<Vec3>, faces: Vec<[u32; 3]>) -> Result<(Mesh, Vec<u32>)> {
+    let raw = RawMesh {
+        positions,
+        faces,
+        groups: None,
+    };
+    check_raw(&raw).map_err(|e| match e {
+        Error::Invalid(m) => Error::Invalid(m.replace("the file holds", "the mesh has")),
+        e => e,
+    })?;
+    Ok(weld(&raw))
+}
+
 fn prefix(path: &Path, e: Error) -> Error {
     match e {
         Error::Format(m) => Error::Format(format!("{}: {m}", path.display())),

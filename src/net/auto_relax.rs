@@ -149,7 +149,7 @@ mod tests {
 
     #[test]
     fn a_probe_that_fires_reruns_with_the_plan_asked_for() {
-        let auto = crate::net::RelaxCount::Auto.apply(DenoiseOptions::default());
+        let auto = crate::net::RelaxCount::Auto.apply(DenoiseOptions::plain());
         for fires in [false, true] {
             let mut calls = Vec::new();
             let (out, d) = run_probed(
@@ -189,7 +189,7 @@ mod tests {
             );
         }
         // A fixed plan: one run, no ratio.
-        let fixed = crate::net::RelaxCount::Fixed(2).apply(DenoiseOptions::default());
+        let fixed = crate::net::RelaxCount::Fixed(2).apply(DenoiseOptions::plain());
         let (out, d) = run_probed(
             &fixed,
             || unreachable!(),

@@ -162,7 +162,27 @@ impl RelaxCount {
 }
 
 impl Default for DenoiseOptions {
+    /// What `fcl-gpu denoise` does with no flags: `--passes auto`, `--relax auto`, 10 vertex
+    /// iterations per pass (tested equal to the command line's parse of no flags).
     fn default() -> Self {
+        Self::from_counts(PassCount::Auto, RelaxCount::Auto, None)
+    }
+}
+
+impl DenoiseOptions {
+    /// The options the command line (and the Python package) build from their pass count,
+    /// relaxation and vertex iterations (`None`: the default K).
+    pub fn from_counts(passes: PassCount, relax: RelaxCount, vertex_iters: Option<usize>) -> Self {
+        relax.apply(passes.apply(Self {
+            vertex_iters: vertex_iters.unwrap_or(DEFAULT_VERTEX_ITERS),
+            ..Self::plain()
+        }))
+    }
+
+    /// The spec's pipeline as it stands: one pass, no relaxation, no pre-smoothing (what
+    /// [`GpuDenoiser::encode`](crate::gpu::GpuDenoiser::encode) records, and what the
+    /// backend-agreement tests compare).
+    pub fn plain() -> Self {
         Self {
             passes: 1,
             vertex_iters: DEFAULT_VERTEX_ITERS,

@@ -262,7 +262,7 @@ pub fn validate(model: &Model, val: &[(Mesh, Mesh)]) -> f64 {
     let mut s = 0.0;
     for (clean, noisy) in val {
         let topo = Topology::new(noisy);
-        let (out, _) = cpu::denoise(noisy, &topo, model, &DenoiseOptions::default(), &|_, _| {});
+        let (out, _) = cpu::denoise(noisy, &topo, model, &DenoiseOptions::plain(), &|_, _| {});
         s += metrics::angle_error(&out, clean).0;
     }
     s / val.len() as f64
@@ -281,7 +281,7 @@ pub fn validate_on_gpu(
     let mut d = crate::gpu::GpuDenoiser::new(&ctx.device, &ctx.queue, model)?;
     let mut s = 0.0;
     for (clean, noisy) in val {
-        let out = d.denoise(noisy, &DenoiseOptions::default())?;
+        let out = d.denoise(noisy, &DenoiseOptions::plain())?;
         s += metrics::angle_error(&out, clean).0;
     }
     Ok(s / val.len() as f64)

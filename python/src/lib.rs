@@ -1,0 +1,624 @@
+//! `fcl_gpu._native`: the Rust side of the Python package. Arrays come in as numpy arrays
+//! (float32 or float64 vertices, any integer faces), are checked and welded exactly as the
+//! command line's file readers do, run through the library, and go back as one new array of
+//! the input's dtype. The Python wrapper (`fcl_gpu/__init__.py`) carries the docstrings and
+//! the trimesh / Open3D adapters.
+
+use fcl_gpu::filter::{BnfParams, TaubinParams};
+use fcl_gpu::gpu::backend::{self, Backend};
+use fcl_gpu::gpu::GpuDenoiser;
+use fcl_gpu::net::{DenoiseOptions, PassCount, RelaxCount};
+use fcl_gpu::{limits, Error, Mesh, Topology};
+use glam::Vec3;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{
+    PyFileExistsError, PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyRuntimeError,
+    PyValueError,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+/// The library's error as the Python exception the package documents.
+fn py_err(e: Error) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(msg)
+        }
+        Error::Io { .. } => PyOSError::new_err(msg),
+        Error::NoAdapter(_) | Error::Gpu(_) | Error::VertexBuffer(_) => {
+            PyRuntimeError::new_err(msg)
+        }
+        _ => PyValueError::new_err(msg),
+    }
+}
+
+/// The dtype a result goes back in.
+#[derive(Clone, Copy)]
+enum Float {
+    F32,
+    F64,
+}
+
+/// Vertices from an `(n, 3)` float32 or float64 array (one copy, into the library's form).
+fn vertices(v: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<Vec3>, Float)> {
+    let shape_err = |shape: &[usize]| {
+        PyValueError::new_err(format!(
+            "{what}: an array of shape (n, 3) is needed, got shape {shape:?}"
+        ))
+    };
+    if let Ok(a) = v.extract::<PyReadonlyArray2<'_, f32>>() {
+        if a.shape()[1] != 3 {
+            return Err(shape_err(a.shape()));
+        }
+        let a = a.as_array();
+        let p = a
+            .rows()
+            .into_iter()
+            .map(|r| Vec3::new(r[0], r[1], r[2]))
+            .collect();
+        return Ok((p, Float::F32));
+    }
+    if let Ok(a) = v.extract::<PyReadonlyArray2<'_, f64>>() {
+        if a.shape()[1] != 3 {
+            return Err(shape_err(a.shape()));
+        }
+        let a = a.as_array();
+        let p = a
+            .rows()
+            .into_iter()
+            .map(|r| Vec3::new(r[0] as f32, r[1] as f32, r[2] as f32))
+            .collect();
+        return Ok((p, Float::F64));
+    }
+    Err(PyValueError::new_err(format!(
+        "{what}: a float32 or float64 numpy array of shape (n, 3) is needed"
+    )))
+}
+
+/// Faces from an `(m, 3)` integer array.
+fn faces(f: &Bound<'_, PyAny>) -> PyResult<Vec<[u32; 3]>> {
+    fn take<T: Copy + numpy::Element + TryInto<u32> + std::fmt::Display>(
+        a: PyReadonlyArray2<'_, T>,
+    ) -> PyResult<Vec<[u32; 3]>> {
+        if a.shape()[1] != 3 {
+            return Err(PyValueError::new_err(format!(
+                "faces: an array of shape (m, 3) is needed (triangles), got shape {:?}",
+                a.shape()
+            )));
+        }
+        a.as_array()
+            .rows()
+            .into_iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let mut t = [0u32; 3];
+                for (j, &x) in r.iter().enumerate() {
+                    t[j] = x.try_into().map_err(|_| {
+                        PyValueError::new_err(format!(
+                            "faces: face {k} has the index {x}, not a vertex index"
+                        ))
+                    })?;
+                }
+                Ok(t)
+            })
+            .collect()
+    }
+    macro_rules! try_dtype {
+        ($($t:ty),*) => {$(
+            if let Ok(a) = f.extract::<PyReadonlyArray2<'_, $t>>() {
+                return take(a);
+            }
+        )*};
+    }
+    try_dtype!(i64, i32, u32, u64, i16, u16, u8, i8);
+    Err(PyValueError::new_err(
+        "faces: an integer numpy array of shape (m, 3) is needed",
+    ))
+}
+
+/// The caller's arrays as a checked, welded mesh and each given vertex's welded index.
+fn mesh_of(v: &Bound<'_, PyAny>, f: &Bound<'_, PyAny>) -> PyResult<(Mesh, Vec<u32>, Float)> {
+    let (positions, dtype) = vertices(v, "vertices")?;
+    let faces = faces(f)?;
+    let (mesh, map) = fcl_gpu::io::from_arrays(positions, faces).map_err(py_err)?;
+    Ok((mesh, map, dtype))
+}
+
+/// `positions` (welded) scattered back to the caller's vertices, as a new array.
+fn array_of(py: Python<'_>, positions: &[Vec3], map: &[u32], dtype: Float) -> Py<PyAny> {
+    let n = map.len();
+    match dtype {
+        Float::F32 => {
+            let flat: Vec<f32> = map
+                .iter()
+                .flat_map(|&i| positions[i as usize].to_array())
+                .collect();
+            Array2::from_shape_vec((n, 3), flat)
+                .expect("n × 3")
+                .into_pyarray(py)
+                .into_any()
+                .unbind()
+        }
+        Float::F64 => {
+            let flat: Vec<f64> = map
+                .iter()
+                .flat_map(|&i| positions[i as usize].to_array().map(f64::from))
+                .collect();
+            Array2::from_shape_vec((n, 3), flat)
+                .expect("n × 3")
+                .into_pyarray(py)
+                .into_any()
+                .unbind()
+        }
+    }
+}
+
+/// An FCL model: the built-in one or a file.
+#[pyclass(name = "Model", module = "fcl_gpu._native", frozen)]
+struct PyModel(fcl_gpu::net::Model);
+
+#[pymethods]
+impl PyModel {
+    /// The model built into the package (what `fcl-gpu denoise` uses without --model).
+    #[staticmethod]
+    fn builtin() -> Self {
+        Self(fcl_gpu::net::Model::builtin())
+    }
+
+    /// A model file (.safetensors, f32 or f16) or a training checkpoint.
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        fcl_gpu::net::Model::load(&path).map(Self).map_err(py_err)
+    }
+
+    /// The config's name (`small`, `medium`, `paper`, ...).
+    #[getter]
+    fn name(&self) -> String {
+        self.0.config.name.clone()
+    }
+
+    /// Number of parameters.
+    #[getter]
+    fn parameters(&self) -> usize {
+        self.0.config.parameter_count()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model('{}', {} parameters)",
+            self.0.config.name,
+            self.0.config.parameter_count()
+        )
+    }
+}
+
+/// The options of one FCL denoise from the Python arguments (the command line's parsers).
+fn fcl_options(passes: &str, relax: &str, vertex_iters: Option<usize>) -> PyResult<DenoiseOptions> {
+    let bad = |what: &str, e: String| PyValueError::new_err(format!("{what}: {e}"));
+    let passes: PassCount = passes.parse().map_err(|e| bad("passes", e))?;
+    let relax: RelaxCount = relax.parse().map_err(|e| bad("relax", e))?;
+    if let Some(k) = vertex_iters {
+        limits::VERTEX_ITERS
+            .check(k)
+            .map_err(|e| bad("vertex_iters", e))?;
+    }
+    Ok(DenoiseOptions::from_counts(passes, relax, vertex_iters))
+}
+
+/// What interrupted a run (Ctrl-C, or an exception from the progress callback).
+struct Interrupt(Mutex<Option<PyErr>>);
+
+impl Interrupt {
+    fn new() -> Self {
+        Self(Mutex::new(None))
+    }
+
+    /// Whether the run may go on: takes the GIL briefly to let Python deliver Ctrl-C.
+    fn keep_going(&self) -> bool {
+        if self.0.lock().unwrap().is_some() {
+            return false;
+        }
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => true,
+            Err(e) => {
+                *self.0.lock().unwrap() = Some(e);
+                false
+            }
+        }
+    }
+
+    fn report(&self, progress: Option<&Py<PyAny>>, stage: &str, done: usize, total: usize) {
+        let Some(cb) = progress else { return };
+        if let Err(e) = Python::attach(|py| cb.call1(py, (stage, done, total)).map(|_| ())) {
+            self.0.lock().unwrap().get_or_insert(e);
+        }
+    }
+
+    fn error(&self) -> PyErr {
+        self.0
+            .lock()
+            .unwrap()
+            .take()
+            .unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))
+    }
+}
+
+/// A model, the device it runs on and its compiled kernels, kept for many meshes.
+#[pyclass(module = "fcl_gpu._native")]
+struct Denoiser {
+    model: fcl_gpu::net::Model,
+    gpu: Option<GpuDenoiser>,
+    note: Option<String>,
+}
+
+#[pymethods]
+impl Denoiser {
+    #[new]
+    #[pyo3(signature = (model=None, backend="auto"))]
+    fn new(py: Python<'_>, model: Option<PyRef<'_, PyModel>>, backend: &str) -> PyResult<Self> {
+        let choice = match backend {
+            "auto" => Backend::Auto,
+            "gpu" => Backend::Gpu,
+            "cpu" => Backend::Cpu,
+            b => {
+                return Err(PyValueError::new_err(format!(
+                    "backend '{b}': 'auto', 'gpu' or 'cpu'"
+                )))
+            }
+        };
+        let model = match model {
+            Some(m) => m.0.clone(),
+            None => fcl_gpu::net::Model::builtin(),
+        };
+        let (gpu, note) = py
+            .detach(|| backend::open(&model, choice))
+            .map_err(|e| match e {
+                // No usable GPU when one was asked for: a RuntimeError, as documented.
+                Error::NoAdapter(_) | Error::Gpu(_) => PyRuntimeError::new_err(e.to_string()),
+                e => py_err(e),
+            })?;
+        Ok(Self { model, gpu, note })
+    }
+
+    /// The GPU adapter in use, or None on the CPU.
+    #[getter]
+    fn adapter(&self) -> Option<String> {
+        self.gpu.as_ref().and_then(|g| g.adapter())
+    }
+
+    /// Whether FCL runs on a GPU.
+    #[getter]
+    fn is_gpu(&self) -> bool {
+        self.gpu.is_some()
+    }
+
+    /// Why `auto` chose the CPU, when it did.
+    #[getter]
+    fn note(&self) -> Option<String> {
+        self.note.clone()
+    }
+
+    /// The model's name.
+    #[getter]
+    fn model_name(&self) -> String {
+        self.model.config.name.clone()
+    }
+
+    #[pyo3(signature = (vertices, faces, method="fcl", passes="auto", relax="auto", vertex_iters=None, normal_iters=None, progress=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn denoise(
+        &mut self,
+        py: Python<'_>,
+        vertices: &Bound<'_, PyAny>,
+        faces: &Bound<'_, PyAny>,
+        method: &str,
+        passes: &str,
+        relax: &str,
+        vertex_iters: Option<usize>,
+        normal_iters: Option<usize>,
+        progress: Option<Py<PyAny>>,
+    ) -> PyResult<Py<PyAny>> {
+        let (mesh, map, dtype) = mesh_of(vertices, faces)?;
+        let out = match method {
+            "fcl" => {
+                let opts = fcl_options(passes, relax, vertex_iters)?;
+                self.fcl(py, &mesh, &opts, progress.as_ref())?
+            }
+            "bnf" => bnf_mesh(py, &mesh, normal_iters, vertex_iters)?,
+            "taubin" => taubin_mesh(py, &mesh, None, None, None)?,
+            m => {
+                return Err(PyValueError::new_err(format!(
+                    "method '{m}': 'fcl', 'bnf' or 'taubin'"
+                )))
+            }
+        };
+        Ok(array_of(py, &out.positions, &map, dtype))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Denoiser(model='{}', {})",
+            self.model.config.name,
+            match self.adapter() {
+                Some(a) => format!("GPU: {a}"),
+                None => "CPU".into(),
+            }
+        )
+    }
+}
+
+impl Denoiser {
+    /// FCL on this denoiser's device, without the GIL; Ctrl-C (or an exception from
+    /// `progress`) stops it between chunks of patches on the CPU and before or after the
+    /// GPU's run.
+    fn fcl(
+        &mut self,
+        py: Python<'_>,
+        mesh: &Mesh,
+        opts: &DenoiseOptions,
+        progress: Option<&Py<PyAny>>,
+    ) -> PyResult<Mesh> {
+        let stop = Interrupt::new();
+        let model = &self.model;
+        let gpu = self.gpu.as_mut();
+        let out = py.detach(|| -> Option<fcl_gpu::Result<Mesh>> {
+            match gpu {
+                Some(g) => {
+                    stop.report(progress, "denoise", 0, 1);
+                    if !stop.keep_going() {
+                        return None;
+                    }
+                    let r = g.denoise(mesh, opts);
+                    stop.report(progress, "denoise", 1, 1);
+                    Some(r)
+                }
+                None => {
+                    let topo = Topology::new(mesh);
+                    let report =
+                        |done: usize, total: usize| stop.report(progress, "denoise", done, total);
+                    let keep = || stop.keep_going();
+                    fcl_gpu::cpu::denoise_until(mesh, &topo, model, opts, &report, &keep)
+                        .map(|(m, _)| Ok(m))
+                }
+            }
+        });
+        match out {
+            Some(r) => r.map_err(py_err),
+            None => Err(stop.error()),
+        }
+    }
+}
+
+fn bnf_mesh(
+    py: Python<'_>,
+    mesh: &Mesh,
+    normal_iters: Option<usize>,
+    vertex_iters: Option<usize>,
+) -> PyResult<Mesh> {
+    let d = BnfParams::default();
+    let bad = |e: String| PyValueError::new_err(e);
+    let params = BnfParams {
+        normal_iters: limits::NORMAL_ITERS
+            .check(normal_iters.unwrap_or(d.normal_iters))
+            .map_err(bad)?,
+        vertex_iters: limits::VERTEX_ITERS
+            .check(vertex_iters.unwrap_or(d.vertex_iters))
+            .map_err(bad)?,
+        ..d
+    };
+    Ok(py.detach(|| fcl_gpu::filter::bnf(mesh, &params)))
+}
+
+fn taubin_mesh(
+    py: Python<'_>,
+    mesh: &Mesh,
+    lambda: Option<f32>,
+    mu: Option<f32>,
+    steps: Option<usize>,
+) -> PyResult<Mesh> {
+    let d = TaubinParams::default();
+    let bad = |e: String| PyValueError::new_err(e);
+    let lambda = limits::LAMBDA
+        .check(lambda.unwrap_or(d.lambda) as f64)
+        .map_err(bad)? as f32;
+    let mu = limits::MU.check(mu.unwrap_or(d.mu) as f64).map_err(bad)? as f32;
+    if mu >= -lambda {
+        return Err(PyValueError::new_err(format!(
+            "Taubin needs λ > 0 and μ < −λ (got λ {lambda}, μ {mu})"
+        )));
+    }
+    let params = TaubinParams {
+        lambda,
+        mu,
+        steps: limits::STEPS.check(steps.unwrap_or(d.steps)).map_err(bad)?,
+    };
+    Ok(py.detach(|| fcl_gpu::filter::taubin(mesh, &params)))
+}
+
+/// Bilateral normal filtering.
+#[pyfunction]
+#[pyo3(signature = (vertices, faces, normal_iters=None, vertex_iters=None))]
+fn bnf(
+    py: Python<'_>,
+    vertices: &Bound<'_, PyAny>,
+    faces: &Bound<'_, PyAny>,
+    normal_iters: Option<usize>,
+    vertex_iters: Option<usize>,
+) -> PyResult<Py<PyAny>> {
+    let (mesh, map, dtype) = mesh_of(vertices, faces)?;
+    let out = bnf_mesh(py, &mesh, normal_iters, vertex_iters)?;
+    Ok(array_of(py, &out.positions, &map, dtype))
+}
+
+/// Taubin λ|μ smoothing.
+#[pyfunction]
+#[pyo3(signature = (vertices, faces, lambda_=None, mu=None, steps=None))]
+fn taubin(
+    py: Python<'_>,
+    vertices: &Bound<'_, PyAny>,
+    faces: &Bound<'_, PyAny>,
+    lambda_: Option<f32>,
+    mu: Option<f32>,
+    steps: Option<usize>,
+) -> PyResult<Py<PyAny>> {
+    let (mesh, map, dtype) = mesh_of(vertices, faces)?;
+    let out = taubin_mesh(py, &mesh, lambda_, mu, steps)?;
+    Ok(array_of(py, &out.positions, &map, dtype))
+}
+
+/// Synthetic noise from a spec string.
+#[pyfunction]
+#[pyo3(signature = (vertices, faces, spec, seed=0))]
+fn add_noise(
+    py: Python<'_>,
+    vertices: &Bound<'_, PyAny>,
+    faces: &Bound<'_, PyAny>,
+    spec: &str,
+    seed: u64,
+) -> PyResult<Py<PyAny>> {
+    let (mesh, map, dtype) = mesh_of(vertices, faces)?;
+    let spec: fcl_gpu::noise::NoiseSpec = spec.parse().map_err(PyValueError::new_err)?;
+    let noisy = py.detach(|| fcl_gpu::noise::add_noise(&mesh, &spec.with_seed(seed)));
+    Ok(array_of(py, &noisy.positions, &map, dtype))
+}
+
+/// E_a, E_v, E_s of a result against the clean mesh (same faces).
+#[pyfunction]
+fn metrics<'py>(
+    py: Python<'py>,
+    vertices: &Bound<'py, PyAny>,
+    clean_vertices: &Bound<'py, PyAny>,
+    faces: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (den, _, _) = mesh_of(vertices, faces)?;
+    let (clean, _, _) = mesh_of(clean_vertices, faces)?;
+    let s = py
+        .detach(|| fcl_gpu::metrics::evaluate(&den, &clean))
+        .map_err(py_err)?;
+    let d = PyDict::new(py);
+    d.set_item("E_a", s.e_a)?;
+    d.set_item("E_v", s.e_v)?;
+    d.set_item("E_s", s.e_s)?;
+    d.set_item("skipped_faces", s.skipped_faces)?;
+    Ok(d)
+}
+
+/// A mesh file, kept whole so that writing it back keeps everything but the positions.
+#[pyclass(name = "MeshFile", module = "fcl_gpu._native", frozen)]
+struct MeshFile {
+    loaded: fcl_gpu::io::LoadedMesh,
+    path: PathBuf,
+}
+
+#[pymethods]
+impl MeshFile {
+    /// The (welded) vertex positions, float32 (n, 3).
+    #[getter]
+    fn vertices(&self, py: Python<'_>) -> Py<PyAny> {
+        let flat: Vec<f32> = self
+            .loaded
+            .mesh
+            .positions
+            .iter()
+            .flat_map(|p| p.to_array())
+            .collect();
+        Array2::from_shape_vec((self.loaded.mesh.num_vertices(), 3), flat)
+            .expect("n × 3")
+            .into_pyarray(py)
+            .into_any()
+            .unbind()
+    }
+
+    /// The triangles, int64 (m, 3), indexing `vertices`.
+    #[getter]
+    fn faces(&self, py: Python<'_>) -> Py<PyAny> {
+        let flat: Vec<i64> = self
+            .loaded
+            .mesh
+            .faces
+            .iter()
+            .flat_map(|f| f.map(i64::from))
+            .collect();
+        Array2::from_shape_vec((self.loaded.mesh.num_faces(), 3), flat)
+            .expect("m × 3")
+            .into_pyarray(py)
+            .into_any()
+            .unbind()
+    }
+
+    /// What reading it noticed.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.loaded.warnings.clone()
+    }
+
+    /// The file it was read from.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+
+    #[pyo3(signature = (path, vertices, force=false))]
+    fn write(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        vertices: &Bound<'_, PyAny>,
+        force: bool,
+    ) -> PyResult<Vec<PathBuf>> {
+        let (positions, _) = self::vertices(vertices, "vertices")?;
+        let n = self.loaded.mesh.num_vertices();
+        if positions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "vertices: this mesh has {n} vertices, got {}",
+                positions.len()
+            )));
+        }
+        for p in self.loaded.outputs_for(&path) {
+            self.loaded.check_not_input(&p).map_err(py_err)?;
+            if p.exists() && !force {
+                return Err(PyFileExistsError::new_err(format!(
+                    "{} already exists (pass force=True to replace it)",
+                    p.display()
+                )));
+            }
+        }
+        py.detach(|| self.loaded.write(&positions, &path))
+            .map_err(py_err)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MeshFile('{}', {} vertices, {} faces)",
+            self.path.display(),
+            self.loaded.mesh.num_vertices(),
+            self.loaded.mesh.num_faces()
+        )
+    }
+}
+
+/// Reads a mesh file (.glb .gltf .obj .ply .off .stl).
+#[pyfunction]
+fn read(py: Python<'_>, path: PathBuf) -> PyResult<MeshFile> {
+    let loaded = py.detach(|| fcl_gpu::io::read(&path)).map_err(py_err)?;
+    Ok(MeshFile { loaded, path })
+}
+
+#[pymodule]
+#[pyo3(name = "_native")]
+fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModel>()?;
+    m.add_class::<Denoiser>()?;
+    m.add_class::<MeshFile>()?;
+    m.add_function(wrap_pyfunction!(bnf, m)?)?;
+    m.add_function(wrap_pyfunction!(taubin, m)?)?;
+    m.add_function(wrap_pyfunction!(add_noise, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,293 @@
+"""The Python package against the command line and its own contract (run by .ci/run)."""
+
+import os
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fcl_gpu
+
+REPO = Path(__file__).resolve().parents[2]
+CLI = Path(os.environ.get("FCL_GPU_BIN", REPO / "target" / "release" / "fcl-gpu"))
+
+
+def skip_loudly(reason: str) -> None:
+    """Skip, and record it where .ci/run lists every skipped test."""
+    skips = os.environ.get("FCL_SKIPS_FILE")
+    if skips:
+        with open(skips, "a") as f:
+            f.write(f"pytest {os.environ.get('PYTEST_CURRENT_TEST', '?').split(' ')[0]}: {reason}\n")
+    print(f"\n*** SKIPPED: {reason} ***\n", file=sys.stderr)
+    pytest.skip(reason)
+
+
+def grid(n: int, seed: int = 0, noise: float = 0.2):
+    """A bumpy n × n grid of triangles, jittered along z."""
+    xs, ys = np.meshgrid(np.arange(n + 1, dtype=np.float64), np.arange(n + 1, dtype=np.float64))
+    z = 0.3 * np.sin(xs / 3.0) * np.cos(ys / 4.0)
+    v = np.stack([xs.ravel(), ys.ravel(), z.ravel()], axis=1)
+    v[:, 2] += np.random.default_rng(seed).normal(0.0, noise, len(v))
+    i = np.arange(n)[:, None] * (n + 1) + np.arange(n)[None, :]
+    i = i.ravel()
+    f = np.concatenate(
+        [np.stack([i, i + 1, i + n + 2], 1), np.stack([i, i + n + 2, i + n + 1], 1)]
+    )
+    return v.astype(np.float32), f.astype(np.int64)
+
+
+def write_ply(path: Path, v: np.ndarray, f: np.ndarray) -> None:
+    """Binary little-endian PLY: float32 vertices, uchar-counted int faces."""
+    head = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {len(v)}\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    with open(path, "wb") as out:
+        out.write(head.encode())
+        out.write(np.ascontiguousarray(v, dtype="<f4").tobytes())
+        for t in f:
+            out.write(struct.pack("<B3i", 3, *(int(x) for x in t)))
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    if not CLI.exists():
+        skip_loudly(f"{CLI} not built (cargo build --release)")
+    return subprocess.run([str(CLI), *args], capture_output=True, text=True, check=False)
+
+
+CASES = [
+    ({}, []),
+    ({"passes": 2, "relax": 0}, ["--passes", "2", "--relax", "0"]),
+    ({"passes": 1, "vertex_iters": 20}, ["--passes", "1", "--vertex-iters", "20"]),
+    ({"method": "bnf"}, ["--method", "bnf"]),
+    ({"method": "taubin"}, ["--method", "taubin"]),
+]
+
+
+@pytest.mark.parametrize("options,flags", CASES)
+def test_denoise_equals_the_command_line_bit_for_bit(tmp_path, options, flags):
+    v, f = grid(24, seed=3)
+    src = tmp_path / "in.ply"
+    write_ply(src, v, f)
+    out = tmp_path / "out.ply"
+    r = cli("denoise", str(src), "-o", str(out), "-q", *flags)
+    assert r.returncode == 0, r.stderr
+    want = fcl_gpu.read(out).vertices
+    got = fcl_gpu.denoise(v, f, **options)
+    assert got.dtype == np.float32 and got.shape == v.shape
+    assert np.array_equal(got, want), np.abs(got - want).max()
+
+
+def test_denoise_equals_the_command_line_on_the_bundled_obj(tmp_path):
+    src = REPO / "assets" / "cube-noisy.obj"
+    out = tmp_path / "cube.obj"
+    r = cli("denoise", str(src), "-o", str(out), "-q")
+    assert r.returncode == 0, r.stderr
+    m = fcl_gpu.read(src)
+    assert np.array_equal(fcl_gpu.denoise(m.vertices, m.faces), fcl_gpu.read(out).vertices)
+
+
+def test_add_noise_and_taubin_equal_the_command_line(tmp_path):
+    v, f = grid(16, seed=1, noise=0.0)
+    src = tmp_path / "clean.ply"
+    write_ply(src, v, f)
+    noisy = tmp_path / "noisy.ply"
+    r = cli("noise", str(src), "-o", str(noisy), "--noise", "iso:0.3", "--seed", "5", "-q")
+    assert r.returncode == 0, r.stderr
+    assert np.array_equal(fcl_gpu.add_noise(v, f, "iso:0.3", seed=5), fcl_gpu.read(noisy).vertices)
+
+
+def test_float64_in_float64_out_and_inputs_untouched():
+    v, f = grid(12)
+    v64 = v.astype(np.float64)
+    keep = v64.copy()
+    out = fcl_gpu.denoise(v64, f.astype(np.int32))
+    assert out.dtype == np.float64 and out.shape == v64.shape
+    assert np.array_equal(v64, keep), "the input array is not modified"
+    assert np.array_equal(out.astype(np.float32), fcl_gpu.denoise(v, f))
+
+
+def test_a_denoiser_keeps_its_model_for_many_meshes():
+    d = fcl_gpu.Denoiser(backend="cpu")
+    assert not d.is_gpu and d.adapter is None
+    a, f = grid(10, seed=1)
+    b, _ = grid(10, seed=2)
+    assert np.array_equal(d.denoise(a, f), fcl_gpu.denoise(a, f, backend="cpu"))
+    assert np.array_equal(d.denoise(b, f), fcl_gpu.denoise(b, f, backend="cpu"))
+    m = fcl_gpu.Model.builtin()
+    assert m.name == "small" and m.parameters > 1000
+
+
+def test_metrics_match_the_errors_and_noise_raises_them():
+    v, f = grid(16, noise=0.0)
+    noisy = fcl_gpu.add_noise(v, f, "normal:0.3", seed=0)
+    before = fcl_gpu.metrics(noisy, v, f)
+    after = fcl_gpu.metrics(fcl_gpu.denoise(noisy, f), v, f)
+    assert set(before) >= {"E_a", "E_v", "E_s"}
+    assert fcl_gpu.metrics(v, v, f)["E_a"] == 0.0
+    assert after["E_a"] < before["E_a"]
+
+
+def test_bad_input_raises_the_documented_exceptions(tmp_path):
+    v, f = grid(6)
+    bad_v = v.copy()
+    bad_v[3, 1] = np.nan
+    cases = [
+        (lambda: fcl_gpu.denoise(v[:, :2], f), ValueError, "shape"),
+        (lambda: fcl_gpu.denoise(v.astype(np.int32), f), ValueError, "float32 or float64"),
+        (lambda: fcl_gpu.denoise(v, f.astype(np.float32)), ValueError, "integer"),
+        (lambda: fcl_gpu.denoise(v, f[:, :2]), ValueError, "shape"),
+        (lambda: fcl_gpu.denoise(bad_v, f), ValueError, "non-finite"),
+        (lambda: fcl_gpu.denoise(v, f + len(v)), ValueError, "vertices"),
+        (lambda: fcl_gpu.denoise(v, -f - 1), ValueError, "index"),
+        (lambda: fcl_gpu.denoise(v, f[:0]), ValueError, "no triangles"),
+        (lambda: fcl_gpu.denoise(v, f, passes=0), ValueError, "passes"),
+        (lambda: fcl_gpu.denoise(v, f, passes=10**6), ValueError, "passes"),
+        (lambda: fcl_gpu.denoise(v, f, relax=-1), ValueError, "relax"),
+        (lambda: fcl_gpu.denoise(v, f, vertex_iters=10**12), ValueError, "vertex"),
+        (lambda: fcl_gpu.denoise(v, f, method="nope"), ValueError, "method"),
+        (lambda: fcl_gpu.denoise(v, f, backend="nope"), ValueError, "backend"),
+        (lambda: fcl_gpu.add_noise(v, f, "weird:1"), ValueError, "unknown kind"),
+        (lambda: fcl_gpu.taubin(v, f, mu=-0.1), ValueError, "μ"),
+        (lambda: fcl_gpu.read(tmp_path / "missing.obj"), FileNotFoundError, "missing.obj"),
+        (lambda: fcl_gpu.Model.load(str(tmp_path / "missing.safetensors")), FileNotFoundError, "missing"),
+    ]
+    for call, kind, words in cases:
+        with pytest.raises(kind) as e:
+            call()
+        assert words in str(e.value), (words, str(e.value))
+
+
+def test_no_gpu_with_backend_gpu_is_a_runtime_error():
+    env = dict(os.environ, WGPU_BACKEND="gl", VK_ICD_FILENAMES="/nonexistent", WGPU_ADAPTER_NAME="no such adapter")
+    code = (
+        "import fcl_gpu\n"
+        "try:\n"
+        "    fcl_gpu.Denoiser(backend='gpu')\n"
+        "except RuntimeError as e:\n"
+        "    print('RuntimeError', e)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    if "RuntimeError" not in r.stdout:
+        skip_loudly(f"an adapter was found even with WGPU_ADAPTER_NAME set to nothing real: {r.stdout} {r.stderr}")
+    assert r.stdout.startswith("RuntimeError"), r.stdout + r.stderr
+
+
+def test_read_and_write_keep_the_file(tmp_path):
+    src = REPO / "assets" / "cube-noisy.obj"
+    m = fcl_gpu.read(src)
+    out = tmp_path / "cube.obj"
+    written = m.write(out, fcl_gpu.denoise(m.vertices, m.faces))
+    assert [Path(p) for p in written] == [out]
+    # Everything but the numbers is as it was: the same lines, the same count of them.
+    a = src.read_text().splitlines()
+    b = out.read_text().splitlines()
+    assert len(a) == len(b)
+    assert [x for x in a if not x.startswith("v ")] == [x for x in b if not x.startswith("v ")]
+    with pytest.raises(FileExistsError):
+        m.write(out, m.vertices)
+    with pytest.raises(ValueError, match="input"):
+        m.write(src, m.vertices, force=True)
+    with pytest.raises(ValueError, match="vertices"):
+        m.write(tmp_path / "x.obj", m.vertices[:10])
+
+
+def test_progress_is_reported_and_an_exception_in_it_stops_the_run():
+    v, f = grid(40)
+    seen = []
+    fcl_gpu.denoise(v, f, passes=2, relax=0, backend="cpu", progress=lambda s, d, t: seen.append((s, d, t)))
+    assert seen and all(s == "denoise" for s, _, _ in seen)
+    assert [d for _, d, _ in seen] == sorted(d for _, d, _ in seen)
+    assert seen[-1][1] == seen[-1][2] == 2 * len(f)
+
+    def stop(stage, done, total):
+        raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        fcl_gpu.denoise(v, f, backend="cpu", progress=stop)
+
+
+def test_the_gil_is_released_while_it_works():
+    v, f = grid(60)
+    ticks = [0]
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks[0] += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    t0 = time.time()
+    fcl_gpu.denoise(v, f, passes=1, relax=0, backend="cpu")
+    secs = time.time() - t0
+    done.set()
+    t.join()
+    # A thread that sleeps 1 ms a tick gets hundreds of ticks a second unless the GIL is held.
+    assert ticks[0] > 50 * secs, (ticks[0], secs)
+
+
+def test_ctrl_c_stops_a_long_denoise():
+    code = (
+        "import sys, numpy as np, fcl_gpu\n"
+        "sys.path.insert(0, %r)\n"
+        "from test_fcl_gpu import grid\n"
+        "v, f = grid(220)\n"
+        "print('start', flush=True)\n"
+        "try:\n"
+        "    fcl_gpu.denoise(v, f, passes=4, relax=0, backend='cpu')\n"
+        "    print('finished')\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted')\n"
+    ) % str(Path(__file__).parent)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "start"
+    time.sleep(1.5)
+    t0 = time.time()
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=60)
+    assert out.strip() == "interrupted", out
+    assert time.time() - t0 < 10, "stopped within a few chunks"
+
+
+def test_the_trimesh_adapter_round_trips():
+    try:
+        import trimesh
+    except ImportError:
+        skip_loudly("trimesh is not installed (pip install trimesh)")
+    v, f = grid(12)
+    mesh = trimesh.Trimesh(vertices=v.astype(np.float64), faces=f, process=False)
+    out = fcl_gpu.denoise_trimesh(mesh)
+    assert isinstance(out, trimesh.Trimesh)
+    assert np.array_equal(out.faces, mesh.faces)
+    assert np.array_equal(out.vertices, fcl_gpu.denoise(v.astype(np.float64), f))
+
+
+def test_the_open3d_adapter_round_trips():
+    try:
+        import open3d
+    except ImportError:
+        skip_loudly("open3d is not installed (pip install open3d)")
+    v, f = grid(12)
+    mesh = open3d.geometry.TriangleMesh(
+        open3d.utility.Vector3dVector(v.astype(np.float64)), open3d.utility.Vector3iVector(f)
+    )
+    out = fcl_gpu.denoise_open3d(mesh)
+    assert np.array_equal(np.asarray(out.vertices), fcl_gpu.denoise(v.astype(np.float64), f))
+
+
+def test_help_says_what_the_command_line_says():
+    doc = " ".join(fcl_gpu.denoise.__doc__.split())
+    r = cli("denoise", "--help")
+    help_text = " ".join(r.stdout.split())
+    for words in ["another pass after heavy predicted noise", "noise along the surface"]:
+        assert words in doc, words
+        assert words in help_text, words
