@@ -173,14 +173,46 @@ fn fcl_end_to_end(input: &Path, dir: &Path, config: &str) {
             model.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
+            "-v",
         ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(r.status.success(), "{err}");
-    for word in ["faces", "patches", " s ", "GFLOP/s"] {
+    // -v: the auto rules' numbers and each stage's time.
+    for word in [
+        "faces",
+        "patches",
+        " s ",
+        "GFLOP/s",
+        "auto: predicted input noise",
+    ] {
         assert!(err.contains(word), "summary lacks '{word}': {err}");
     }
+    // Without: one short line a person reads (what, how long, where).
+    let short = dir.join("fcl-short.obj");
+    let r = common::bin()
+        .args([
+            "denoise",
+            input.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--model",
+        ])
+        .arg(&model)
+        .arg("-o")
+        .arg(&short)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    let line = err.lines().last().unwrap_or_default();
+    let what = line.split(" -> ").next().unwrap_or_default();
+    assert!(line.contains("faces") && line.contains(" s -> "), "{err}");
+    assert!(
+        what.len() < 100 && !what.contains("GFLOP"),
+        "a short line: {line}"
+    );
     let a = io::read(input).unwrap();
     let b = io::read(&out).unwrap();
     assert_eq!(a.mesh.faces, b.mesh.faces, "face order kept");
