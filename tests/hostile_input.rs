@@ -299,11 +299,10 @@ fn multi_file_gltf_output_is_all_or_nothing() {
     let loaded = io::read(&p).unwrap();
     let out = dir.path().join("o.gltf");
     write(&out, b"previous output");
-    // Make the side file's temporary path unwritable (a folder sits there).
-    let blocker = dir
-        .path()
-        .join(format!(".o.bin.fcl-{}.tmp", std::process::id()));
-    std::fs::create_dir(&blocker).unwrap();
+    // The image copy's folder cannot be made (a file sits there): the last of the three
+    // files fails after the first two went to temporary files.
+    let blocker = dir.path().join("tex");
+    write(&blocker, b"in the way");
     assert!(loaded.write(&loaded.mesh.positions, &out).is_err());
     assert_eq!(std::fs::read(&out).unwrap(), b"previous output");
     assert!(!dir.path().join("o.bin").exists());
@@ -311,13 +310,8 @@ fn multi_file_gltf_output_is_all_or_nothing() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert!(
-        names
-            .iter()
-            .all(|n| !n.ends_with(".tmp") || blocker.ends_with(n)),
-        "{names:?}"
-    );
-    std::fs::remove_dir(&blocker).unwrap();
+    assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+    std::fs::remove_file(&blocker).unwrap();
     loaded.write(&loaded.mesh.positions, &out).unwrap();
     assert!(dir.path().join("o.bin").exists());
 }

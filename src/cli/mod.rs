@@ -47,7 +47,12 @@ mod parse {
     }
     count!(vertex_iters: VERTEX_ITERS, normal_iters: NORMAL_ITERS, steps: STEPS,
         epochs: EPOCHS, batch: BATCH, samples: SAMPLES, warmup: WARMUP, halve_at: HALVE_AT,
-        val_max_faces: VAL_MAX_FACES, size: PICTURE_SIZE);
+        val_max_faces: VAL_MAX_FACES);
+
+    /// A picture's side in pixels (`render --size` is a `u32`).
+    pub fn size(s: &str) -> Result<u32, String> {
+        PICTURE_SIZE.parse(s).map(|v| v as u32)
+    }
     real!(lambda: LAMBDA -> f32, mu: MU -> f32, lr: LR -> f32, impulsive: IMPULSIVE -> f32,
         gaussian: GAUSSIAN -> f32, noise_impulsive: NOISE_IMPULSIVE -> f32,
         max_deg: MAX_DEG -> f32, peak_gflops: PEAK_GFLOPS -> f64);
@@ -421,6 +426,96 @@ pub fn run(cli: Cli) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_argument_parses_into_its_field() {
+        // clap checks each value parser's type against its field only when the argument is
+        // read: this walks them all.
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+        for args in [
+            vec![
+                "fcl-gpu",
+                "render",
+                "a.obj",
+                "-o",
+                "a.png",
+                "--size",
+                "64",
+                "--max-deg",
+                "20",
+                "--view",
+                "10,20",
+            ],
+            vec![
+                "fcl-gpu",
+                "denoise",
+                "a.obj",
+                "--vertex-iters",
+                "3",
+                "--normal-iters",
+                "4",
+                "--steps",
+                "5",
+                "--lambda",
+                "0.4",
+                "--mu",
+                "-0.6",
+                "--passes",
+                "2",
+                "--relax",
+                "1",
+            ],
+            vec![
+                "fcl-gpu",
+                "train",
+                "--epochs",
+                "1,2,3",
+                "--batch",
+                "8",
+                "--lr",
+                "0.01",
+                "--warmup",
+                "5",
+                "--halve-at",
+                "2",
+                "--samples",
+                "9",
+                "--impulsive",
+                "0.2",
+                "--val-max-faces",
+                "10",
+            ],
+            vec![
+                "fcl-gpu",
+                "eval",
+                "--clean",
+                "d",
+                "--noise",
+                "0.2",
+                "--impulsive",
+                "0.3",
+                "--vertex-iters",
+                "4",
+                "--passes",
+                "auto",
+            ],
+            vec![
+                "fcl-gpu",
+                "noise",
+                "a.obj",
+                "-o",
+                "b.obj",
+                "--gaussian",
+                "0.1",
+                "--impulsive",
+                "0.2",
+            ],
+            vec!["fcl-gpu", "gpu-report", "--peak-gflops", "100"],
+        ] {
+            Cli::try_parse_from(&args).unwrap_or_else(|e| panic!("{args:?}: {e}"));
+        }
+    }
 
     #[test]
     fn the_library_defaults_are_the_command_lines() {
