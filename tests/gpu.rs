@@ -255,8 +255,15 @@ fn tangential_relaxation_matches_the_cpu() {
         "normal noise stays, 3-D noise relaxes"
     );
     // A `Prepared` run twice: the host topology the ratio needs is built by the first run and
-    // kept; both runs decide and denoise as a fresh layout does.
-    for (spec, want) in ["normal:0.3", "iso:0.4"].iter().zip(&decided) {
+    // kept; both runs decide and denoise as a fresh layout does (the relaxing case only,
+    // without FCL_FULL_TESTS).
+    let cases = ["normal:0.3", "iso:0.4"].into_iter().zip(decided.clone());
+    let cases: Vec<(&str, bool)> = if common::full_tests() {
+        cases.collect()
+    } else {
+        cases.skip(1).collect()
+    };
+    for (spec, want) in &cases {
         let m = iso(procedural::sphere(3), spec);
         let fresh = g.denoise(&m, &auto).unwrap();
         let p = g.prepare_owned(&m).unwrap();
@@ -342,7 +349,12 @@ fn f16_denoise_stays_within_a_twentieth_of_a_degree_of_the_cpu() {
     } else {
         Variant::Tiled
     };
-    for v in common::variants(&c.device) {
+    // Without FCL_FULL_TESTS: the kernels a real GPU with these features would run.
+    let variants: Vec<Variant> = common::variants(&c.device)
+        .into_iter()
+        .filter(|v| common::full_tests() || *v == real_gpu)
+        .collect();
+    for v in variants {
         let k = Arc::new(Kernels::with_options(
             &c.device,
             v,
@@ -593,8 +605,11 @@ fn auto_passes_decide_alike_on_both_backends() {
     let Some(mut g) = gpu(&model) else { return };
     g.set_max_chunk_patches(Some(500)); // several chunks: the per-chunk sums add up
     let opts = fcl_gpu::net::PassCount::Auto.apply(DenoiseOptions::plain());
+    // Without FCL_FULL_TESTS a coarser sphere (1 280 faces instead of 5 120): the same
+    // checks at a quarter of lavapipe's time.
+    let level = if common::full_tests() { 4 } else { 3 };
     let light = noise::add_noise(
-        &procedural::sphere(4),
+        &procedural::sphere(level),
         &"normal:0.05"
             .parse::<noise::NoiseSpec>()
             .unwrap()
@@ -606,7 +621,7 @@ fn auto_passes_decide_alike_on_both_backends() {
         .iter()
         .map(|s| {
             let spec: noise::NoiseSpec = format!("iso:{s}").parse().unwrap();
-            noise::add_noise(&procedural::sphere(4), &spec.with_seed(1))
+            noise::add_noise(&procedural::sphere(level), &spec.with_seed(1))
         })
         .find(|m| {
             let (_, st) = cpu::denoise(m, &Topology::new(m), &model, &opts, &|_, _| {});

@@ -48,6 +48,13 @@ pub fn shared_dir() -> Option<PathBuf> {
     }
 }
 
+/// Whether the heavy cases run too (`FCL_FULL_TESTS=1`, which `.ci/run` sets): the default
+/// run keeps every assertion on fewer kernel variants and smaller meshes, so that a first
+/// `cargo test` on lavapipe stays short.
+pub fn full_tests() -> bool {
+    std::env::var("FCL_FULL_TESTS").as_deref() == Ok("1")
+}
+
 /// A fresh temporary folder for one test.
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
