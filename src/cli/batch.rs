@@ -83,9 +83,9 @@ pub fn run(
             (None, batch::Status::Foreign(why)) => {
                 fail(format!("{why} (use --force to replace it)"))
             }
-            (None, _) => {
+            (None, first) => {
                 let t = Instant::now();
-                match make_one(item, out, job, gpu, &settings, force) {
+                match make_one(item, out, job, gpu, &settings, &first, force) {
                     Ok(Some(faces)) => {
                         let all = faces_done.fetch_add(faces, std::sync::atomic::Ordering::Relaxed);
                         pb.set_message(format!("meshes, {} faces denoised", all + faces));
@@ -140,22 +140,23 @@ fn mesh_status(item: &Item, out: &Path, settings: &str, force: bool) -> batch::S
 }
 
 /// Denoises `item` and commits its output: its record first, then the files, so an output
-/// that exists always has a record that tells whether it is complete. `None` when, without
-/// `--force`, another worker committed a complete output meanwhile.
+/// that exists always has a record that tells whether it is complete. `first` is the
+/// output's status before the work; `None` when, without `--force`, another worker
+/// committed a complete output meanwhile.
 fn make_one(
     item: &Item,
     out: &Path,
     job: &Job,
     gpu: &mut GpuSlot,
     settings: &str,
+    first: &batch::Status,
     force: bool,
 ) -> Result<Option<usize>> {
-    let first = mesh_status(item, out, settings, force);
     let made = make(&item.input, out, job, gpu, true, &|loaded| {
         for p in loaded.outputs_for(out) {
             loaded.check_not_input(&p)?;
             // A side file (a glTF's buffer, a copied image) this tool did not write.
-            if p != out && p.exists() && first == batch::Status::Missing && !force {
+            if p != out && p.exists() && *first == batch::Status::Missing && !force {
                 return Err(Error::Invalid(format!(
                     "{} exists and was not written by a batch of this tool (use --force to replace it)",
                     p.display()
