@@ -138,6 +138,23 @@ fn colliding_outputs_are_refused_up_front_naming_both_inputs() {
         );
         assert!(!out.join("a.obj").exists(), "nothing written");
     }
+    // Two shards of a job array, each holding one of the two: refused too.
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let r = fcl(&[
+            "denoise",
+            s(&mon),
+            s(&tue),
+            "-o",
+            s(&out),
+            "--shard",
+            &shard,
+            "--method",
+            "taubin",
+        ]);
+        assert_refused(&r, &format!("collision across shards, part {shard}"));
+    }
+    assert!(!out.join("a.obj").exists(), "nothing written");
 }
 
 // 1. The same folder named twice is one batch: each mesh once.

@@ -45,12 +45,20 @@ pub fn run(
     let tag = outdir.is_none().then_some("denoised");
     let all = batch::collect(inputs, outdir, tag);
     let total = all.len();
-    let items = match shard {
-        Some(s) => s.select(all),
-        None => all,
+    // Every output decided, and collisions refused, before any work: over the whole list,
+    // so that two shards can never write one file either.
+    let all_outs = batch::plan_outputs(&all, outdir, "denoised")?;
+    let (items, outs): (Vec<Item>, Vec<std::path::PathBuf>) = match shard {
+        Some(s) => {
+            let keep: std::collections::HashSet<std::path::PathBuf> =
+                s.select(all.clone()).into_iter().map(|i| i.input).collect();
+            all.into_iter()
+                .zip(all_outs)
+                .filter(|(i, _)| keep.contains(&i.input))
+                .unzip()
+        }
+        None => (all, all_outs),
     };
-    // Every output decided, and collisions refused, before any work.
-    let outs = batch::plan_outputs(&items, outdir, "denoised")?;
     if items.is_empty() {
         let what = match shard {
             Some(s) => format!(
