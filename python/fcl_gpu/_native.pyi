@@ -1,6 +1,7 @@
 """Type stubs of the Rust extension (the public API is `fcl_gpu`, which wraps it)."""
 
 from os import PathLike
+from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Union
 
 import numpy as np
@@ -52,13 +53,13 @@ class MeshFile:
     @property
     def warnings(self) -> List[str]: ...
     @property
-    def path(self) -> str: ...
+    def path(self) -> Path: ...
     def write(
         self,
         path: Union[str, PathLike[str]],
         vertices: npt.NDArray[np.floating[Any]],
         force: bool = False,
-    ) -> List[str]: ...
+    ) -> List[Path]: ...
 
 def bnf(
     vertices: npt.NDArray[np.floating[Any]],
