@@ -14,6 +14,9 @@ case "${1:-resume}" in
       --levels normal:0.1,normal:0.2,normal:0.3,normal:0.5,normal:0.7,iso:0.2,iso:0.3,iso:0.4,imp:0.1,imp:0.3,imp:0.6,normal:0.2+imp:0.2,iso:0.2+imp:0.1,corr:0.3,corr:0.5@5,view:0.4,depth:0.2,depth:0.4,depth:0.3+normal:0.1
     ;;
   resume)
-    exec nice -n 19 "$BIN" train --resume "$CKPT" --data ../shared/data/train --out "$OUT" --force
+    # --val-max-faces is not in the checkpoint (validation does not change the weights):
+    # give the run's value again so the CSV's validation column stays comparable.
+    exec nice -n 19 "$BIN" train --resume "$CKPT" --data ../shared/data/train --out "$OUT" \
+      --val-max-faces 20000 --force
     ;;
 esac
