@@ -498,6 +498,16 @@ mod tests {
         assert!(tangential("iso-imp:0.5") > 0.5);
     }
 
+    /// Each vertex's displacement from `clean` to `noisy`.
+    fn moves(clean: &Mesh, noisy: &Mesh) -> Vec<Vec3> {
+        clean
+            .positions
+            .iter()
+            .zip(&noisy.positions)
+            .map(|(a, b)| *b - *a)
+            .collect()
+    }
+
     /// Mean over edges of the product of the endpoints' displacements along `dir(v)`,
     /// over the mean square: 1 for a field smooth across an edge, ~0 for per-vertex noise.
     fn edge_correlation(clean: &Mesh, noisy: &Mesh, dir: impl Fn(usize) -> Vec3) -> f64 {
@@ -558,12 +568,7 @@ mod tests {
             &clean,
             &"view:0.3".parse::<NoiseSpec>().unwrap().with_seed(2),
         );
-        let ds: Vec<Vec3> = clean
-            .positions
-            .iter()
-            .zip(&noisy.positions)
-            .map(|(a, b)| *b - *a)
-            .collect();
+        let ds = moves(&clean, &noisy);
         let axis = ds
             .iter()
             .max_by(|a, b| a.length().total_cmp(&b.length()))
@@ -584,12 +589,7 @@ mod tests {
             &clean,
             &"depth:0.3".parse::<NoiseSpec>().unwrap().with_seed(7),
         );
-        let ds: Vec<Vec3> = clean
-            .positions
-            .iter()
-            .zip(&noisy.positions)
-            .map(|(a, b)| *b - *a)
-            .collect();
+        let ds = moves(&clean, &noisy);
         // Every move lies on the ray from the camera through its vertex: the lines meet at
         // one point (least squares: Σ (I − d dᵀ) c = Σ (I − d dᵀ) p), away from the mesh.
         let (mut a, mut b) = (glam::Mat3::ZERO, Vec3::ZERO);

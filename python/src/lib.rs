@@ -45,34 +45,28 @@ enum Float {
 
 /// Vertices from an `(n, 3)` float32 or float64 array (one copy, into the library's form).
 fn vertices(v: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<Vec3>, Float)> {
-    let shape_err = |shape: &[usize]| {
-        PyValueError::new_err(format!(
-            "{what}: an array of shape (n, 3) is needed, got shape {shape:?}"
-        ))
-    };
-    if let Ok(a) = v.extract::<PyReadonlyArray2<'_, f32>>() {
+    fn rows<T: numpy::Element + Copy + Into<f64>>(
+        a: PyReadonlyArray2<'_, T>,
+        what: &str,
+    ) -> PyResult<Vec<Vec3>> {
         if a.shape()[1] != 3 {
-            return Err(shape_err(a.shape()));
+            return Err(PyValueError::new_err(format!(
+                "{what}: an array of shape (n, 3) is needed, got shape {:?}",
+                a.shape()
+            )));
         }
-        let a = a.as_array();
-        let p = a
+        let f = |x: T| x.into() as f32;
+        Ok(a.as_array()
             .rows()
             .into_iter()
-            .map(|r| Vec3::new(r[0], r[1], r[2]))
-            .collect();
-        return Ok((p, Float::F32));
+            .map(|r| Vec3::new(f(r[0]), f(r[1]), f(r[2])))
+            .collect())
+    }
+    if let Ok(a) = v.extract::<PyReadonlyArray2<'_, f32>>() {
+        return Ok((rows(a, what)?, Float::F32));
     }
     if let Ok(a) = v.extract::<PyReadonlyArray2<'_, f64>>() {
-        if a.shape()[1] != 3 {
-            return Err(shape_err(a.shape()));
-        }
-        let a = a.as_array();
-        let p = a
-            .rows()
-            .into_iter()
-            .map(|r| Vec3::new(r[0] as f32, r[1] as f32, r[2] as f32))
-            .collect();
-        return Ok((p, Float::F64));
+        return Ok((rows(a, what)?, Float::F64));
     }
     Err(PyValueError::new_err(format!(
         "{what}: a float32 or float64 numpy array of shape (n, 3) is needed"
