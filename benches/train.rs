@@ -1,9 +1,10 @@
 //! Training throughput on the CPU and the GPU: samples/s and achieved GFLOP/s (forward +
-//! backward) for `small`, on patches from two noisy training meshes (procedural fallback).
+//! backward) per preset (`small` unless named), on patches from two noisy training meshes
+//! (procedural fallback); CPU rows are the median of five rounds.
 //! The GPU row times whole steps (forward, backward, Adam, loss read-back) on the adapter
 //! `GpuContext::new` picks (lavapipe on a machine without a GPU).
 //!
-//! `cargo bench --bench train`. FLOPs: the spec §8 nominal forward count × 3 (the backward
+//! `cargo bench --bench train [-- small,medium,paper] [--cpu]` (`--cpu`: no GPU rows). FLOPs: the spec §8 nominal forward count × 3 (the backward
 //! of every dense layer is two products of the forward's size: dX and dW); the GPU's explicit
 //! per-row input of the split layer does more work than that count, which it does not credit.
 
@@ -35,7 +36,35 @@ fn mesh(name: &str) -> Mesh {
 }
 
 fn main() {
-    let cfg = Config::small();
+    // `cargo bench --bench train -- [small,medium,paper] [--cpu]`: the presets to time (default
+    // small) and whether to leave out the GPU rows.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    let presets = args
+        .iter()
+        .find(|a| !a.starts_with('-'))
+        .map_or("small", |s| s.as_str());
+    let cpu_only = args.iter().any(|a| a == "--cpu");
+    println!("| preset | backend | stage | batch | samples/s | GFLOP/s (fwd+bwd, nominal ×3) |");
+    println!("|---|---|---|---|---|---|");
+    let gpu = if cpu_only {
+        Err(fcl_gpu::Error::NoAdapter("left out (--cpu)".into()))
+    } else {
+        GpuContext::new()
+    };
+    for preset in presets.split(',') {
+        let cfg = Config::from_name_or_file(preset).expect("a preset: small, medium or paper");
+        bench(&cfg, gpu.as_ref().ok().map(|_| ()));
+    }
+    if let Err(e) = gpu {
+        println!("*** GPU rows skipped: {e} ***");
+    }
+}
+
+fn bench(cfg: &Config, gpu: Option<()>) {
+    let cfg = cfg.clone();
     let model = fcl_gpu::net::Model::init(cfg.clone(), 1).unwrap();
     let levels = [NoiseSpec {
         gaussian: 0.2,
@@ -51,9 +80,6 @@ fn main() {
         &cfg,
     ));
     let samples = epoch_samples(&data, 512, 1, 2, 0);
-    let gpu = GpuContext::new();
-    println!("| backend | stage | batch | samples/s | GFLOP/s (fwd+bwd, nominal ×3) |");
-    println!("|---|---|---|---|---|");
     for (stage, name) in [(Stage::Mn, "1 (M_n)"), (Stage::Joint, "3 (joint)")] {
         let batches: Vec<_> = samples
             .chunks(64)
@@ -73,19 +99,30 @@ fn main() {
             }
         };
         let _ = batch_grads(&model, &batches[0].0, &batches[0].1, stage);
-        let t = Instant::now();
-        for (b, tg) in &batches {
-            std::hint::black_box(batch_grads(&model, b, tg, stage));
-        }
-        let s = t.elapsed().as_secs_f64();
+        // The median of five timed rounds over the same batches (one round is under a second
+        // for `small`, too short to read once on a shared machine).
+        let mut rounds: Vec<f64> = (0..5)
+            .map(|_| {
+                let t = Instant::now();
+                for (b, tg) in &batches {
+                    std::hint::black_box(batch_grads(&model, b, tg, stage));
+                }
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        rounds.sort_by(f64::total_cmp);
+        let s = rounds[2];
         println!(
-            "| CPU | {name} | 64 | {:.0} | {} |",
+            "| {} | CPU | {name} | 64 | {:.0} | {} |",
+            cfg.name,
             samples.len() as f64 / s,
             rate(s)
         );
-        let Ok(ctx) = &gpu else { continue };
-        let label = ctx.info.name.clone();
+        if gpu.is_none() {
+            continue;
+        }
         let ctx = GpuContext::new().unwrap();
+        let label = ctx.info.name.clone();
         let mut tr = GpuTrainer::new(
             ctx,
             &model,
@@ -101,12 +138,10 @@ fn main() {
         }
         let s = t.elapsed().as_secs_f64();
         println!(
-            "| GPU ({label}) | {name} | 64 | {:.0} | {} |",
+            "| {} | GPU ({label}) | {name} | 64 | {:.0} | {} |",
+            cfg.name,
             samples.len() as f64 / s,
             rate(s)
         );
-    }
-    if let Err(e) = gpu {
-        println!("*** GPU rows skipped: {e} ***");
     }
 }

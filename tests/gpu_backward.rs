@@ -66,7 +66,7 @@ fn linear_backward_matches_the_cpu_on(c: &GpuContext, k: &Kernels) {
         let kk = w.len() / out;
         let x: Vec<f32> = (0..rows * kk).map(|_| rng.normal() as f32).collect();
         let dy: Vec<f32> = (0..rows * out).map(|_| rng.normal() as f32).collect();
-        let (y, cache) = lin_fwd(&model, layer, &x, rows, kk, act);
+        let (y, cache) = lin_fwd(&model, layer, x.clone(), rows, kk, act);
         let mut g = zero_grads(&model);
         let dx_cpu = lin_bwd(&model, layer, &cache, &dy, &mut g);
         // Pre-activations for the GPU (the CPU cache keeps its own).
@@ -203,9 +203,9 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     let mut rng = Rng::new(9);
     let x: Vec<f32> = (0..nr * kin).map(|_| rng.normal() as f32).collect();
     let dh: Vec<f32> = (0..nr * out).map(|_| rng.normal() as f32).collect();
-    let (h_cpu, cache) = gc_fwd(&model, "mn.gc1", &x, nr, kin, &rows.adj);
+    let (h_cpu, cache) = gc_fwd(&model, "mn.gc1", x.clone(), nr, kin, &rows.adj);
     let mut g = zero_grads(&model);
-    let dx_cpu = gc_bwd(&model, "mn.gc1", &cache, &dh, &mut g);
+    let dx_cpu = gc_bwd(&model, "mn.gc1", &cache, &dh, &mut g, true).unwrap();
 
     let (row_patch, _, row_adj, row_off) = pack_rows(&batch);
     let (rev_off, rev) = reverse_adjacency(&row_patch, &row_adj, &row_off);

@@ -180,18 +180,18 @@ fn per_op_gradients_match_finite_differences() {
     for act in [Act::Linear, Act::LRelu, Act::Sigmoid] {
         let x = rand_vec(&mut rng, nr * lin_in);
         let c = rand_vec(&mut rng, nr * lin_out);
-        let (_, cache) = lin_fwd(&model, "mn.mlp2", &x, nr, lin_in, act);
+        let (_, cache) = lin_fwd(&model, "mn.mlp2", x.clone(), nr, lin_in, act);
         let mut g = zero_grads(&model);
         let dx = lin_bwd(&model, "mn.mlp2", &cache, &c, &mut g);
         check_input(&format!("linear {act:?}"), &x, &c, &dx, |x| {
-            lin_fwd(&model, "mn.mlp2", x, nr, lin_in, act).0
+            lin_fwd(&model, "mn.mlp2", x.to_vec(), nr, lin_in, act).0
         });
         // dW entries.
         for i in [0usize, 7, 33] {
             let (ok, num) = fd_ok(g["mn.mlp2.w"][i], |d| {
                 let mut m = model.clone();
                 m.get_mut("mn.mlp2.w")[i] += d;
-                dot(&lin_fwd(&m, "mn.mlp2", &x, nr, lin_in, act).0, &c)
+                dot(&lin_fwd(&m, "mn.mlp2", x.clone(), nr, lin_in, act).0, &c)
             });
             assert!(ok, "linear {act:?} dW[{i}]: {} vs {num}", g["mn.mlp2.w"][i]);
         }
@@ -201,17 +201,17 @@ fn per_op_gradients_match_finite_differences() {
     let x = rand_vec(&mut rng, nr * 7);
     let w0 = cfg.mn_gc[0];
     let c = rand_vec(&mut rng, nr * w0);
-    let (_, cache) = gc_fwd(&model, "mn.gc0", &x, nr, 7, &rows.adj);
+    let (_, cache) = gc_fwd(&model, "mn.gc0", x.clone(), nr, 7, &rows.adj);
     let mut g = zero_grads(&model);
-    let dx = gc_bwd(&model, "mn.gc0", &cache, &c, &mut g);
+    let dx = gc_bwd(&model, "mn.gc0", &cache, &c, &mut g, true).unwrap();
     check_input("graph conv", &x, &c, &dx, |x| {
-        gc_fwd(&model, "mn.gc0", x, nr, 7, &rows.adj).0
+        gc_fwd(&model, "mn.gc0", x.to_vec(), nr, 7, &rows.adj).0
     });
     for (i, &gi) in g["mn.gc0.w_nb"].iter().enumerate() {
         let (ok, num) = fd_ok(gi, |d| {
             let mut m = model.clone();
             m.get_mut("mn.gc0.w_nb")[i] += d;
-            dot(&gc_fwd(&m, "mn.gc0", &x, nr, 7, &rows.adj).0, &c)
+            dot(&gc_fwd(&m, "mn.gc0", x.clone(), nr, 7, &rows.adj).0, &c)
         });
         assert!(
             ok,
@@ -245,7 +245,7 @@ fn per_op_gradients_match_finite_differences() {
     let c = rand_vec(&mut rng, nr * cfg.mn_mlp[0]);
     let (_, cache) = split_fwd(&model, "mn.mlp0", &f, fw, &z, zw, &rows);
     let mut g = zero_grads(&model);
-    let (df, dz) = split_bwd(&model, "mn.mlp0", &cache, &c, &rows, &mut g);
+    let (df, dz) = split_bwd(&model, "mn.mlp0", &cache, &f, &c, &rows, &mut g);
     check_input("split F", &f, &c, &df, |f| {
         split_fwd(&model, "mn.mlp0", f, fw, &z, zw, &rows).0
     });

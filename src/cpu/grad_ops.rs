@@ -5,7 +5,8 @@
 //! Scatters (GraphConv's arg-max routing, pooling) run sequentially, so gradients are
 //! deterministic.
 
-use super::ops::{gemm_strided, Rows};
+use super::ops::{gemm_strided, gemm_strided_new, Rows};
+use super::simd::simd_dispatch;
 use crate::net::arch::tensor_of;
 use crate::net::{Act, Model, Param};
 use crate::patch::{ADJ, EMPTY};
@@ -14,27 +15,47 @@ use std::collections::BTreeMap;
 /// Gradients by tensor name (same names and shapes as the model).
 pub type Grads = BTreeMap<String, Vec<f32>>;
 
-fn act_fwd(v: &[f32], act: Act, slope: f32) -> Vec<f32> {
-    v.iter().map(|&x| act.apply(x, slope)).collect()
+simd_dispatch! {
+    /// `act(v)` elementwise (the activation chosen once, outside the loop, so that it
+    /// vectorises).
+    fn act_fwd(v: &[f32], act: Act, slope: f32) -> Vec<f32> {
+        match act {
+            Act::Linear => v.to_vec(),
+            Act::LRelu => v.iter().map(|&x| if x < 0.0 { x * slope } else { x }).collect(),
+            Act::Sigmoid => v.iter().map(|&x| act.apply(x, slope)).collect(),
+        }
+    }
 }
 
-/// dv from dy through the activation (given pre-activation v and output y).
-fn act_bwd(dy: &[f32], v: &[f32], y: &[f32], act: Act, slope: f32) -> Vec<f32> {
-    dy.iter()
-        .zip(v)
-        .zip(y)
-        .map(|((&d, &x), &s)| match act {
-            Act::Linear => d,
-            Act::LRelu => {
-                if x < 0.0 {
-                    d * slope
-                } else {
-                    d
-                }
+simd_dispatch! {
+    /// dv from dy through the activation, given the pre-activation v (the sigmoid's output is
+    /// recomputed from it: the same function of the same value, so the same bits).
+    fn act_bwd(dy: &[f32], v: &[f32], act: Act, slope: f32) -> Vec<f32> {
+        let pairs = dy.iter().zip(v);
+        match act {
+            Act::Linear => dy.to_vec(),
+            Act::LRelu => pairs
+                .map(|(&d, &x)| if x < 0.0 { d * slope } else { d })
+                .collect(),
+            Act::Sigmoid => pairs
+                .map(|(&d, &x)| {
+                    let s = act.apply(x, slope);
+                    d * s * (1.0 - s)
+                })
+                .collect(),
+        }
+    }
+}
+
+simd_dispatch! {
+    /// `v[r, o] += b[o]` over the `b.len()`-wide rows of `v`.
+    fn add_bias(v: &mut [f32], b: &[f32]) {
+        for row in v.chunks_exact_mut(b.len()) {
+            for (a, &bo) in row.iter_mut().zip(b) {
+                *a += bo;
             }
-            Act::Sigmoid => d * s * (1.0 - s),
-        })
-        .collect()
+        }
+    }
 }
 
 fn add_into(g: &mut Grads, name: &str, v: &[f32]) {
@@ -56,23 +77,7 @@ fn mm_xwt(
     w_off: usize,
     out: usize,
 ) -> Vec<f32> {
-    let mut y = vec![0.0; rows * out];
-    gemm_strided(
-        rows,
-        out,
-        k,
-        &mut y,
-        out,
-        1,
-        x,
-        k,
-        1,
-        &w[w_off..],
-        1,
-        ws,
-        false,
-    );
-    y
+    gemm_strided_new(rows, out, k, x, k, 1, &w[w_off..], 1, ws)
 }
 
 /// dx = dy W (columns `w_off..w_off + k` of `[out, ws]` weights).
@@ -85,23 +90,7 @@ fn mm_dy_w(
     w_off: usize,
     k: usize,
 ) -> Vec<f32> {
-    let mut dx = vec![0.0; rows * k];
-    gemm_strided(
-        rows,
-        k,
-        out,
-        &mut dx,
-        k,
-        1,
-        dy,
-        out,
-        1,
-        &w[w_off..],
-        ws,
-        1,
-        false,
-    );
-    dx
+    gemm_strided_new(rows, k, out, dy, out, 1, &w[w_off..], ws, 1)
 }
 
 /// dW[:, w_off..w_off + k] += dyᵀ x into a `[out, ws]` gradient.
@@ -133,31 +122,35 @@ fn mm_dyt_x(
     );
 }
 
-fn col_sums(dy: &[f32], rows: usize, out: usize) -> Vec<f32> {
-    let mut s = vec![0.0; out];
-    for r in 0..rows {
-        for o in 0..out {
-            s[o] += dy[r * out + o];
+simd_dispatch! {
+    /// Column sums of a `[rows, out]` matrix (rows added in order).
+    fn col_sums(dy: &[f32], rows: usize, out: usize) -> Vec<f32> {
+        let mut s = vec![0.0; out];
+        for row in dy[..rows * out].chunks_exact(out.max(1)) {
+            for (a, &x) in s.iter_mut().zip(row) {
+                *a += x;
+            }
         }
+        s
     }
-    s
 }
 
-/// A Linear layer's forward record.
+/// A Linear layer's forward record (the output is recomputed from `v` where the backward
+/// needs it: the sigmoid's derivative).
 pub struct LinCache {
     x: Vec<f32>,
     rows: usize,
     input: usize,
     v: Vec<f32>,
-    y: Vec<f32>,
     act: Act,
 }
 
-/// `act(x Wᵀ + b)` for layer `name`, keeping what the backward needs.
+/// `act(x Wᵀ + b)` for layer `name`, keeping what the backward needs (`x` is kept, not
+/// copied).
 pub fn lin_fwd(
     model: &Model,
     name: &str,
-    x: &[f32],
+    x: Vec<f32>,
     rows: usize,
     input: usize,
     act: Act,
@@ -165,21 +158,16 @@ pub fn lin_fwd(
     let w = model.get(&tensor_of(name, Param::W));
     let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
-    let mut v = mm_xwt(x, rows, input, w, input, 0, out);
-    for r in 0..rows {
-        for o in 0..out {
-            v[r * out + o] += b[o];
-        }
-    }
+    let mut v = mm_xwt(&x, rows, input, w, input, 0, out);
+    add_bias(&mut v, b);
     let y = act_fwd(&v, act, model.config.slope);
     (
-        y.clone(),
+        y,
         LinCache {
-            x: x.to_vec(),
+            x,
             rows,
             input,
             v,
-            y,
             act,
         },
     )
@@ -189,7 +177,8 @@ pub fn lin_fwd(
 pub fn lin_bwd(model: &Model, name: &str, c: &LinCache, dy: &[f32], g: &mut Grads) -> Vec<f32> {
     let w = model.get(&tensor_of(name, Param::W));
     let out = w.len() / c.input;
-    let dv = act_bwd(dy, &c.v, &c.y, c.act, model.config.slope);
+    let slope = model.config.slope;
+    let dv = act_bwd(dy, &c.v, c.act, slope);
     mm_dyt_x(
         g.get_mut(&tensor_of(name, Param::W)).unwrap(),
         c.input,
@@ -204,102 +193,172 @@ pub fn lin_bwd(model: &Model, name: &str, c: &LinCache, dy: &[f32], g: &mut Grad
     mm_dy_w(&dv, c.rows, out, w, c.input, 0, c.input)
 }
 
-/// A GraphConv's forward record: input, pre-activation and the arg-max row of every output.
+/// A GraphConv's forward record: input, pre-activation, adjacency and the arg-max row of
+/// every output.
 pub struct GcCache {
     x: Vec<f32>,
     rows: usize,
     input: usize,
     v: Vec<f32>,
+    adj: Vec<u32>,
     arg: Vec<u32>,
 }
 
-/// GraphConv forward (spec §3) recording the arg-max neighbour of every output.
+/// `[W_self; W_nb]`, `[2·out, input]`: both products of a GraphConv (forward and backward)
+/// as one GEMM of twice the width, which packs its operand once instead of twice.
+fn stacked_weights(model: &Model, name: &str) -> Vec<f32> {
+    let ws = model.get(&tensor_of(name, Param::WSelf));
+    let wn = model.get(&tensor_of(name, Param::WNb));
+    let mut w = Vec::with_capacity(ws.len() + wn.len());
+    w.extend_from_slice(ws);
+    w.extend_from_slice(wn);
+    w
+}
+
+/// GraphConv forward (spec §3) recording the arg-max neighbour of every output (`x` is
+/// kept, not copied).
 pub fn gc_fwd(
     model: &Model,
     name: &str,
-    x: &[f32],
+    x: Vec<f32>,
     rows: usize,
     input: usize,
     adj: &[u32],
 ) -> (Vec<f32>, GcCache) {
-    let ws = model.get(&tensor_of(name, Param::WSelf));
-    let wn = model.get(&tensor_of(name, Param::WNb));
     let b = model.get(&tensor_of(name, Param::B));
     let out = b.len();
-    let s = mm_xwt(x, rows, input, ws, input, 0, out);
-    let nb = mm_xwt(x, rows, input, wn, input, 0, out);
+    // [x W_selfᵀ | x W_nbᵀ] per row.
+    let sn = mm_xwt(
+        &x,
+        rows,
+        input,
+        &stacked_weights(model, name),
+        input,
+        0,
+        2 * out,
+    );
     let mut v = vec![0.0; rows * out];
     let mut arg = vec![0u32; rows * out];
-    for r in 0..rows {
-        for o in 0..out {
-            let (mut best, mut at) = (f32::NEG_INFINITY, r as u32);
-            for &k in &adj[r * ADJ..(r + 1) * ADJ] {
-                if k != EMPTY && nb[k as usize * out + o] > best {
-                    best = nb[k as usize * out + o];
-                    at = k;
-                }
-            }
-            v[r * out + o] = s[r * out + o] + best + b[o];
-            arg[r * out + o] = at;
-        }
-    }
+    neighbour_argmax(&mut v, &mut arg, &sn, &adj[..rows * ADJ], b);
     let h = act_fwd(&v, Act::LRelu, model.config.slope);
     (
         h,
         GcCache {
-            x: x.to_vec(),
+            x,
             rows,
             input,
             v,
+            adj: adj[..rows * ADJ].to_vec(),
             arg,
         },
     )
 }
 
-/// Backward of [`gc_fwd`]: the neighbour term's gradient goes to the recorded arg-max row.
-pub fn gc_bwd(model: &Model, name: &str, c: &GcCache, dh: &[f32], g: &mut Grads) -> Vec<f32> {
-    let ws = model.get(&tensor_of(name, Param::WSelf));
-    let wn = model.get(&tensor_of(name, Param::WNb));
-    let out = ws.len() / c.input;
-    let slope = model.config.slope;
-    let dv: Vec<f32> = dh
-        .iter()
-        .zip(&c.v)
-        .map(|(&d, &x)| if x < 0.0 { d * slope } else { d })
-        .collect();
-    let mut dn = vec![0.0f32; c.rows * out];
-    for r in 0..c.rows {
-        for o in 0..out {
-            dn[c.arg[r * out + o] as usize * out + o] += dv[r * out + o];
+simd_dispatch! {
+    /// GraphConv's pre-activation `v_j = s_j + max over N(j) of nb_k + b` and the row `k`
+    /// each maximum came from (the first of equals, in adjacency order), from `sn` = `[s | nb]`
+    /// per row; one pass per row over whole neighbour rows so that the compare-and-select
+    /// vectorises (a loop per output over the neighbours took a quarter of a training step).
+    fn neighbour_argmax(v: &mut [f32], arg: &mut [u32], sn: &[f32], adj: &[u32], b: &[f32]) {
+        const _: () = assert!(ADJ == 4, "the max below reads four neighbour rows");
+        let out = b.len();
+        for (r, (vr, ar)) in v
+            .chunks_exact_mut(out)
+            .zip(arg.chunks_exact_mut(out))
+            .enumerate()
+        {
+            let a: [u32; ADJ] = adj[r * ADJ..(r + 1) * ADJ].try_into().expect("ADJ entries");
+            debug_assert_eq!(a[0] as usize, r, "adjacency entry 0 is the row itself");
+            // An absent neighbour reads the row itself, which never wins a strict compare.
+            let k = a.map(|k| if k == EMPTY { r as u32 } else { k });
+            let nb = |k: u32| &sn[k as usize * 2 * out + out..(k as usize + 1) * 2 * out];
+            let sr = &sn[r * 2 * out..r * 2 * out + out];
+            let lanes = vr
+                .iter_mut()
+                .zip(ar.iter_mut())
+                .zip(sr)
+                .zip(nb(k[0]))
+                .zip(nb(k[1]))
+                .zip(nb(k[2]))
+                .zip(nb(k[3]))
+                .zip(b);
+            for (((((((v, at), &s), &n0), &n1), &n2), &n3), &bo) in lanes {
+                let (mut best, mut arg) = (n0, k[0]);
+                for (x, kk) in [(n1, k[1]), (n2, k[2]), (n3, k[3])] {
+                    let gt = x > best;
+                    best = if gt { x } else { best };
+                    arg = if gt { kk } else { arg };
+                }
+                *v = s + best + bo;
+                *at = arg;
+            }
         }
     }
-    mm_dyt_x(
-        g.get_mut(&tensor_of(name, Param::WSelf)).unwrap(),
-        c.input,
-        0,
-        &dv,
-        c.rows,
-        out,
-        &c.x,
-        c.input,
-    );
-    mm_dyt_x(
-        g.get_mut(&tensor_of(name, Param::WNb)).unwrap(),
-        c.input,
-        0,
-        &dn,
-        c.rows,
-        out,
-        &c.x,
-        c.input,
-    );
-    add_into(g, &tensor_of(name, Param::B), &col_sums(&dv, c.rows, out));
-    let mut dx = mm_dy_w(&dv, c.rows, out, ws, c.input, 0, c.input);
-    let dx2 = mm_dy_w(&dn, c.rows, out, wn, c.input, 0, c.input);
-    for (a, b) in dx.iter_mut().zip(dx2) {
-        *a += b;
+}
+
+simd_dispatch! {
+    /// GraphConv's backward routing: `dv = dh` through the Leaky ReLU, and `dn_k = Σ dv_j` over
+    /// the outputs whose maximum came from row `k`, as masked adds over each row's [`ADJ`]
+    /// neighbour rows (vectorised; each output adds to exactly one of them, in row order as a
+    /// scatter would).
+    fn gc_route(dv: &mut [f32], dn: &mut [f32], dh: &[f32], c: &GcCache, out: usize, slope: f32) {
+        let (v, adj, arg) = (&c.v, &c.adj, &c.arg);
+        for (d, (&g, &x)) in dv.iter_mut().zip(dh.iter().zip(v)) {
+            *d = if x < 0.0 { g * slope } else { g };
+        }
+        for r in 0..adj.len() / ADJ {
+            let (dvr, ar) = (&dv[r * out..(r + 1) * out], &arg[r * out..(r + 1) * out]);
+            for &k in &adj[r * ADJ..(r + 1) * ADJ] {
+                if k == EMPTY {
+                    continue;
+                }
+                let dst = &mut dn[k as usize * out..(k as usize + 1) * out];
+                for ((o, &d), &a) in dst.iter_mut().zip(dvr).zip(ar) {
+                    *o += if a == k { d } else { 0.0 };
+                }
+            }
+        }
     }
-    dx
+}
+
+/// Backward of [`gc_fwd`]: the neighbour term's gradient goes to the recorded arg-max row.
+/// With `d = [dv | dn]` per row, both weight gradients are one product `dᵀ x` and dx is one
+/// product `d [W_self; W_nb]` — made only when `want_dx` (a stack's first layer reads the
+/// patch features, which need none).
+pub fn gc_bwd(
+    model: &Model,
+    name: &str,
+    c: &GcCache,
+    dh: &[f32],
+    g: &mut Grads,
+    want_dx: bool,
+) -> Option<Vec<f32>> {
+    let out = model.get(&tensor_of(name, Param::B)).len();
+    let w2 = 2 * out;
+    let mut dv = vec![0.0f32; c.rows * out];
+    let mut dn = vec![0.0f32; c.rows * out];
+    gc_route(&mut dv, &mut dn, dh, c, out, model.config.slope);
+    let mut d = Vec::with_capacity(c.rows * w2);
+    for (a, b) in dv.chunks_exact(out).zip(dn.chunks_exact(out)) {
+        d.extend_from_slice(a);
+        d.extend_from_slice(b);
+    }
+    let mut dw = vec![0.0f32; w2 * c.input];
+    mm_dyt_x(&mut dw, c.input, 0, &d, c.rows, w2, &c.x, c.input);
+    add_into(g, &tensor_of(name, Param::WSelf), &dw[..out * c.input]);
+    add_into(g, &tensor_of(name, Param::WNb), &dw[out * c.input..]);
+    add_into(g, &tensor_of(name, Param::B), &col_sums(&dv, c.rows, out));
+    want_dx.then(|| {
+        mm_dy_w(
+            &d,
+            c.rows,
+            w2,
+            &stacked_weights(model, name),
+            c.input,
+            0,
+            c.input,
+        )
+    })
 }
 
 /// Masked max/mean pooling forward: `[B, 2w]` and the arg-max row of each max.
@@ -342,9 +401,9 @@ pub fn pool_bwd(dg: &[f32], arg: &[u32], w: usize, off: &[usize], dh: &mut [f32]
     }
 }
 
-/// First per-row MLP layer on `[F_j, z_patch]`: forward record.
+/// First per-row MLP layer on `[F_j, z_patch]`: forward record (F itself stays with its
+/// GraphConv stack and is given to [`split_bwd`] again).
 pub struct SplitCache {
-    f: Vec<f32>,
     fw: usize,
     z: Vec<f32>,
     zw: usize,
@@ -368,17 +427,16 @@ pub fn split_fwd(
     let bp = rows.off.len() - 1;
     let u = mm_xwt(z, bp, zw, w, ws, fw, out);
     let mut v = mm_xwt(f, rows.len(), fw, w, ws, 0, out);
-    for r in 0..rows.len() {
-        let p = rows.patch[r] as usize;
-        for o in 0..out {
-            v[r * out + o] += u[p * out + o] + b[o];
+    for (r, vr) in v.chunks_exact_mut(out).enumerate() {
+        let up = &u[rows.patch[r] as usize * out..][..out];
+        for ((a, &uo), &bo) in vr.iter_mut().zip(up).zip(b) {
+            *a += uo + bo;
         }
     }
     let y = act_fwd(&v, Act::LRelu, model.config.slope);
     (
         y,
         SplitCache {
-            f: f.to_vec(),
             fw,
             z: z.to_vec(),
             zw,
@@ -387,11 +445,12 @@ pub fn split_fwd(
     )
 }
 
-/// Backward of [`split_fwd`]: returns (dF, dz).
+/// Backward of [`split_fwd`] (`f` the F it ran on): returns (dF, dz).
 pub fn split_bwd(
     model: &Model,
     name: &str,
     c: &SplitCache,
+    f: &[f32],
     dy: &[f32],
     rows: &Rows,
     g: &mut Grads,
@@ -407,14 +466,14 @@ pub fn split_bwd(
         .collect();
     let bp = rows.off.len() - 1;
     let mut du = vec![0.0f32; bp * out];
-    for r in 0..rows.len() {
-        let p = rows.patch[r] as usize;
-        for o in 0..out {
-            du[p * out + o] += dv[r * out + o];
+    for (r, dvr) in dv.chunks_exact(out).enumerate() {
+        let dup = &mut du[rows.patch[r] as usize * out..][..out];
+        for (a, &x) in dup.iter_mut().zip(dvr) {
+            *a += x;
         }
     }
     let gw = g.get_mut(&tensor_of(name, Param::W)).unwrap();
-    mm_dyt_x(gw, ws, 0, &dv, rows.len(), out, &c.f, c.fw);
+    mm_dyt_x(gw, ws, 0, &dv, rows.len(), out, f, c.fw);
     mm_dyt_x(gw, ws, c.fw, &du, bp, out, &c.z, c.zw);
     add_into(g, &tensor_of(name, Param::B), &col_sums(&du, bp, out));
     let df = mm_dy_w(&dv, rows.len(), out, w, ws, 0, c.fw);

@@ -213,6 +213,63 @@ pub fn gemm_strided(
     }
 }
 
+/// `lhs · rhs` (strided as in [`gemm_strided`]) into a fresh dense `[m, n]` matrix, without
+/// zero-filling it first (the product writes every element).
+#[allow(clippy::too_many_arguments)]
+pub fn gemm_strided_new(
+    m: usize,
+    n: usize,
+    k: usize,
+    lhs: &[f32],
+    lhs_rs: usize,
+    lhs_cs: usize,
+    rhs: &[f32],
+    rhs_rs: usize,
+    rhs_cs: usize,
+) -> Vec<f32> {
+    if m == 0 || n == 0 || k == 0 {
+        return vec![0.0; m * n];
+    }
+    let last = |rs: usize, cs: usize, r: usize, c: usize| (r - 1) * rs + (c - 1) * cs;
+    assert!(
+        lhs.len() > last(lhs_rs, lhs_cs, m, k),
+        "gemm: lhs too small"
+    );
+    assert!(
+        rhs.len() > last(rhs_rs, rhs_cs, k, n),
+        "gemm: rhs too small"
+    );
+    let mut dst: Vec<f32> = Vec::with_capacity(m * n);
+    // SAFETY: the asserts keep the reads inside `lhs` and `rhs`; the capacity holds m × n
+    // floats, and a product that does not read its destination writes every one of them
+    // before the length is set.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            false,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+        dst.set_len(m * n);
+    }
+    dst
+}
+
 /// Leaky ReLU in place.
 pub fn lrelu(x: &mut [f32], slope: f32) {
     for v in x {

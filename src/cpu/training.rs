@@ -24,7 +24,7 @@ fn stack_fwd(model: &Model, s: &GcStack, batch: &PatchBatch, rows: &Rows) -> Sta
     let mut f = vec![0.0; n * fw];
     let mut caches = Vec::with_capacity(3);
     for (i, l) in s.layers.iter().enumerate() {
-        let (h, c) = gc_fwd(model, &l.id.name(), &x, n, l.input, &rows.adj);
+        let (h, c) = gc_fwd(model, &l.id.name(), x, n, l.input, &rows.adj);
         write_columns(&mut f, fw, off[i], &h, l.out);
         caches.push(c);
         x = h;
@@ -40,9 +40,11 @@ impl StackRec {
     /// The columns `lo..lo + width` of every row of a `[rows, F]` matrix.
     fn part(&self, m: &[f32], lo: usize, width: usize) -> Vec<f32> {
         let fw = self.stack.face_width();
-        (0..m.len() / fw)
-            .flat_map(|r| m[r * fw + lo..r * fw + lo + width].to_vec())
-            .collect()
+        let mut out = Vec::with_capacity(m.len() / fw * width);
+        for row in m.chunks_exact(fw) {
+            out.extend_from_slice(&row[lo..lo + width]);
+        }
+        out
     }
 
     /// h3 of every row.
@@ -58,14 +60,9 @@ impl StackRec {
             dh.iter_mut().zip(extra).for_each(|(a, b)| *a += b);
         }
         for i in (0..3).rev() {
-            let d = gc_bwd(
-                model,
-                &self.stack.layers[i].id.name(),
-                &self.caches[i],
-                &dh,
-                g,
-            );
-            if i > 0 {
+            let name = self.stack.layers[i].id.name();
+            let d = gc_bwd(model, &name, &self.caches[i], &dh, g, i > 0);
+            if let Some(d) = d {
                 dh = self.part(df, off[i - 1], w[i - 1]);
                 dh.iter_mut().zip(d).for_each(|(a, b)| *a += b);
             }
@@ -86,18 +83,19 @@ fn row_chain_fwd(model: &Model, c: &Chain, f: &[f32], z: &[f32], rows: &Rows) ->
     let (mut y, split) = split_fwd(model, &first.id.name(), f, c.split, z, c.z_width(), rows);
     let mut lins = Vec::new();
     for l in &c.layers[1..] {
-        let (out, rec) = lin_fwd(model, &l.id.name(), &y, rows.len(), l.input, l.act);
+        let (out, rec) = lin_fwd(model, &l.id.name(), y, rows.len(), l.input, l.act);
         y = out;
         lins.push(rec);
     }
     RowChainRec { split, lins, y }
 }
 
-/// Backward of a per-row chain from dy: returns (dF, dz).
+/// Backward of a per-row chain from dy (`f` the F it ran on): returns (dF, dz).
 fn row_chain_bwd(
     model: &Model,
     c: &Chain,
     rec: &RowChainRec,
+    f: &[f32],
     dy: Vec<f32>,
     rows: &Rows,
     g: &mut Grads,
@@ -106,7 +104,7 @@ fn row_chain_bwd(
     for (l, lc) in c.layers[1..].iter().zip(&rec.lins).rev() {
         d = lin_bwd(model, &l.id.name(), lc, &d, g);
     }
-    split_bwd(model, &c.layers[0].id.name(), &rec.split, &d, rows, g)
+    split_bwd(model, &c.layers[0].id.name(), &rec.split, f, &d, rows, g)
 }
 
 /// A per-patch chain's forward: records and every layer's output.
@@ -118,7 +116,8 @@ fn patch_chain_fwd(
 ) -> (Vec<LinCache>, Vec<Vec<f32>>) {
     let (mut lins, mut outs) = (Vec::new(), Vec::<Vec<f32>>::new());
     for l in &c.layers {
-        let input = outs.last().map_or(x, |v| v);
+        // Per-patch matrices are small: the record keeps a copy of each input.
+        let input = outs.last().map_or(x, |v| v).to_vec();
         let (y, rec) = lin_fwd(model, &l.id.name(), input, b, l.input, l.act);
         lins.push(rec);
         outs.push(y);
@@ -302,7 +301,7 @@ pub fn losses_and_grads(
     if let Some((st, chain, lins, _)) = &fwd.mg {
         let dsim = patch_chain_bwd(model, &a.sim_fc, lins, d.dwg, None, &mut g);
         let dg = sim_bwd(&dsim, &chain.y, a.d_g(), &rows, a.n);
-        let (df, dz) = row_chain_bwd(model, &a.mg_mlp, chain, dg, &rows, &mut g);
+        let (df, dz) = row_chain_bwd(model, &a.mg_mlp, chain, &st.f, dg, &rows, &mut g);
         dq = Some(dz);
         st.bwd(model, &df, None, &mut g);
     }
@@ -314,7 +313,7 @@ pub fn losses_and_grads(
         st.bwd(model, &df, Some(&dh3), &mut g);
     }
     if let Some((st, parg, chain)) = &fwd.mn {
-        let (df, dpool) = row_chain_bwd(model, &a.mn_mlp, chain, d.dwn, &rows, &mut g);
+        let (df, dpool) = row_chain_bwd(model, &a.mn_mlp, chain, &st.f, d.dwn, &rows, &mut g);
         let mut dh3 = vec![0.0f32; rows.len() * a.mn_gc.last_width()];
         pool_bwd(&dpool, parg, a.mn_gc.last_width(), &rows.off, &mut dh3);
         st.bwd(model, &df, Some(&dh3), &mut g);
