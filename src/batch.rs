@@ -361,8 +361,9 @@ impl std::str::FromStr for Shard {
 }
 
 impl Shard {
-    /// The items of this shard, in order.
-    pub fn select(&self, items: Vec<Item>) -> Vec<Item> {
+    /// The items of this shard, in order (every `count`th from `index`: the same part of any
+    /// list in the same order, such as items zipped with their planned outputs).
+    pub fn select<T>(&self, items: Vec<T>) -> Vec<T> {
         items
             .into_iter()
             .enumerate()

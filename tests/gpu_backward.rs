@@ -205,7 +205,7 @@ fn graph_conv_forward_and_backward_match_the_cpu() {
     let dh: Vec<f32> = (0..nr * out).map(|_| rng.normal() as f32).collect();
     let (h_cpu, cache) = gc_fwd(&model, "mn.gc1", x.clone(), nr, kin, &rows.adj);
     let mut g = zero_grads(&model);
-    let dx_cpu = gc_bwd(&model, "mn.gc1", &cache, &dh, &mut g, true).unwrap();
+    let dx_cpu = gc_bwd(&model, "mn.gc1", &cache, &rows.adj, &dh, &mut g, true).unwrap();
 
     let (row_patch, _, row_adj, row_off) = pack_rows(&batch);
     let (rev_off, rev) = reverse_adjacency(&row_patch, &row_adj, &row_off);

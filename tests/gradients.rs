@@ -203,7 +203,7 @@ fn per_op_gradients_match_finite_differences() {
     let c = rand_vec(&mut rng, nr * w0);
     let (_, cache) = gc_fwd(&model, "mn.gc0", x.clone(), nr, 7, &rows.adj);
     let mut g = zero_grads(&model);
-    let dx = gc_bwd(&model, "mn.gc0", &cache, &c, &mut g, true).unwrap();
+    let dx = gc_bwd(&model, "mn.gc0", &cache, &rows.adj, &c, &mut g, true).unwrap();
     check_input("graph conv", &x, &c, &dx, |x| {
         gc_fwd(&model, "mn.gc0", x.to_vec(), nr, 7, &rows.adj).0
     });

@@ -49,14 +49,10 @@ pub fn run(
     // so that two shards can never write one file either.
     let all_outs = batch::plan_outputs(&all, outdir, "denoised")?;
     let (items, outs): (Vec<Item>, Vec<std::path::PathBuf>) = match shard {
-        Some(s) => {
-            let keep: std::collections::HashSet<std::path::PathBuf> =
-                s.select(all.clone()).into_iter().map(|i| i.input).collect();
-            all.into_iter()
-                .zip(all_outs)
-                .filter(|(i, _)| keep.contains(&i.input))
-                .unzip()
-        }
+        Some(s) => s
+            .select(all.into_iter().zip(all_outs).collect())
+            .into_iter()
+            .unzip(),
         None => (all, all_outs),
     };
     if items.is_empty() {

@@ -5,7 +5,7 @@
 //! Scatters (GraphConv's arg-max routing, pooling) run sequentially, so gradients are
 //! deterministic.
 
-use super::ops::{gemm_strided, gemm_strided_new, Rows};
+use super::ops::{gemm_strided, gemm_strided_new, gemm_xwt_new, Rows};
 use super::simd::simd_dispatch;
 use crate::net::arch::tensor_of;
 use crate::net::{Act, Model, Param};
@@ -77,7 +77,7 @@ fn mm_xwt(
     w_off: usize,
     out: usize,
 ) -> Vec<f32> {
-    gemm_strided_new(rows, out, k, x, k, 1, &w[w_off..], 1, ws)
+    gemm_xwt_new(x, k, &w[w_off..], ws, rows, k, out)
 }
 
 /// dx = dy W (columns `w_off..w_off + k` of `[out, ws]` weights).
@@ -193,14 +193,12 @@ pub fn lin_bwd(model: &Model, name: &str, c: &LinCache, dy: &[f32], g: &mut Grad
     mm_dy_w(&dv, c.rows, out, w, c.input, 0, c.input)
 }
 
-/// A GraphConv's forward record: input, pre-activation, adjacency and the arg-max row of
-/// every output.
+/// A GraphConv's forward record: input, pre-activation and the arg-max row of every output.
 pub struct GcCache {
     x: Vec<f32>,
     rows: usize,
     input: usize,
     v: Vec<f32>,
-    adj: Vec<u32>,
     arg: Vec<u32>,
 }
 
@@ -248,7 +246,6 @@ pub fn gc_fwd(
             rows,
             input,
             v,
-            adj: adj[..rows * ADJ].to_vec(),
             arg,
         },
     )
@@ -301,8 +298,16 @@ simd_dispatch! {
     /// the outputs whose maximum came from row `k`, as masked adds over each row's [`ADJ`]
     /// neighbour rows (vectorised; each output adds to exactly one of them, in row order as a
     /// scatter would).
-    fn gc_route(dv: &mut [f32], dn: &mut [f32], dh: &[f32], c: &GcCache, out: usize, slope: f32) {
-        let (v, adj, arg) = (&c.v, &c.adj, &c.arg);
+    fn gc_route(
+        dv: &mut [f32],
+        dn: &mut [f32],
+        dh: &[f32],
+        c: &GcCache,
+        adj: &[u32],
+        out: usize,
+        slope: f32,
+    ) {
+        let (v, arg) = (&c.v, &c.arg);
         for (d, (&g, &x)) in dv.iter_mut().zip(dh.iter().zip(v)) {
             *d = if x < 0.0 { g * slope } else { g };
         }
@@ -324,11 +329,12 @@ simd_dispatch! {
 /// Backward of [`gc_fwd`]: the neighbour term's gradient goes to the recorded arg-max row.
 /// With `d = [dv | dn]` per row, both weight gradients are one product `dᵀ x` and dx is one
 /// product `d [W_self; W_nb]` — made only when `want_dx` (a stack's first layer reads the
-/// patch features, which need none).
+/// patch features, which need none). `adj` is the adjacency the forward ran on.
 pub fn gc_bwd(
     model: &Model,
     name: &str,
     c: &GcCache,
+    adj: &[u32],
     dh: &[f32],
     g: &mut Grads,
     want_dx: bool,
@@ -337,7 +343,15 @@ pub fn gc_bwd(
     let w2 = 2 * out;
     let mut dv = vec![0.0f32; c.rows * out];
     let mut dn = vec![0.0f32; c.rows * out];
-    gc_route(&mut dv, &mut dn, dh, c, out, model.config.slope);
+    gc_route(
+        &mut dv,
+        &mut dn,
+        dh,
+        c,
+        &adj[..c.rows * ADJ],
+        out,
+        model.config.slope,
+    );
     let mut d = Vec::with_capacity(c.rows * w2);
     for (a, b) in dv.chunks_exact(out).zip(dn.chunks_exact(out)) {
         d.extend_from_slice(a);

@@ -179,6 +179,43 @@ pub fn gemm_strided(
         }
         return;
     }
+    // SAFETY: the assert above keeps every strided write (and read, when accumulating)
+    // inside `dst`.
+    unsafe {
+        gemm_strided_raw(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            dst_rs,
+            dst_cs,
+            accumulate,
+            (lhs, lhs_rs, lhs_cs),
+            (rhs, rhs_rs, rhs_cs),
+        )
+    }
+}
+
+/// The `gemm` crate call behind [`gemm_strided`] and [`gemm_strided_new`] (`m`, `n`, `k`
+/// non-zero); checks that `lhs` and `rhs` (each with its row and column strides) hold the
+/// blocks it reads.
+///
+/// # Safety
+/// `dst` must be valid for writes (and reads when `accumulate`) of every strided element
+/// `i · dst_rs + j · dst_cs`, `i < m`, `j < n`.
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm_strided_raw(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: *mut f32,
+    dst_rs: usize,
+    dst_cs: usize,
+    accumulate: bool,
+    (lhs, lhs_rs, lhs_cs): (&[f32], usize, usize),
+    (rhs, rhs_rs, rhs_cs): (&[f32], usize, usize),
+) {
+    let last = |rs: usize, cs: usize, r: usize, c: usize| (r - 1) * rs + (c - 1) * cs;
     assert!(
         lhs.len() > last(lhs_rs, lhs_cs, m, k),
         "gemm: lhs too small"
@@ -187,13 +224,14 @@ pub fn gemm_strided(
         rhs.len() > last(rhs_rs, rhs_cs, k, n),
         "gemm: rhs too small"
     );
-    // SAFETY: the asserts keep every strided access inside the slices.
+    // SAFETY: the asserts keep the reads inside `lhs` and `rhs`; `dst` is the caller's
+    // contract.
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            dst.as_mut_ptr(),
+            dst,
             dst_cs as isize,
             dst_rs as isize,
             accumulate,
@@ -230,40 +268,20 @@ pub fn gemm_strided_new(
     if m == 0 || n == 0 || k == 0 {
         return vec![0.0; m * n];
     }
-    let last = |rs: usize, cs: usize, r: usize, c: usize| (r - 1) * rs + (c - 1) * cs;
-    assert!(
-        lhs.len() > last(lhs_rs, lhs_cs, m, k),
-        "gemm: lhs too small"
-    );
-    assert!(
-        rhs.len() > last(rhs_rs, rhs_cs, k, n),
-        "gemm: rhs too small"
-    );
     let mut dst: Vec<f32> = Vec::with_capacity(m * n);
-    // SAFETY: the asserts keep the reads inside `lhs` and `rhs`; the capacity holds m × n
-    // floats, and a product that does not read its destination writes every one of them
-    // before the length is set.
+    // SAFETY: the capacity holds m × n floats, and a product that does not read its
+    // destination writes every one of them before the length is set.
     unsafe {
-        gemm::gemm(
+        gemm_strided_raw(
             m,
             n,
             k,
             dst.as_mut_ptr(),
+            n,
             1,
-            n as isize,
             false,
-            lhs.as_ptr(),
-            lhs_cs as isize,
-            lhs_rs as isize,
-            rhs.as_ptr(),
-            rhs_cs as isize,
-            rhs_rs as isize,
-            1.0f32,
-            1.0f32,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
+            (lhs, lhs_rs, lhs_cs),
+            (rhs, rhs_rs, rhs_cs),
         );
         dst.set_len(m * n);
     }

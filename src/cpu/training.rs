@@ -53,7 +53,14 @@ impl StackRec {
     }
 
     /// Backward from dF (and an extra dh3), through the three GraphConvs.
-    fn bwd(&self, model: &Model, df: &[f32], dh3_extra: Option<&[f32]>, g: &mut Grads) {
+    fn bwd(
+        &self,
+        model: &Model,
+        rows: &Rows,
+        df: &[f32],
+        dh3_extra: Option<&[f32]>,
+        g: &mut Grads,
+    ) {
         let (off, w) = (self.stack.offsets(), self.stack.widths());
         let mut dh = self.part(df, off[2], w[2]);
         if let Some(extra) = dh3_extra {
@@ -61,7 +68,7 @@ impl StackRec {
         }
         for i in (0..3).rev() {
             let name = self.stack.layers[i].id.name();
-            let d = gc_bwd(model, &name, &self.caches[i], &dh, g, i > 0);
+            let d = gc_bwd(model, &name, &self.caches[i], &rows.adj, &dh, g, i > 0);
             if let Some(d) = d {
                 dh = self.part(df, off[i - 1], w[i - 1]);
                 dh.iter_mut().zip(d).for_each(|(a, b)| *a += b);
@@ -303,20 +310,20 @@ pub fn losses_and_grads(
         let dg = sim_bwd(&dsim, &chain.y, a.d_g(), &rows, a.n);
         let (df, dz) = row_chain_bwd(model, &a.mg_mlp, chain, &st.f, dg, &rows, &mut g);
         dq = Some(dz);
-        st.bwd(model, &df, None, &mut g);
+        st.bwd(model, &rows, &df, None, &mut g);
     }
     if let Some((st, parg, lins, _)) = &fwd.cls {
         let dpool = patch_chain_bwd(model, &a.cls_fc, lins, d.dlogits, dq.as_deref(), &mut g);
         let mut dh3 = vec![0.0f32; rows.len() * a.cls_gc.last_width()];
         pool_bwd(&dpool, parg, a.cls_gc.last_width(), &rows.off, &mut dh3);
         let df = vec![0.0; rows.len() * a.cls_gc.face_width()];
-        st.bwd(model, &df, Some(&dh3), &mut g);
+        st.bwd(model, &rows, &df, Some(&dh3), &mut g);
     }
     if let Some((st, parg, chain)) = &fwd.mn {
         let (df, dpool) = row_chain_bwd(model, &a.mn_mlp, chain, &st.f, d.dwn, &rows, &mut g);
         let mut dh3 = vec![0.0f32; rows.len() * a.mn_gc.last_width()];
         pool_bwd(&dpool, parg, a.mn_gc.last_width(), &rows.off, &mut dh3);
-        st.bwd(model, &df, Some(&dh3), &mut g);
+        st.bwd(model, &rows, &df, Some(&dh3), &mut g);
     }
     (losses, Some(g))
 }
