@@ -401,3 +401,43 @@ fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
     assert!(!d.relaxed && d.ratio < AUTO_RELAX_RATIO, "{d:?}");
     assert_eq!(kept.positions, plain.positions);
 }
+
+/// `--relax auto`'s probe on meshes large enough to be sampled (more than `PROBE_PAIRS`
+/// edge-adjacent pairs): its estimate of a plain first pass's signals is within 1.5° of
+/// predicted noise and three points of flat share of the whole pass's (about four standard
+/// errors of 4096 sampled pairs), and away from the rule's bounds it decides as the whole
+/// pass's signals would (sphere(6) under iso 0.2 reads 35.2° against the whole pass's 34.8°,
+/// across the 35° bound: there either decision is a coin toss).
+#[test]
+fn the_relax_probe_estimates_a_plain_first_pass() {
+    use fcl_gpu::net::{relax_fires, RelaxCount, PROBE_PAIRS};
+    let model = Model::builtin();
+    for (clean, spec) in [
+        (procedural::cube(40), "iso:0.3"),
+        (procedural::sphere(6), "iso:0.4"),
+    ] {
+        let topo = Topology::new(&clean);
+        assert!(clean.num_faces() * 3 / 2 > 4 * PROBE_PAIRS);
+        let m = noise::add_noise(
+            &clean,
+            &spec.parse::<noise::NoiseSpec>().unwrap().with_seed(6),
+        );
+        let auto = RelaxCount::Auto.apply(DenoiseOptions::plain());
+        let (_, st) = cpu::denoise(&m, &topo, &model, &auto, &|_, _| {});
+        let d = st.tangential.expect("auto records its decision");
+        let probe = d
+            .probe
+            .expect("3-D noise reaches the ratio, so the probe runs");
+        let (_, plain) = cpu::denoise(&m, &topo, &model, &DenoiseOptions::plain(), &|_, _| {});
+        let whole = plain.pass_signals[0];
+        assert!(
+            (probe.noise_deg - whole.noise_deg).abs() < 1.5
+                && (probe.flat_share - whole.flat_share).abs() < 0.03,
+            "{spec}: probe {probe:?} vs the whole pass {whole:?}"
+        );
+        assert_eq!(d.relaxed, relax_fires(d.ratio, whole), "{spec}");
+        // The probe's work is counted: a sample, not a second pass.
+        let extra = st.patches - st.pass_signals.len() * m.num_faces();
+        assert!(extra <= 2 * PROBE_PAIRS && extra > 0, "{extra}");
+    }
+}

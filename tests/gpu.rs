@@ -7,8 +7,8 @@ use common::max_abs;
 use fcl_gpu::cpu;
 use fcl_gpu::gpu::kernels::{Kernels, Variant};
 use fcl_gpu::gpu::{GpuContext, GpuDenoiser, VertexLayout};
-use fcl_gpu::net::DenoiseOptions;
 use fcl_gpu::net::{Config, Model};
+use fcl_gpu::net::{DenoiseOptions, PassSignals};
 use fcl_gpu::patch::FEAT;
 use fcl_gpu::{features, io, metrics, noise, procedural, Mesh, Topology};
 use glam::Vec3;
@@ -184,6 +184,22 @@ fn check_denoise_on(g: &mut GpuDenoiser, model: &Model, mesh: &Mesh, opts: &Deno
     );
 }
 
+/// `--relax auto`'s probe signals on both backends: both probed or neither, and then within
+/// the f32/f16 rounding of the network (a tenth of a degree of predicted noise, half a point of
+/// flat share).
+fn same_probe(gpu: Option<PassSignals>, cpu: Option<PassSignals>, what: &str) {
+    match (gpu, cpu) {
+        (None, None) => {}
+        (Some(g), Some(c)) => assert!(
+            (g.noise_deg - c.noise_deg).abs() < 0.1
+                && (g.flat_share - c.flat_share).abs() < 0.005
+                && (g.shift_deg - c.shift_deg).abs() < 0.1,
+            "{what}: GPU probe {g:?}, CPU probe {c:?}"
+        ),
+        (g, c) => panic!("{what}: GPU probe {g:?}, CPU probe {c:?}"),
+    }
+}
+
 #[test]
 fn whole_denoise_matches_the_cpu() {
     check_denoise(&noisy_cube(6, 3), &Config::tiny(), &DenoiseOptions::plain());
@@ -246,7 +262,9 @@ fn tangential_relaxation_matches_the_cpu() {
         let (_, stats) = cpu::denoise(&m, &Topology::new(&m), &model, &auto, &|_, _| {});
         check_denoise_on(&mut g, &model, &m, &auto);
         let d = g.last_tangential().expect("auto records its decision");
-        assert_eq!(Some(d), stats.tangential, "{spec}");
+        let c = stats.tangential.expect("auto records its decision");
+        assert_eq!((d.ratio, d.relaxed), (c.ratio, c.relaxed), "{spec}");
+        same_probe(d.probe, c.probe, spec);
         decided.push(d.relaxed);
     }
     assert_eq!(
@@ -676,4 +694,28 @@ fn auto_passes_decide_alike_on_both_backends() {
         passes[1] > passes[0] && passes[2] > passes[0],
         "heavy noise and the flat cube get more passes: {passes:?}"
     );
+}
+
+/// `--relax auto`'s probe where it samples (more than `PROBE_PAIRS` pairs): the GPU runs the
+/// same sampled patches as the CPU, estimates the same signals within rounding and decides
+/// alike (`FCL_FULL_TESTS` only: a 10k-face mesh through the built-in model on lavapipe).
+#[test]
+fn the_sampled_relax_probe_matches_the_cpu() {
+    if !common::full_tests() {
+        eprintln!("skipped: set FCL_FULL_TESTS=1 for the 10k-face probe");
+        return;
+    }
+    let model = Model::builtin();
+    let Some(mut g) = gpu(&model) else { return };
+    let clean = procedural::cube(30);
+    assert!(clean.num_faces() * 3 / 2 > 2 * fcl_gpu::net::PROBE_PAIRS);
+    let spec: noise::NoiseSpec = "iso:0.3".parse().unwrap();
+    let m = noise::add_noise(&clean, &spec.with_seed(7));
+    let auto = fcl_gpu::net::RelaxCount::Auto.apply(DenoiseOptions::plain());
+    let (_, stats) = cpu::denoise(&m, &Topology::new(&m), &model, &auto, &|_, _| {});
+    check_denoise_on(&mut g, &model, &m, &auto);
+    let (d, c) = (g.last_tangential().unwrap(), stats.tangential.unwrap());
+    assert_eq!((d.ratio, d.relaxed), (c.ratio, c.relaxed));
+    assert!(c.probe.is_some(), "{c:?}");
+    same_probe(d.probe, c.probe, "cube(30), iso:0.3");
 }

@@ -267,7 +267,14 @@ fn auto_note(
         } else {
             "not relaxed"
         };
-        note += &format!(" (auto: tangential ratio {:.2}, {verdict})", t.ratio);
+        let probe = t.probe.map_or(String::new(), |p| {
+            format!(
+                ", sampled first pass: predicted noise {:.1}° / flat pairs {:.0}%",
+                p.noise_deg,
+                100.0 * p.flat_share
+            )
+        });
+        note += &format!(" (auto: tangential ratio {:.2}{probe}, {verdict})", t.ratio);
     }
     note
 }

@@ -15,8 +15,8 @@ use crate::features::{mean_filter_angle, mean_filter_normals};
 use crate::filter::update_vertices;
 use crate::net::{
     auto_continue, flat_pair_counts, flat_share, normal_shift_deg, normal_shift_sum,
-    predicted_noise_deg, presmoothed, relax_fires, run_probed, tangential_ratio, DenoiseOptions,
-    DenoiseStats, Model, PassSignals, TangentialPlan,
+    plan_tangential, predicted_noise_deg, presmoothed, probe_sample, probe_signals,
+    tangential_ratio, DenoiseOptions, DenoiseStats, Model, PassSignals, TangentialPlan,
 };
 use crate::patch::{self, PatchSource};
 use crate::{Mesh, Topology};
@@ -70,9 +70,7 @@ pub fn denoise(
 }
 
 /// [`denoise`], calling `after_pass(pass, mesh, filtered_normals)` after each pass's vertex
-/// update (studies read every pass of one run instead of re-running shorter ones). With
-/// `--relax auto`, a probe pass that the rule throws away is reported too, as pass 0 of the
-/// run that follows it.
+/// update (studies read every pass of one run instead of re-running shorter ones).
 pub fn denoise_observed(
     mesh: &Mesh,
     topo: &Topology,
@@ -126,25 +124,23 @@ fn denoise_run(
         faces: mesh.num_faces(),
         ..Default::default()
     };
-    // `--relax auto`: the first pass runs plain and is the probe; when the rule fires after
-    // it, the run starts again from the pre-smoothed input with relaxation (as on the GPU).
-    let (cur, decision) = run_probed(
+    // `--relax auto`: the probe (the network on a sample of the input's patches) decides
+    // before the one run (as on the GPU).
+    let (plan, decision) = plan_tangential(
         opts,
         || tangential_ratio(mesh, topo),
-        |plan, probe| {
-            let run = Run {
-                mesh,
-                topo,
-                model,
-                opts,
-                plan,
-                probe,
-                keep_going: &keep_going,
-            };
-            Ok::<_, std::convert::Infallible>(run.passes(&mut stats, progress, after_pass))
-        },
+        || Ok::<_, std::convert::Infallible>(probe(mesh, topo, model, opts.chunk, &mut stats)),
     )
     .unwrap_or_else(|never| match never {});
+    let run = Run {
+        mesh,
+        topo,
+        model,
+        opts,
+        plan,
+        keep_going: &keep_going,
+    };
+    let cur = run.passes(&mut stats, progress, after_pass);
     if stopped.get() {
         return None;
     }
@@ -160,21 +156,19 @@ struct Run<'a> {
     model: &'a Model,
     opts: &'a DenoiseOptions,
     plan: TangentialPlan,
-    /// `--relax auto`'s probe: the input's tangential ratio, checked after the first pass.
-    probe: Option<f64>,
     /// Asked before every chunk; false ends the run (its result is then discarded).
     keep_going: &'a dyn Fn() -> bool,
 }
 
 impl Run<'_> {
-    /// The passes (their signals replace any in `stats`); `None` when the probe says to start
-    /// again with relaxation.
+    /// The passes (their signals replace any in `stats`); stops early, returning the mesh as
+    /// it stands, when `keep_going` says so.
     fn passes(
         &self,
         stats: &mut DenoiseStats,
         progress: &dyn Fn(usize, usize),
         after_pass: &mut dyn FnMut(usize, &Mesh, &[Vec3]),
-    ) -> Option<Mesh> {
+    ) -> Mesh {
         let (mesh, topo, model, opts, plan) =
             (self.mesh, self.topo, self.model, self.opts, self.plan);
         let cfg = &model.config;
@@ -199,7 +193,7 @@ impl Run<'_> {
             let mut one_minus_wn = 0.0f64;
             for start in (0..nf).step_by(chunk) {
                 if !(self.keep_going)() {
-                    return Some(cur);
+                    return cur;
                 }
                 let t = std::time::Instant::now();
                 let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
@@ -248,13 +242,52 @@ impl Run<'_> {
             };
             stats.pass_signals.push(signals);
             after_pass(pass, &cur, &filtered);
-            if pass == 0 && self.probe.is_some_and(|r| relax_fires(r, signals)) {
-                return None;
-            }
             if opts.auto_passes && !auto_continue(opts.passes, &stats.pass_signals) {
                 break;
             }
         }
-        Some(cur)
+        cur
     }
+}
+
+/// `--relax auto`'s probe: the network on the [`probe_sample`]'s patches of the input, in
+/// chunks of `chunk`, and the signals a plain first pass would show, estimated from them
+/// ([`probe_signals`]; the GPU runs the same sample). Its work counts in `stats`. Public for
+/// studies that compare it with a whole pass (`examples/relax_probe_study.rs`).
+pub fn probe(
+    mesh: &Mesh,
+    topo: &Topology,
+    model: &Model,
+    chunk: usize,
+    stats: &mut DenoiseStats,
+) -> PassSignals {
+    let cfg = &model.config;
+    let sample = probe_sample(topo, mesh.num_faces());
+    let pf = PassFeatures::new(mesh, topo, cfg.mean_iters);
+    let src = pf.source(mesh, topo);
+    let mut filtered = vec![Vec3::ZERO; mesh.num_faces()];
+    let mut one_minus_wn = 0.0f64;
+    for centers in sample.centres.chunks(chunk.max(1)) {
+        let mut batch = patch::layout(topo, &pf.centroids, centers, cfg.r, cfg.n);
+        patch::fill_features(&mut batch, &src);
+        let t = std::time::Instant::now();
+        let out = forward(model, &batch);
+        stats.network_seconds += t.elapsed().as_secs_f64();
+        stats.flops += batch
+            .valid
+            .iter()
+            .map(|&v| cfg.flops_per_patch(v as usize))
+            .sum::<f64>();
+        stats.patches += batch.len();
+        for (&c, n) in centers
+            .iter()
+            .zip(filter_normals(&batch, &out.coeff, &pf.normals))
+        {
+            filtered[c as usize] = n;
+        }
+        one_minus_wn += (0..batch.len())
+            .map(|p| 1.0 - out.wn[p * batch.n] as f64)
+            .sum::<f64>();
+    }
+    probe_signals(&sample, one_minus_wn, &filtered, &pf.normals)
 }

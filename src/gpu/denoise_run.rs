@@ -1,5 +1,5 @@
 //! [`GpuDenoiser::denoise_prepared`]: the submit-and-wait path, with the read-backs the
-//! `auto` rules need between passes (`--passes auto`, `--relax auto`'s probe).
+//! `auto` rules need between passes (`--passes auto`) and `--relax auto`'s probe before them.
 
 use super::denoiser::{GpuDenoiser, Prepared, VertexLayout};
 use super::{read_back, read_back_many};
@@ -36,17 +36,21 @@ impl GpuDenoiser {
                 prepared.vertices()
             )));
         }
-        // `--relax auto` (as on the CPU): the first pass runs plain and is the probe; when the
-        // rule fires after it, the run starts again from the pre-smoothed input, relaxing.
-        let mut gpu_seconds = 0.0;
-        let ((), decision) = crate::net::run_probed(
+        // `--relax auto` (as on the CPU): the probe (the network on a sample of the input's
+        // patches) decides the plan before the one run.
+        let (plan, decision) = crate::net::plan_tangential(
             opts,
             || {
                 let topo = prepared.host_topology.get_or_init(|| Topology::new(mesh));
                 crate::net::tangential_ratio(mesh, topo)
             },
-            |plan, probe| self.run_passes(mesh, prepared, opts, plan, probe, &mut gpu_seconds),
+            || {
+                let topo = prepared.host_topology.get_or_init(|| Topology::new(mesh));
+                self.relax_probe(mesh, topo, prepared)
+            },
         )?;
+        let mut gpu_seconds = 0.0;
+        self.run_passes(mesh, prepared, opts, plan, &mut gpu_seconds)?;
         self.last_tangential = decision;
         if self.timer.is_some() {
             self.last_gpu_seconds = Some(gpu_seconds);
@@ -64,22 +68,21 @@ impl GpuDenoiser {
     }
 
     /// [`Self::denoise_prepared`]'s passes with one tangential plan, from `mesh` (pre-smoothed
-    /// as the plan says). With auto passes or a probe, one pass per submit with the signals
-    /// read back between them; `Ok(None)` when the probe's rule fires after the first pass.
+    /// as the plan says). With auto passes, one pass per submit with the signals read back
+    /// between them.
     fn run_passes(
         &mut self,
         mesh: &Mesh,
         prepared: &Prepared,
         opts: &DenoiseOptions,
         plan: TangentialPlan,
-        probe: Option<f64>,
         gpu_seconds: &mut f64,
-    ) -> Result<Option<()>> {
+    ) -> Result<()> {
         let pre = crate::net::presmoothed(mesh, plan.presmooth);
         let start = pre.as_ref().unwrap_or(mesh);
         self.queue
             .write_buffer(&prepared.target, 0, bytemuck::cast_slice(&start.positions));
-        let stepwise = opts.auto_passes || probe.is_some();
+        let stepwise = opts.auto_passes;
         let (rounds, per_round) = if stepwise {
             (opts.passes, 1)
         } else {
@@ -94,7 +97,7 @@ impl GpuDenoiser {
             ..opts.clone()
         };
         self.last_pass_signals.clear();
-        for round in 0..rounds {
+        for _ in 0..rounds {
             let mut enc = self.device.create_command_encoder(&Default::default());
             self.encode(&mut enc, prepared, &round_opts)?;
             if stepwise {
@@ -110,20 +113,17 @@ impl GpuDenoiser {
                 *gpu_seconds += ts[1].saturating_sub(ts[0]) as f64 * period * 1e-9;
             }
             if !stepwise {
-                // A fixed count without a probe costs no extra round trip.
+                // A fixed count costs no extra round trip.
                 continue;
             }
             let signals = self.read_signals(prepared)?;
             self.last_pass_signals.push(signals);
-            if round == 0 && probe.is_some_and(|r| crate::net::relax_fires(r, signals)) {
-                return Ok(None);
-            }
             if opts.auto_passes && !crate::net::auto_continue(opts.passes, &self.last_pass_signals)
             {
                 break;
             }
         }
-        Ok(Some(()))
+        Ok(())
     }
 
     /// The last pass's signals: the network's noise sums (one float per chunk), the flat

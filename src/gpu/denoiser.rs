@@ -20,9 +20,9 @@ use std::sync::Arc;
 pub struct Prepared {
     mesh: MeshBuffers,
     pub(super) chunks: Vec<ChunkLayout>,
-    geo: GeometryScratch,
-    net: NetScratch,
-    pos: wgpu::Buffer,
+    pub(super) geo: GeometryScratch,
+    pub(super) net: NetScratch,
+    pub(super) pos: wgpu::Buffer,
     /// Per chunk, Σ (1 − W^n) over its centre faces in the last pass (for `--passes auto`).
     pub(super) noise_sum: wgpu::Buffer,
     /// Coplanar and all edge-adjacent pairs of the last pass's filtered normals (the same).
@@ -36,7 +36,7 @@ pub struct Prepared {
     /// Host copy of each welded vertex (gather), welded vertex of each host copy (scatter).
     first_copy: wgpu::Buffer,
     host_map: wgpu::Buffer,
-    programs: Programs,
+    pub(super) programs: Programs,
     /// The mesh's topology on the host: built by the first `--relax auto` run (its tangential
     /// ratio) and kept, so later runs on the same layout do not rebuild it.
     pub(super) host_topology: std::sync::OnceLock<Topology>,
@@ -49,9 +49,9 @@ pub struct Prepared {
 /// The recorded pipeline. Positions ping-pong between two buffers (`side` 0: `pos`, 1:
 /// `geo.pos_b`); every part that reads positions is recorded for both sides.
 #[derive(Default)]
-struct Programs {
+pub(super) struct Programs {
     /// Host vertex buffer → side 0.
-    load: Program,
+    pub(super) load: Program,
     /// The last pass's flat pairs and normal shift (what `--passes auto` reads back).
     signals: Program,
     /// Features, network and filtering of every chunk, reading each side.
@@ -253,34 +253,45 @@ impl GpuDenoiser {
     }
 
     /// Rows a chunk may hold: the widest per-row buffer must fit one storage binding.
-    fn row_budget(&self) -> usize {
+    pub(super) fn row_budget(&self) -> usize {
         let lim = self.device.limits();
         let bind = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size) as usize;
         (bind / (4 * network::widest_row(&self.config))).min(65535 * 32)
     }
 
-    /// Cuts the patch layout of `mesh` (membership, order and adjacency from its current
-    /// geometry) into chunks that fit the device; returns them with the nominal FLOPs of a pass.
+    /// Cuts the patch layout of every face of `mesh` (membership, order and adjacency from
+    /// its current geometry) into chunks that fit the device; returns them with the nominal
+    /// FLOPs of a pass.
     fn chunk_layouts(&self, mesh: &Mesh, topo: &Topology) -> Result<(Vec<ChunkLayout>, f64)> {
+        let centers: Vec<u32> = (0..mesh.num_faces() as u32).collect();
+        let max_patches = self.max_chunk_patches.unwrap_or(usize::MAX).max(1);
+        self.chunks_of(mesh, topo, &centers, self.row_budget(), max_patches)
+    }
+
+    /// [`Self::chunk_layouts`] for the patches centred on `centers` only, in chunks of at
+    /// most `budget` rows and `max_patches` patches.
+    pub(super) fn chunks_of(
+        &self,
+        mesh: &Mesh,
+        topo: &Topology,
+        centers: &[u32],
+        budget: usize,
+        max_patches: usize,
+    ) -> Result<(Vec<ChunkLayout>, f64)> {
         let cfg = &self.config;
         let centroids = mesh.face_centroids();
-        let budget = self.row_budget();
         if budget < cfg.n {
             return Err(Error::Gpu(format!(
                 "the device's storage bindings are too small for one patch of {} rows",
                 cfg.n
             )));
         }
-        let max_patches = self.max_chunk_patches.unwrap_or(usize::MAX).max(1);
-        let nf = mesh.num_faces();
         let mut chunks = Vec::new();
         let mut flops = 0.0;
         // Lay out in blocks (parallel on the CPU), then cut blocks into chunks by rows and patches.
-        let block = 8192;
         let mut pending: Option<patch::PatchBatch> = None;
-        for start in (0..nf).step_by(block) {
-            let centers: Vec<u32> = (start as u32..(start + block).min(nf) as u32).collect();
-            let lay = patch::layout(topo, &centroids, &centers, cfg.r, cfg.n);
+        for block in centers.chunks(8192) {
+            let lay = patch::layout(topo, &centroids, block, cfg.r, cfg.n);
             flops += lay
                 .valid
                 .iter()
@@ -423,10 +434,49 @@ impl GpuDenoiser {
         self.prepare(mesh, &buf, VertexLayout::PACKED)
     }
 
-    /// Records the whole pipeline of `p` once.
-    fn record(&self, p: &Prepared) -> Programs {
+    /// The network part of a pass from positions `pos`: face normals and centroids, a^M,
+    /// then features, network and filtering of every chunk of `chunks` (filtered normals of
+    /// their centre faces into the geometry scratch), each chunk's Σ (1 − W^n) into its slot
+    /// of `noise_sum`.
+    pub(super) fn record_network(
+        &self,
+        p: &Prepared,
+        pos: &wgpu::Buffer,
+        chunks: &[ChunkLayout],
+        noise_sum: &wgpu::Buffer,
+    ) -> Program {
         let (k, d, cfg) = (&*self.kernels, &self.device, &self.config);
         let (m, g, s) = (&p.mesh, &p.geo, &p.net);
+        let mut net = Program::new();
+        geometry::face_geometry(k, d, &mut net, m, pos, &g.normal, &g.centroid);
+        geometry::mean_filter_angle(k, d, &mut net, m, pos, g, cfg.mean_iters);
+        let f = FaceInputs {
+            pos,
+            tri: &m.tri,
+            normal: &g.normal,
+            centroid: &g.centroid,
+            angle: &g.angle,
+        };
+        for (ci, c) in chunks.iter().enumerate() {
+            network::encode_features(k, d, &mut net, c, &f, s);
+            let (w, a) = (&self.weights, &self.arch);
+            network::encode_network(k, d, &mut net, a, w, c, s, &g.normal, &g.filtered);
+            k.dispatch(
+                d,
+                &mut net,
+                Kernel::CentreNoise,
+                &params4(c.patches as u32, ci as u32, 0, 0),
+                &[&s.wn, &c.row_off, noise_sum],
+                (1, 1, 1),
+            );
+        }
+        net
+    }
+
+    /// Records the whole pipeline of `p` once.
+    fn record(&self, p: &Prepared) -> Programs {
+        let (k, d) = (&*self.kernels, &self.device);
+        let (m, g) = (&p.mesh, &p.geo);
         let v = m.vertices;
         let host = |count: usize| HostParams {
             count: count as u32,
@@ -447,29 +497,7 @@ impl GpuDenoiser {
             v,
         );
         let per_side = |i: usize| {
-            let mut net = Program::new();
-            geometry::face_geometry(k, d, &mut net, m, side[i], &g.normal, &g.centroid);
-            geometry::mean_filter_angle(k, d, &mut net, m, side[i], g, cfg.mean_iters);
-            let f = FaceInputs {
-                pos: side[i],
-                tri: &m.tri,
-                normal: &g.normal,
-                centroid: &g.centroid,
-                angle: &g.angle,
-            };
-            for (ci, c) in p.chunks.iter().enumerate() {
-                network::encode_features(k, d, &mut net, c, &f, s);
-                let (w, a) = (&self.weights, &self.arch);
-                network::encode_network(k, d, &mut net, a, w, c, s, &g.normal, &g.filtered);
-                k.dispatch(
-                    d,
-                    &mut net,
-                    Kernel::CentreNoise,
-                    &params4(c.patches as u32, ci as u32, 0, 0),
-                    &[&s.wn, &c.row_off, &p.noise_sum],
-                    (1, 1, 1),
-                );
-            }
+            let net = self.record_network(p, side[i], &p.chunks, &p.noise_sum);
             let mut step = Program::new();
             geometry::face_geometry(k, d, &mut step, m, side[i], &g.normal_m, &g.centroid);
             geometry::vertex_step(

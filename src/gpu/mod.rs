@@ -14,6 +14,7 @@ pub mod network;
 pub mod ops;
 mod probes;
 mod program;
+mod relax_probe;
 pub mod report;
 mod sources;
 pub mod trainer;

@@ -7,13 +7,18 @@
 //! from two things: the **tangential ratio** of the input — the energy of the ring offsets
 //! (vertex → mean of its ring) within the tangent plane over the energy along the vertex
 //! normal; normal-direction noise adds only to the denominator, 3-D noise twice as much to the
-//! numerator as to the denominator — and the first pass's [`PassSignals`]. The first pass runs
-//! plain and is the probe: when [`relax_fires`], the run starts again from the input after
-//! one Taubin step, relaxing every pass (both backends, the same functions). Thresholds
-//! chosen on the validation split and training meshes (docs/method.md).
+//! numerator as to the denominator — and what the network makes of the input ([`PassSignals`]
+//! of a plain first pass). Those are estimated before the first pass by a **probe**: the
+//! network on a sample of [`PROBE_PAIRS`] edge-adjacent face pairs ([`probe_sample`],
+//! [`probe_signals`]), so deciding costs a few percent of a pass instead of a pass thrown
+//! away. When [`relax_fires`], the run starts from the input after one Taubin step, relaxing
+//! every pass (both backends, the same functions). Thresholds chosen on the validation split
+//! and training meshes (docs/method.md).
 
-use super::{DenoiseOptions, PassSignals};
+use super::{flat_pair_cos, predicted_noise_deg, shift_angle, PassSignals};
+use super::{normal_shift_deg, DenoiseOptions};
 use crate::{Mesh, Topology};
+use glam::Vec3;
 
 /// Relax when the input's tangential ratio is at least this.
 pub const AUTO_RELAX_RATIO: f64 = 1.5;
@@ -72,36 +77,129 @@ pub struct TangentialPlan {
 pub struct TangentialDecision {
     /// The input's [`tangential_ratio`].
     pub ratio: f64,
-    /// Whether [`relax_fires`] fired after the first pass (the run then started again from
-    /// the pre-smoothed input, relaxing every pass).
+    /// The probe's estimate of a plain first pass's signals ([`probe_signals`]); `None`
+    /// when the ratio alone ruled relaxation out (below [`AUTO_RELAX_RATIO`]: no probe ran).
+    pub probe: Option<PassSignals>,
+    /// Whether [`relax_fires`] fired (the run then started from the pre-smoothed input,
+    /// relaxing every pass).
     pub relaxed: bool,
 }
 
-/// How both backends run `opts`'s tangential plan: `passes(plan, probe)` runs the passes
-/// from the input with `plan` and returns `None` only when given a probe (the input's
-/// tangential ratio) and [`relax_fires`] after its first pass. Without
-/// [`DenoiseOptions::auto_relax`] that is one run with the plan asked for; with it, a plain
-/// run probing first and, when it fires, a second run with the plan asked for (`ratio` is
-/// called once, then).
-pub fn run_probed<T, E>(
+/// The tangential plan both backends run `opts` with, and with
+/// [`DenoiseOptions::auto_relax`] what decided it. Without `auto_relax` it is the plan asked
+/// for. With it, `ratio` is called first; when it reaches [`AUTO_RELAX_RATIO`], `probe`
+/// estimates a plain first pass's signals, and the plan asked for runs when [`relax_fires`],
+/// a plain one otherwise.
+pub fn plan_tangential<E>(
     opts: &DenoiseOptions,
     ratio: impl FnOnce() -> f64,
-    mut passes: impl FnMut(TangentialPlan, Option<f64>) -> Result<Option<T>, E>,
-) -> Result<(T, Option<TangentialDecision>), E> {
+    probe: impl FnOnce() -> Result<PassSignals, E>,
+) -> Result<(TangentialPlan, Option<TangentialDecision>), E> {
     let asked = TangentialPlan {
         relax: opts.relax,
         presmooth: opts.presmooth,
     };
-    let restart = "a run without a probe never asks to start again";
     if !opts.auto_relax {
-        return Ok((passes(asked, None)?.expect(restart), None));
+        return Ok((asked, None));
     }
     let ratio = ratio();
-    let (out, relaxed) = match passes(TangentialPlan::default(), Some(ratio))? {
-        Some(out) => (out, false),
-        None => (passes(asked, None)?.expect(restart), true),
+    let probe = if ratio >= AUTO_RELAX_RATIO {
+        Some(probe()?)
+    } else {
+        None
     };
-    Ok((out, Some(TangentialDecision { ratio, relaxed })))
+    let relaxed = probe.is_some_and(|s| relax_fires(ratio, s));
+    let plan = if relaxed {
+        asked
+    } else {
+        TangentialPlan::default()
+    };
+    let decision = TangentialDecision {
+        ratio,
+        probe,
+        relaxed,
+    };
+    Ok((plan, Some(decision)))
+}
+
+/// Edge-adjacent face pairs the probe runs the network on: enough that its estimates are
+/// close to a whole pass's (a share's standard error over 2048 pairs is at most 1.1 points;
+/// the predicted noise, a mean over up to 4096 faces, is within a fraction of a degree), and
+/// a few percent of a pass's work on a 100k-face mesh (at most 4096 patches).
+pub const PROBE_PAIRS: usize = 2048;
+
+/// The probe's sample: edge-adjacent face pairs and the faces they touch.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ProbeSample {
+    /// Pairs (f, g), f < g, each once.
+    pub pairs: Vec<(u32, u32)>,
+    /// The faces of the pairs, ascending, each once: the patch centres to run. Every face
+    /// when the mesh has at most [`PROBE_PAIRS`] pairs (then the probe's signals are a whole
+    /// pass's), so isolated faces count only then.
+    pub centres: Vec<u32>,
+}
+
+/// The pairs the probe looks at: every edge-adjacent pair of a mesh with at most
+/// [`PROBE_PAIRS`] of them, otherwise one at a random place in each of [`PROBE_PAIRS`] equal
+/// runs of the pairs in face order (stratified, so spread over the mesh; a fixed seed, so
+/// the same on every run and backend; random within the run, so a regular face order cannot
+/// alias with the stride).
+pub fn probe_sample(topo: &Topology, faces: usize) -> ProbeSample {
+    let all: Vec<(u32, u32)> = (0..faces)
+        .flat_map(|f| {
+            topo.face_edge_neighbors
+                .row(f)
+                .iter()
+                .filter(move |&&g| g as usize > f)
+                .map(move |&g| (f as u32, g))
+        })
+        .collect();
+    if all.len() <= PROBE_PAIRS {
+        return ProbeSample {
+            pairs: all,
+            centres: (0..faces as u32).collect(),
+        };
+    }
+    let mut rng = crate::rng::Rng::new(0x5eed_9e0b);
+    let run = all.len() as f64 / PROBE_PAIRS as f64;
+    let pairs: Vec<(u32, u32)> = (0..PROBE_PAIRS)
+        .map(|k| {
+            let i = ((k as f64 + rng.uniform()) * run) as usize;
+            all[i.min(all.len() - 1)]
+        })
+        .collect();
+    let mut centres: Vec<u32> = pairs.iter().flat_map(|&(f, g)| [f, g]).collect();
+    centres.sort_unstable();
+    centres.dedup();
+    ProbeSample { pairs, centres }
+}
+
+/// A plain first pass's signals estimated from the probe: `sum_one_minus_wn` is Σ 1 − W^n
+/// over the sample's centres, `filtered` and `input` are per face (only the centres are
+/// read) the filtered normals and the input's face normals. Both backends call this with
+/// what their network made of the sample.
+pub fn probe_signals(
+    sample: &ProbeSample,
+    sum_one_minus_wn: f64,
+    filtered: &[Vec3],
+    input: &[Vec3],
+) -> PassSignals {
+    let cos = flat_pair_cos();
+    let flat = sample
+        .pairs
+        .iter()
+        .filter(|&&(f, g)| filtered[f as usize].dot(filtered[g as usize]) >= cos)
+        .count();
+    let shift: f64 = sample
+        .centres
+        .iter()
+        .map(|&f| shift_angle(filtered[f as usize], input[f as usize]) as f64)
+        .sum();
+    PassSignals {
+        noise_deg: predicted_noise_deg(sum_one_minus_wn, sample.centres.len()),
+        flat_share: super::flat_share(flat as u64, sample.pairs.len() as u64),
+        shift_deg: normal_shift_deg(shift, sample.centres.len()),
+    }
 }
 
 /// `mesh` after `steps` Taubin steps (λ 0.5, μ −0.53: MeshLab's), or `None` for 0 steps.
@@ -148,58 +246,118 @@ mod tests {
     }
 
     #[test]
-    fn a_probe_that_fires_reruns_with_the_plan_asked_for() {
+    fn the_probe_decides_the_plan_before_any_pass() {
         let auto = crate::net::RelaxCount::Auto.apply(DenoiseOptions::plain());
-        for fires in [false, true] {
-            let mut calls = Vec::new();
-            let (out, d) = run_probed(
+        let asked = TangentialPlan {
+            relax: 1,
+            presmooth: 1,
+        };
+        let sig = |noise_deg| PassSignals {
+            noise_deg,
+            ..Default::default()
+        };
+        // (ratio, probe's noise) → (probe runs, plan run).
+        let cases = [
+            (2.0, 120.0, true, asked),
+            (2.0, 10.0, true, TangentialPlan::default()),
+            (1.0, 120.0, false, TangentialPlan::default()),
+        ];
+        for (ratio, noise, probed, plan) in cases {
+            let mut probes = 0;
+            let (out, d) = plan_tangential(
                 &auto,
-                || 2.0,
-                |plan, probe| {
-                    calls.push((plan, probe));
-                    Ok::<_, ()>((!(fires && probe.is_some())).then_some(plan))
+                || ratio,
+                || {
+                    probes += 1;
+                    Ok::<_, ()>(sig(noise))
                 },
             )
             .unwrap();
-            let asked = TangentialPlan {
-                relax: 1,
-                presmooth: 1,
-            };
-            let probe = (TangentialPlan::default(), Some(2.0));
-            let want = if fires {
-                vec![probe, (asked, None)]
-            } else {
-                vec![probe]
-            };
-            assert_eq!(calls, want);
-            assert_eq!(
-                out,
-                if fires {
-                    asked
-                } else {
-                    TangentialPlan::default()
-                }
-            );
+            assert_eq!((probes, out), (probed as usize, plan));
             assert_eq!(
                 d,
                 Some(TangentialDecision {
-                    ratio: 2.0,
-                    relaxed: fires
+                    ratio,
+                    probe: probed.then(|| sig(noise)),
+                    relaxed: plan == asked,
                 })
             );
         }
-        // A fixed plan: one run, no ratio.
+        // A fixed plan: one run, no ratio, no probe.
         let fixed = crate::net::RelaxCount::Fixed(2).apply(DenoiseOptions::plain());
-        let (out, d) = run_probed(
+        let (out, d) = plan_tangential(
             &fixed,
             || unreachable!(),
-            |plan, probe| {
-                assert_eq!(probe, None);
-                Ok::<_, ()>(Some(plan))
-            },
+            || -> Result<PassSignals, ()> { unreachable!() },
         )
         .unwrap();
         assert_eq!((out.relax, d), (2, None));
+    }
+
+    #[test]
+    fn a_small_mesh_probes_every_pair_and_face() {
+        let m = procedural::sphere(2);
+        let topo = Topology::new(&m);
+        let s = probe_sample(&topo, m.num_faces());
+        assert!(m.num_faces() * 3 / 2 <= PROBE_PAIRS);
+        assert_eq!(s.centres, (0..m.num_faces() as u32).collect::<Vec<_>>());
+        assert_eq!(s.pairs.len(), m.num_faces() * 3 / 2);
+        // Then the signals are a whole pass's, computed the same way.
+        let input = m.face_normals();
+        let filtered: Vec<Vec3> = input
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                if i % 3 == 0 {
+                    *n
+                } else {
+                    (*n + Vec3::X * 0.01).normalize()
+                }
+            })
+            .collect();
+        let got = probe_signals(&s, 7.5, &filtered, &input);
+        let (flat, pairs) = crate::net::flat_pair_counts(&filtered, &topo);
+        assert_eq!(got.flat_share, crate::net::flat_share(flat, pairs));
+        assert_eq!(got.noise_deg, predicted_noise_deg(7.5, m.num_faces()));
+        let shift = crate::net::normal_shift_sum(&filtered, &input);
+        assert!((got.shift_deg - normal_shift_deg(shift, m.num_faces())).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_large_mesh_probes_a_fixed_spread_sample_of_pairs() {
+        let m = procedural::sphere(6);
+        let nf = m.num_faces();
+        let topo = Topology::new(&m);
+        assert!(nf * 3 / 2 > 4 * PROBE_PAIRS, "{nf}");
+        let s = probe_sample(&topo, nf);
+        assert_eq!(s.pairs.len(), PROBE_PAIRS);
+        for &(f, g) in &s.pairs {
+            assert!(f < g && topo.face_edge_neighbors.row(f as usize).contains(&g));
+        }
+        let mut want: Vec<u32> = s.pairs.iter().flat_map(|&(f, g)| [f, g]).collect();
+        want.sort_unstable();
+        want.dedup();
+        assert_eq!(s.centres, want);
+        // Spread: every eighth of the face order holds its share of all pairs (stratified:
+        // within a couple of pairs).
+        let all = nf * 3 / 2;
+        for part in 0..8 {
+            let (lo, hi) = (part * nf / 8, (part + 1) * nf / 8);
+            let owned = |f: usize| {
+                let row = topo.face_edge_neighbors.row(f);
+                row.iter().filter(|&&g| g as usize > f).count()
+            };
+            let share = (lo..hi).map(owned).sum::<usize>() as f64 / all as f64;
+            let n = s
+                .pairs
+                .iter()
+                .filter(|p| (lo..hi).contains(&(p.0 as usize)))
+                .count();
+            let want = share * PROBE_PAIRS as f64;
+            assert!((n as f64 - want).abs() <= 4.0, "part {part}: {n} vs {want}");
+        }
+        // The same sample every time.
+        assert_eq!(probe_sample(&topo, nf), s);
     }
 
     #[test]

@@ -200,7 +200,7 @@ impl DenoiseOptions {
 pub struct DenoiseStats {
     /// Faces of the mesh.
     pub faces: usize,
-    /// Patches run through the network (faces × passes).
+    /// Patches run through the network (faces × passes, plus `--relax auto`'s probe).
     pub patches: usize,
     /// Nominal network FLOPs (spec §8 count).
     pub flops: f64,

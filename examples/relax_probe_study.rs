@@ -1,0 +1,70 @@
+//! How well `--relax auto`'s probe (the network on a sample of the input's patches, before
+//! any pass) stands in for the plain first pass the rule used to read: for each mesh and
+//! noise whose tangential ratio reaches the rule's bound, the probe's predicted noise and
+//! flat share beside the whole first pass's, what the rule decides from each, and what each
+//! cost. One CSV row per mesh and noise on stdout; seed 0, like `fcl-gpu eval`.
+//!
+//! ```sh
+//! cargo run --release --example relax_probe_study -- ../shared/data/train,../shared/data/validation-extra \
+//!     cow,star,girl normal:0.1,iso:0.2,iso:0.4
+//! ```
+
+use fcl_gpu::cpu;
+use fcl_gpu::net::{relax_fires, tangential_ratio, DenoiseOptions, DenoiseStats, AUTO_RELAX_RATIO};
+use fcl_gpu::{io, net::Model, noise::NoiseSpec, Topology};
+use std::time::Instant;
+
+fn main() -> fcl_gpu::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |i: usize, default: &str| args.get(i).map_or(default.to_string(), |s| s.clone());
+    let dirs: Vec<std::path::PathBuf> = arg(1, "../shared/data/train")
+        .split(',')
+        .map(Into::into)
+        .collect();
+    let model = match args.get(4) {
+        Some(path) => Model::load(std::path::Path::new(path))?,
+        None => Model::builtin(),
+    };
+    println!(
+        "mesh,noise,faces,ratio,probe_noise_deg,probe_flat,pass_noise_deg,pass_flat,probe_relaxes,pass_relaxes,probe_patches,probe_s,pass_s"
+    );
+    for name in arg(2, "cow,star").split(',') {
+        let file = format!("{name}.obj");
+        let Some(path) = dirs.iter().map(|d| d.join(&file)).find(|p| p.exists()) else {
+            eprintln!("{name}: not found in {dirs:?}");
+            continue;
+        };
+        let clean = io::read(&path)?.mesh;
+        let topo = Topology::new(&clean);
+        for spec in arg(3, "normal:0.1,iso:0.2,iso:0.4").split(',') {
+            let spec: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
+            let noisy = fcl_gpu::noise::add_noise(&clean, &spec.clone().with_seed(0));
+            let ratio = tangential_ratio(&noisy, &topo);
+            if ratio < AUTO_RELAX_RATIO {
+                // The rule never probes here: nothing to compare.
+                continue;
+            }
+            let t = Instant::now();
+            let mut work = DenoiseStats::default();
+            let probe = cpu::probe(&noisy, &topo, &model, 2048, &mut work);
+            let probe_s = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let plain = DenoiseOptions::plain();
+            let (_, st) = cpu::denoise(&noisy, &topo, &model, &plain, &|_, _| {});
+            let pass_s = t.elapsed().as_secs_f64();
+            let whole = st.pass_signals[0];
+            println!(
+                "{name},{spec},{},{ratio:.3},{:.2},{:.4},{:.2},{:.4},{},{},{},{probe_s:.2},{pass_s:.2}",
+                noisy.num_faces(),
+                probe.noise_deg,
+                probe.flat_share,
+                whole.noise_deg,
+                whole.flat_share,
+                relax_fires(ratio, probe),
+                relax_fires(ratio, whole),
+                work.patches,
+            );
+        }
+    }
+    Ok(())
+}
