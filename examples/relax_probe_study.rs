@@ -6,8 +6,11 @@
 //!
 //! ```sh
 //! cargo run --release --example relax_probe_study -- ../shared/data/train,../shared/data/validation-extra \
-//!     cow,star,girl normal:0.1,iso:0.2,iso:0.4
+//!     cow,star,girl normal:0.1,iso:0.2,iso:0.4 [MODEL|builtin] [probe-only]
 //! ```
+//!
+//! `probe-only` leaves the whole pass out (its columns empty): the whole pass's signals do
+//! not depend on the probe, so a changed probe can be compared against an earlier run's.
 
 use fcl_gpu::cpu;
 use fcl_gpu::net::{relax_fires, tangential_ratio, DenoiseOptions, DenoiseStats, AUTO_RELAX_RATIO};
@@ -21,10 +24,11 @@ fn main() -> fcl_gpu::Result<()> {
         .split(',')
         .map(Into::into)
         .collect();
-    let model = match args.get(4) {
-        Some(path) => Model::load(std::path::Path::new(path))?,
-        None => Model::builtin(),
+    let model = match args.get(4).map(String::as_str) {
+        Some(path) if path != "builtin" => Model::load(std::path::Path::new(path))?,
+        _ => Model::builtin(),
     };
+    let probe_only = args.get(5).is_some_and(|a| a == "probe-only");
     println!(
         "mesh,noise,faces,ratio,probe_noise_deg,probe_flat,pass_noise_deg,pass_flat,probe_relaxes,pass_relaxes,probe_patches,probe_s,pass_s"
     );
@@ -48,21 +52,30 @@ fn main() -> fcl_gpu::Result<()> {
             let mut work = DenoiseStats::default();
             let probe = cpu::probe(&noisy, &topo, &model, 2048, &mut work);
             let probe_s = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let plain = DenoiseOptions::plain();
-            let (_, st) = cpu::denoise(&noisy, &topo, &model, &plain, &|_, _| {});
-            let pass_s = t.elapsed().as_secs_f64();
-            let whole = st.pass_signals[0];
+            let whole = (!probe_only).then(|| {
+                let t = Instant::now();
+                let plain = DenoiseOptions::plain();
+                let (_, st) = cpu::denoise(&noisy, &topo, &model, &plain, &|_, _| {});
+                (st.pass_signals[0], t.elapsed().as_secs_f64())
+            });
+            let pass_cols = whole.map_or(",,,,".to_string(), |(w, s)| {
+                let fires = relax_fires(ratio, w);
+                format!("{:.2},{:.4},{fires},{s:.2}", w.noise_deg, w.flat_share)
+            });
+            // Columns in the header's order: the whole pass's relax verdict sits after the
+            // probe's, its time last.
+            let cols: Vec<&str> = pass_cols.split(',').collect();
             println!(
-                "{name},{spec},{},{ratio:.3},{:.2},{:.4},{:.2},{:.4},{},{},{},{probe_s:.2},{pass_s:.2}",
+                "{name},{spec},{},{ratio:.3},{:.2},{:.4},{},{},{},{},{},{probe_s:.2},{}",
                 noisy.num_faces(),
                 probe.noise_deg,
                 probe.flat_share,
-                whole.noise_deg,
-                whole.flat_share,
+                cols[0],
+                cols[1],
                 relax_fires(ratio, probe),
-                relax_fires(ratio, whole),
+                cols[2],
                 work.patches,
+                cols[3],
             );
         }
     }

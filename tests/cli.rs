@@ -542,6 +542,41 @@ fn taubin_denoise_and_eval_with_noise_kinds() {
     );
     assert!(text.contains("| iso:0.2+imp:0.1 | all 2 |"), "{text}");
     assert!(!text.contains("FCL"), "{text}");
+    // Two folders make one table; a name in both is refused (rows are keyed by name).
+    let more = dir.path().join("more");
+    std::fs::create_dir_all(&more).unwrap();
+    io::write_mesh(&procedural::octahedron(2, true), &more.join("gem.obj")).unwrap();
+    let two = |second: &std::path::Path| {
+        common::bin()
+            .args([
+                "eval",
+                "--noise",
+                "normal:0.2",
+                "--methods",
+                "noisy,taubin",
+                "-q",
+            ])
+            .arg("--clean")
+            .arg(&data)
+            .arg("--clean")
+            .arg(second)
+            .output()
+            .unwrap()
+    };
+    let r = two(&more);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(text.contains("| normal:0.2 | all 3 |"), "{text}");
+    for name in ["ball", "box", "gem"] {
+        assert!(text.contains(&format!("| {name} |")), "{name}: {text}");
+    }
+    io::write_mesh(&procedural::cube(3), &more.join("box.obj")).unwrap();
+    let r = two(&more);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success() && err.contains("two clean meshes are named 'box'"),
+        "{err}"
+    );
 }
 
 /// Folder mode: three meshes, one broken — two outputs, one error line, a non-zero exit; a

@@ -402,22 +402,22 @@ fn auto_relaxation_helps_where_noise_slid_vertices_along_the_surface() {
     assert_eq!(kept.positions, plain.positions);
 }
 
-/// `--relax auto`'s probe on meshes large enough to be sampled (more than `PROBE_PAIRS`
-/// edge-adjacent pairs): its estimate of a plain first pass's signals is within 1.5° of
-/// predicted noise and three points of flat share of the whole pass's (about four standard
-/// errors of 4096 sampled pairs), and away from the rule's bounds it decides as the whole
-/// pass's signals would (sphere(6) under iso 0.2 reads 35.2° against the whole pass's 34.8°,
-/// across the 35° bound: there either decision is a coin toss).
+/// `--relax auto`'s probe on meshes large enough to be sampled (more than 2 × `PROBE_FACES`
+/// faces): its estimate of a plain first pass's signals is within 1.5° of
+/// predicted noise and three points of flat share of the whole pass's (about three standard
+/// errors of 2048 sampled pairs), and away from the rule's bounds it decides as the whole
+/// pass's signals would (sphere(6) under iso 0.2 reads about 35° of predicted noise, on the
+/// rule's 35° bound: there either decision is a coin toss).
 #[test]
 fn the_relax_probe_estimates_a_plain_first_pass() {
-    use fcl_gpu::net::{relax_fires, RelaxCount, PROBE_PAIRS};
+    use fcl_gpu::net::{relax_fires, RelaxCount, PROBE_FACES};
     let model = Model::builtin();
     for (clean, spec) in [
         (procedural::cube(40), "iso:0.3"),
         (procedural::sphere(6), "iso:0.4"),
     ] {
         let topo = Topology::new(&clean);
-        assert!(clean.num_faces() * 3 / 2 > 4 * PROBE_PAIRS);
+        assert!(clean.num_faces() > 8 * PROBE_FACES);
         let m = noise::add_noise(
             &clean,
             &spec.parse::<noise::NoiseSpec>().unwrap().with_seed(6),
@@ -438,6 +438,6 @@ fn the_relax_probe_estimates_a_plain_first_pass() {
         assert_eq!(d.relaxed, relax_fires(d.ratio, whole), "{spec}");
         // The probe's work is counted: a sample, not a second pass.
         let extra = st.patches - st.pass_signals.len() * m.num_faces();
-        assert!(extra <= 2 * PROBE_PAIRS && extra > 0, "{extra}");
+        assert!(extra <= 2 * PROBE_FACES && extra > PROBE_FACES, "{extra}");
     }
 }

@@ -696,7 +696,7 @@ fn auto_passes_decide_alike_on_both_backends() {
     );
 }
 
-/// `--relax auto`'s probe where it samples (more than `PROBE_PAIRS` pairs): the GPU runs the
+/// `--relax auto`'s probe where it samples (more than 2 × `PROBE_FACES` faces): the GPU runs the
 /// same sampled patches as the CPU, estimates the same signals within rounding and decides
 /// alike (`FCL_FULL_TESTS` only: a 10k-face mesh through the built-in model on lavapipe).
 #[test]
@@ -708,7 +708,7 @@ fn the_sampled_relax_probe_matches_the_cpu() {
     let model = Model::builtin();
     let Some(mut g) = gpu(&model) else { return };
     let clean = procedural::cube(30);
-    assert!(clean.num_faces() * 3 / 2 > 2 * fcl_gpu::net::PROBE_PAIRS);
+    assert!(clean.num_faces() > 4 * fcl_gpu::net::PROBE_FACES);
     let spec: noise::NoiseSpec = "iso:0.3".parse().unwrap();
     let m = noise::add_noise(&clean, &spec.with_seed(7));
     let auto = fcl_gpu::net::RelaxCount::Auto.apply(DenoiseOptions::plain());

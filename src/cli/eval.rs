@@ -30,7 +30,12 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         force,
     } = a;
     if let Some(d) = denoised {
-        return eval_pairs(&d, &clean, quiet);
+        let [clean] = clean.as_slice() else {
+            return Err(Error::Usage(
+                "pairs mode (--denoised) takes one --clean mesh or folder".into(),
+            ));
+        };
+        return eval_pairs(&d, clean, quiet);
     }
     if let Some(dir) = &pictures {
         if dir.exists() && !dir.is_dir() {
@@ -160,7 +165,7 @@ fn pair_by_name(den: &[PathBuf], cleans: &[PathBuf]) -> Vec<(PathBuf, PathBuf)> 
 }
 
 fn eval_synth(
-    clean: &Path,
+    clean: &[PathBuf],
     specs: &[NoiseSpec],
     methods: &[EvalMethod],
     only: &[String],
@@ -173,24 +178,46 @@ fn eval_synth(
         Some((d, f)) => (Some(d), f),
         None => (None, false),
     };
-    let mut files = if clean.is_dir() {
-        list_meshes(clean)?
-    } else {
-        vec![clean.to_path_buf()]
-    };
-    if files.is_empty() {
-        return Err(Error::Invalid(format!("no meshes in {}", clean.display())));
+    let mut files = Vec::new();
+    for c in clean {
+        let found = if c.is_dir() {
+            list_meshes(c)?
+        } else {
+            vec![c.to_path_buf()]
+        };
+        if found.is_empty() {
+            return Err(Error::Invalid(format!("no meshes in {}", c.display())));
+        }
+        files.extend(found);
     }
+    let names = || {
+        clean
+            .iter()
+            .map(|c| c.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     if !only.is_empty() {
         for o in only {
             if !files.iter().any(|m| &stem(m) == o) {
                 return Err(Error::Invalid(format!(
                     "no mesh named '{o}' in {}",
-                    clean.display()
+                    names()
                 )));
             }
         }
         files.retain(|m| only.contains(&stem(m)));
+    }
+    // Rows and groups are keyed by name: two meshes of one name would mix.
+    for (i, f) in files.iter().enumerate() {
+        if let Some(same) = files[..i].iter().find(|g| stem(g) == stem(f)) {
+            return Err(Error::Invalid(format!(
+                "two clean meshes are named '{}': {} and {} (evaluate the folders in separate runs, or rename one)",
+                stem(f),
+                same.display(),
+                f.display()
+            )));
+        }
     }
     if specs.is_empty() {
         return Err(Error::Usage("synthesis mode needs --noise SPECS or --impulsive P (or give --denoised for pairs mode)".into()));
@@ -253,11 +280,11 @@ fn eval_synth(
         );
     }
     pb.finish_and_clear();
-    let kinds = if clean.is_dir() {
-        mesh_kinds(clean)
-    } else {
-        Default::default()
-    };
+    // Each folder's kinds; with several, a later folder's table adds to an earlier one's.
+    let mut kinds = std::collections::HashMap::new();
+    for c in clean.iter().filter(|c| c.is_dir()) {
+        kinds.extend(mesh_kinds(c));
+    }
     println!("{}", eval::per_mesh_table(&rows));
     if meshes.len() > 1 || specs.len() > 1 {
         println!("{}", eval::summary_table(&rows, &kinds));

@@ -347,9 +347,11 @@ pub struct EvalArgs {
     /// Denoised mesh or folder (pairs mode).
     #[arg(long)]
     pub denoised: Option<PathBuf>,
-    /// Clean mesh or folder.
-    #[arg(long)]
-    pub clean: PathBuf,
+    /// Clean mesh or folder; in synthesis mode it may be given again for more folders (the
+    /// meshes of all of them form one table, e.g. a training folder's validation meshes and
+    /// a second folder's).
+    #[arg(long, required = true)]
+    pub clean: Vec<PathBuf>,
     /// Noise to synthesise (synthesis mode): spec strings, comma separated (normal:0.3,
     /// iso:0.2, imp:0.5, normal:0.2+imp:0.2; a bare number is normal:σ).
     #[arg(long, value_delimiter = ',')]

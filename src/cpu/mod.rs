@@ -267,27 +267,33 @@ pub fn probe(
     let src = pf.source(mesh, topo);
     let mut filtered = vec![Vec3::ZERO; mesh.num_faces()];
     let mut one_minus_wn = 0.0f64;
-    for centers in sample.centres.chunks(chunk.max(1)) {
-        let mut batch = patch::layout(topo, &pf.centroids, centers, cfg.r, cfg.n);
-        patch::fill_features(&mut batch, &src);
-        let t = std::time::Instant::now();
-        let out = forward(model, &batch);
-        stats.network_seconds += t.elapsed().as_secs_f64();
-        stats.flops += batch
-            .valid
-            .iter()
-            .map(|&v| cfg.flops_per_patch(v as usize))
-            .sum::<f64>();
-        stats.patches += batch.len();
-        for (&c, n) in centers
-            .iter()
-            .zip(filter_normals(&batch, &out.coeff, &pf.normals))
-        {
-            filtered[c as usize] = n;
+    // The sampled faces (whose W^n is the noise estimate), then their partners.
+    let groups = [(&sample.faces, true), (&sample.partners, false)];
+    for (group, counts) in groups {
+        for centers in group.chunks(chunk.max(1)) {
+            let mut batch = patch::layout(topo, &pf.centroids, centers, cfg.r, cfg.n);
+            patch::fill_features(&mut batch, &src);
+            let t = std::time::Instant::now();
+            let out = forward(model, &batch);
+            stats.network_seconds += t.elapsed().as_secs_f64();
+            stats.flops += batch
+                .valid
+                .iter()
+                .map(|&v| cfg.flops_per_patch(v as usize))
+                .sum::<f64>();
+            stats.patches += batch.len();
+            for (&c, n) in centers
+                .iter()
+                .zip(filter_normals(&batch, &out.coeff, &pf.normals))
+            {
+                filtered[c as usize] = n;
+            }
+            if counts {
+                one_minus_wn += (0..batch.len())
+                    .map(|p| 1.0 - out.wn[p * batch.n] as f64)
+                    .sum::<f64>();
+            }
         }
-        one_minus_wn += (0..batch.len())
-            .map(|p| 1.0 - out.wn[p * batch.n] as f64)
-            .sum::<f64>();
     }
     probe_signals(&sample, one_minus_wn, &filtered, &pf.normals)
 }

@@ -22,13 +22,12 @@ impl GpuDenoiser {
         let sample = probe_sample(topo, mesh.num_faces());
         // The probe's patches go through the prepared scratch, so its chunks fit it.
         let budget = self.row_budget().min(prepared.net.max_rows);
-        let (chunks, _) = self.chunks_of(
-            mesh,
-            topo,
-            &sample.centres,
-            budget,
-            prepared.net.max_patches,
-        )?;
+        let max_patches = prepared.net.max_patches;
+        // The sampled faces' chunks first: their noise sums are the estimate.
+        let (mut chunks, _) = self.chunks_of(mesh, topo, &sample.faces, budget, max_patches)?;
+        let counted = chunks.len();
+        let (partners, _) = self.chunks_of(mesh, topo, &sample.partners, budget, max_patches)?;
+        chunks.extend(partners);
         let noise_sum = super::scratch(&self.device, "probe_noise_sum", chunks.len().max(1));
         let program = self.record_network(prepared, &prepared.pos, &chunks, &noise_sum);
         self.queue
@@ -58,7 +57,7 @@ impl GpuDenoiser {
         .expect("three buffers read");
         self.check_errors()?;
         let vecs = |v: &[f32]| -> Vec<Vec3> { v.chunks_exact(3).map(Vec3::from_slice).collect() };
-        let sum: f64 = sums.iter().map(|&x| x as f64).sum();
+        let sum: f64 = sums[..counted].iter().map(|&x| x as f64).sum();
         Ok(probe_signals(&sample, sum, &vecs(&filtered), &vecs(&input)))
     }
 }

@@ -9,7 +9,7 @@
 //! normal; normal-direction noise adds only to the denominator, 3-D noise twice as much to the
 //! numerator as to the denominator — and what the network makes of the input ([`PassSignals`]
 //! of a plain first pass). Those are estimated before the first pass by a **probe**: the
-//! network on a sample of [`PROBE_PAIRS`] edge-adjacent face pairs ([`probe_sample`],
+//! network on [`PROBE_FACES`] sampled faces and one edge neighbour of each ([`probe_sample`],
 //! [`probe_signals`]), so deciding costs a few percent of a pass instead of a pass thrown
 //! away. When [`relax_fires`], the run starts from the input after one Taubin step, relaxing
 //! every pass (both backends, the same functions). Thresholds chosen on the validation split
@@ -122,62 +122,90 @@ pub fn plan_tangential<E>(
     Ok((plan, Some(decision)))
 }
 
-/// Edge-adjacent face pairs the probe runs the network on: enough that its estimates are
-/// close to a whole pass's (a share's standard error over 2048 pairs is at most 1.1 points;
-/// the predicted noise, a mean over up to 4096 faces, is within a fraction of a degree), and
-/// a few percent of a pass's work on a 100k-face mesh (at most 4096 patches).
-pub const PROBE_PAIRS: usize = 2048;
+/// Faces the probe samples: enough that its estimates are close to a whole pass's (the flat
+/// share of as many pairs has a standard error of at most 1.1 points; the predicted noise, a
+/// mean over as many faces, is within about half a degree on the validation meshes), and a
+/// few percent of a pass's work on a 100k-face mesh (at most twice as many patches).
+pub const PROBE_FACES: usize = 2048;
 
-/// The probe's sample: edge-adjacent face pairs and the faces they touch.
+/// The probe's sample. Faces are drawn uniformly, and each pairs with one of its
+/// edge neighbours: drawing pairs instead would favour faces with many neighbours (those
+/// along non-manifold edges, where the network sees more noise: armor-cat read 3–5° high).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ProbeSample {
-    /// Pairs (f, g), f < g, each once.
+    /// The sampled faces, ascending: the predicted noise and the normal shift are their
+    /// means.
+    pub faces: Vec<u32>,
+    /// Partners of the sampled faces that are not sampled themselves, ascending: run for
+    /// their filtered normals only.
+    pub partners: Vec<u32>,
+    /// Edge-adjacent pairs (f, g), f < g, whose filtered normals give the flat share.
     pub pairs: Vec<(u32, u32)>,
-    /// The faces of the pairs, ascending, each once: the patch centres to run. Every face
-    /// when the mesh has at most [`PROBE_PAIRS`] pairs (then the probe's signals are a whole
-    /// pass's), so isolated faces count only then.
-    pub centres: Vec<u32>,
 }
 
-/// The pairs the probe looks at: every edge-adjacent pair of a mesh with at most
-/// [`PROBE_PAIRS`] of them, otherwise one at a random place in each of [`PROBE_PAIRS`] equal
-/// runs of the pairs in face order (stratified, so spread over the mesh; a fixed seed, so
-/// the same on every run and backend; random within the run, so a regular face order cannot
-/// alias with the stride).
+impl ProbeSample {
+    /// Every patch centre the probe runs: the faces, then the partners.
+    pub fn centres(&self) -> impl Iterator<Item = u32> + '_ {
+        self.faces.iter().chain(&self.partners).copied()
+    }
+}
+
+/// The probe's sample of a mesh of `faces` faces. Up to 2 × [`PROBE_FACES`] faces: every
+/// face and every edge-adjacent pair once (then the probe's signals are a whole pass's).
+/// Otherwise one face at a random place in each of [`PROBE_FACES`] equal runs of the face
+/// order (stratified, so spread over the mesh; random within its run, so a regular face order
+/// cannot alias with the stride), paired with a random one of its edge neighbours (none for a
+/// face without any); a fixed seed, so the same on every run and backend.
 pub fn probe_sample(topo: &Topology, faces: usize) -> ProbeSample {
-    let all: Vec<(u32, u32)> = (0..faces)
-        .flat_map(|f| {
-            topo.face_edge_neighbors
-                .row(f)
-                .iter()
-                .filter(move |&&g| g as usize > f)
-                .map(move |&g| (f as u32, g))
-        })
-        .collect();
-    if all.len() <= PROBE_PAIRS {
+    let row = |f: usize| topo.face_edge_neighbors.row(f);
+    if faces <= 2 * PROBE_FACES {
+        let pairs = (0..faces)
+            .flat_map(|f| {
+                row(f)
+                    .iter()
+                    .filter(move |&&g| g as usize > f)
+                    .map(move |&g| (f as u32, g))
+            })
+            .collect();
         return ProbeSample {
-            pairs: all,
-            centres: (0..faces as u32).collect(),
+            faces: (0..faces as u32).collect(),
+            partners: Vec::new(),
+            pairs,
         };
     }
     let mut rng = crate::rng::Rng::new(0x5eed_9e0b);
-    let run = all.len() as f64 / PROBE_PAIRS as f64;
-    let pairs: Vec<(u32, u32)> = (0..PROBE_PAIRS)
-        .map(|k| {
-            let i = ((k as f64 + rng.uniform()) * run) as usize;
-            all[i.min(all.len() - 1)]
-        })
+    let run = faces as f64 / PROBE_FACES as f64;
+    let mut sampled = Vec::with_capacity(PROBE_FACES);
+    let mut pairs = Vec::with_capacity(PROBE_FACES);
+    for k in 0..PROBE_FACES {
+        let f = (((k as f64 + rng.uniform()) * run) as usize).min(faces - 1);
+        sampled.push(f as u32);
+        let nb = row(f);
+        if !nb.is_empty() {
+            let g = nb[rng.below(nb.len())];
+            let f = f as u32;
+            pairs.push((f.min(g), f.max(g)));
+        }
+    }
+    // Runs are at least two faces long, so the sampled faces are distinct and ascending.
+    let mut partners: Vec<u32> = pairs
+        .iter()
+        .flat_map(|&(f, g)| [f, g])
+        .filter(|x| sampled.binary_search(x).is_err())
         .collect();
-    let mut centres: Vec<u32> = pairs.iter().flat_map(|&(f, g)| [f, g]).collect();
-    centres.sort_unstable();
-    centres.dedup();
-    ProbeSample { pairs, centres }
+    partners.sort_unstable();
+    partners.dedup();
+    ProbeSample {
+        faces: sampled,
+        partners,
+        pairs,
+    }
 }
 
 /// A plain first pass's signals estimated from the probe: `sum_one_minus_wn` is Σ 1 − W^n
-/// over the sample's centres, `filtered` and `input` are per face (only the centres are
-/// read) the filtered normals and the input's face normals. Both backends call this with
-/// what their network made of the sample.
+/// over the sample's faces (not the partners), `filtered` and `input` are per face (only the
+/// sample's centres are read) the filtered normals and the input's face normals. Both
+/// backends call this with what their network made of the sample.
 pub fn probe_signals(
     sample: &ProbeSample,
     sum_one_minus_wn: f64,
@@ -191,14 +219,14 @@ pub fn probe_signals(
         .filter(|&&(f, g)| filtered[f as usize].dot(filtered[g as usize]) >= cos)
         .count();
     let shift: f64 = sample
-        .centres
+        .faces
         .iter()
         .map(|&f| shift_angle(filtered[f as usize], input[f as usize]) as f64)
         .sum();
     PassSignals {
-        noise_deg: predicted_noise_deg(sum_one_minus_wn, sample.centres.len()),
+        noise_deg: predicted_noise_deg(sum_one_minus_wn, sample.faces.len()),
         flat_share: super::flat_share(flat as u64, sample.pairs.len() as u64),
-        shift_deg: normal_shift_deg(shift, sample.centres.len()),
+        shift_deg: normal_shift_deg(shift, sample.faces.len()),
     }
 }
 
@@ -299,8 +327,9 @@ mod tests {
         let m = procedural::sphere(2);
         let topo = Topology::new(&m);
         let s = probe_sample(&topo, m.num_faces());
-        assert!(m.num_faces() * 3 / 2 <= PROBE_PAIRS);
-        assert_eq!(s.centres, (0..m.num_faces() as u32).collect::<Vec<_>>());
+        assert!(m.num_faces() <= 2 * PROBE_FACES);
+        assert_eq!(s.faces, (0..m.num_faces() as u32).collect::<Vec<_>>());
+        assert!(s.partners.is_empty());
         assert_eq!(s.pairs.len(), m.num_faces() * 3 / 2);
         // Then the signals are a whole pass's, computed the same way.
         let input = m.face_normals();
@@ -324,38 +353,31 @@ mod tests {
     }
 
     #[test]
-    fn a_large_mesh_probes_a_fixed_spread_sample_of_pairs() {
+    fn a_large_mesh_probes_a_fixed_spread_sample_of_faces() {
         let m = procedural::sphere(6);
         let nf = m.num_faces();
         let topo = Topology::new(&m);
-        assert!(nf * 3 / 2 > 4 * PROBE_PAIRS, "{nf}");
+        assert!(nf > 8 * PROBE_FACES, "{nf}");
         let s = probe_sample(&topo, nf);
-        assert_eq!(s.pairs.len(), PROBE_PAIRS);
-        for &(f, g) in &s.pairs {
-            assert!(f < g && topo.face_edge_neighbors.row(f as usize).contains(&g));
+        // One face in each run of nf / PROBE_FACES faces, ascending.
+        assert_eq!(s.faces.len(), PROBE_FACES);
+        let run = nf / PROBE_FACES;
+        for (k, &f) in s.faces.iter().enumerate() {
+            assert!((k * run..(k + 1) * run).contains(&(f as usize)), "{k}: {f}");
         }
+        // Each paired with one of its edge neighbours (a closed mesh: all of them).
+        assert_eq!(s.pairs.len(), PROBE_FACES);
+        for (&(f, g), &x) in s.pairs.iter().zip(&s.faces) {
+            assert!(f < g && topo.face_edge_neighbors.row(f as usize).contains(&g));
+            assert!(f == x || g == x);
+        }
+        // Partners: the pairs' other faces, sorted, none of them sampled.
         let mut want: Vec<u32> = s.pairs.iter().flat_map(|&(f, g)| [f, g]).collect();
+        want.retain(|x| s.faces.binary_search(x).is_err());
         want.sort_unstable();
         want.dedup();
-        assert_eq!(s.centres, want);
-        // Spread: every eighth of the face order holds its share of all pairs (stratified:
-        // within a couple of pairs).
-        let all = nf * 3 / 2;
-        for part in 0..8 {
-            let (lo, hi) = (part * nf / 8, (part + 1) * nf / 8);
-            let owned = |f: usize| {
-                let row = topo.face_edge_neighbors.row(f);
-                row.iter().filter(|&&g| g as usize > f).count()
-            };
-            let share = (lo..hi).map(owned).sum::<usize>() as f64 / all as f64;
-            let n = s
-                .pairs
-                .iter()
-                .filter(|p| (lo..hi).contains(&(p.0 as usize)))
-                .count();
-            let want = share * PROBE_PAIRS as f64;
-            assert!((n as f64 - want).abs() <= 4.0, "part {part}: {n} vs {want}");
-        }
+        assert_eq!(s.partners, want);
+        assert!(s.centres().count() <= 2 * PROBE_FACES);
         // The same sample every time.
         assert_eq!(probe_sample(&topo, nf), s);
     }
