@@ -13,7 +13,9 @@
 //! not depend on the probe, so a changed probe can be compared against an earlier run's.
 
 use fcl_gpu::cpu;
-use fcl_gpu::net::{relax_fires, tangential_ratio, DenoiseOptions, DenoiseStats, AUTO_RELAX_RATIO};
+use fcl_gpu::net::{
+    relax_fires, tangential_ratio, DenoiseOptions, DenoiseStats, PassSignals, AUTO_RELAX_RATIO,
+};
 use fcl_gpu::{io, net::Model, noise::NoiseSpec, Topology};
 use std::time::Instant;
 
@@ -58,24 +60,21 @@ fn main() -> fcl_gpu::Result<()> {
                 let (_, st) = cpu::denoise(&noisy, &topo, &model, &plain, &|_, _| {});
                 (st.pass_signals[0], t.elapsed().as_secs_f64())
             });
-            let pass_cols = whole.map_or(",,,,".to_string(), |(w, s)| {
-                let fires = relax_fires(ratio, w);
-                format!("{:.2},{:.4},{fires},{s:.2}", w.noise_deg, w.flat_share)
-            });
-            // Columns in the header's order: the whole pass's relax verdict sits after the
-            // probe's, its time last.
-            let cols: Vec<&str> = pass_cols.split(',').collect();
+            // The whole pass's columns, empty with `probe-only`.
+            let col = |f: &dyn Fn(PassSignals, f64) -> String| {
+                whole.map_or(String::new(), |(w, t)| f(w, t))
+            };
             println!(
                 "{name},{spec},{},{ratio:.3},{:.2},{:.4},{},{},{},{},{},{probe_s:.2},{}",
                 noisy.num_faces(),
                 probe.noise_deg,
                 probe.flat_share,
-                cols[0],
-                cols[1],
+                col(&|w, _| format!("{:.2}", w.noise_deg)),
+                col(&|w, _| format!("{:.4}", w.flat_share)),
                 relax_fires(ratio, probe),
-                cols[2],
+                col(&|w, _| relax_fires(ratio, w).to_string()),
                 work.patches,
-                cols[3],
+                col(&|_, t| format!("{t:.2}")),
             );
         }
     }

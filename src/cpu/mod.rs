@@ -195,27 +195,11 @@ impl Run<'_> {
                 if !(self.keep_going)() {
                     return cur;
                 }
-                let t = std::time::Instant::now();
                 let centers: Vec<u32> = (start as u32..(start + chunk).min(nf) as u32).collect();
-                let mut batch = patch::layout(topo, &layout_centroids, &centers, cfg.r, cfg.n);
-                patch::fill_features(&mut batch, &src);
-                stats.patch_seconds += since(t);
-                let t = std::time::Instant::now();
-                let out = forward(model, &batch);
-                stats.network_seconds += since(t);
-                stats.flops += batch
-                    .valid
-                    .iter()
-                    .map(|&v| cfg.flops_per_patch(v as usize))
-                    .sum::<f64>();
-                let t = std::time::Instant::now();
-                filtered.extend(filter_normals(&batch, &out.coeff, &pf.normals));
-                stats.filter_seconds += since(t);
-                // Slot 0 of each patch is its centre face.
-                one_minus_wn += (0..batch.len())
-                    .map(|p| 1.0 - out.wn[p * batch.n] as f64)
-                    .sum::<f64>();
-                stats.patches += batch.len();
+                let (normals, noise) =
+                    network_chunk(model, topo, &layout_centroids, &centers, &pf, &src, stats);
+                filtered.extend(normals);
+                one_minus_wn += noise;
                 progress(pass * nf + start + centers.len(), total);
             }
             // The vertex update, then `relax` rounds of one relaxation step and the update again.
@@ -250,6 +234,44 @@ impl Run<'_> {
     }
 }
 
+/// The network on the patches centred on `centers` (laid out from `layout_centroids`, with
+/// the features of `pf` / `src`): their filtered centre normals, in `centers`' order, and
+/// Σ (1 − W^n) over the centres. Times, FLOPs and patches add to `stats`. One chunk of a pass,
+/// or of the probe.
+fn network_chunk(
+    model: &Model,
+    topo: &Topology,
+    layout_centroids: &[Vec3],
+    centers: &[u32],
+    pf: &PassFeatures,
+    src: &PatchSource,
+    stats: &mut DenoiseStats,
+) -> (Vec<Vec3>, f64) {
+    let cfg = &model.config;
+    let since = |t: std::time::Instant| t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    let mut batch = patch::layout(topo, layout_centroids, centers, cfg.r, cfg.n);
+    patch::fill_features(&mut batch, src);
+    stats.patch_seconds += since(t);
+    let t = std::time::Instant::now();
+    let out = forward(model, &batch);
+    stats.network_seconds += since(t);
+    stats.flops += batch
+        .valid
+        .iter()
+        .map(|&v| cfg.flops_per_patch(v as usize))
+        .sum::<f64>();
+    let t = std::time::Instant::now();
+    let filtered = filter_normals(&batch, &out.coeff, &pf.normals);
+    stats.filter_seconds += since(t);
+    stats.patches += batch.len();
+    // Slot 0 of each patch is its centre face.
+    let one_minus_wn = (0..batch.len())
+        .map(|p| 1.0 - out.wn[p * batch.n] as f64)
+        .sum::<f64>();
+    (filtered, one_minus_wn)
+}
+
 /// `--relax auto`'s probe: the network on the [`probe_sample`]'s patches of the input, in
 /// chunks of `chunk`, and the signals a plain first pass would show, estimated from them
 /// ([`probe_signals`]; the GPU runs the same sample). Its work counts in `stats`. Public for
@@ -261,37 +283,21 @@ pub fn probe(
     chunk: usize,
     stats: &mut DenoiseStats,
 ) -> PassSignals {
-    let cfg = &model.config;
     let sample = probe_sample(topo, mesh.num_faces());
-    let pf = PassFeatures::new(mesh, topo, cfg.mean_iters);
+    let pf = PassFeatures::new(mesh, topo, model.config.mean_iters);
     let src = pf.source(mesh, topo);
     let mut filtered = vec![Vec3::ZERO; mesh.num_faces()];
     let mut one_minus_wn = 0.0f64;
     // The sampled faces (whose W^n is the noise estimate), then their partners.
-    let groups = [(&sample.faces, true), (&sample.partners, false)];
-    for (group, counts) in groups {
+    for (group, counts) in [(&sample.faces, true), (&sample.partners, false)] {
         for centers in group.chunks(chunk.max(1)) {
-            let mut batch = patch::layout(topo, &pf.centroids, centers, cfg.r, cfg.n);
-            patch::fill_features(&mut batch, &src);
-            let t = std::time::Instant::now();
-            let out = forward(model, &batch);
-            stats.network_seconds += t.elapsed().as_secs_f64();
-            stats.flops += batch
-                .valid
-                .iter()
-                .map(|&v| cfg.flops_per_patch(v as usize))
-                .sum::<f64>();
-            stats.patches += batch.len();
-            for (&c, n) in centers
-                .iter()
-                .zip(filter_normals(&batch, &out.coeff, &pf.normals))
-            {
+            let (normals, noise) =
+                network_chunk(model, topo, &pf.centroids, centers, &pf, &src, stats);
+            for (&c, n) in centers.iter().zip(normals) {
                 filtered[c as usize] = n;
             }
             if counts {
-                one_minus_wn += (0..batch.len())
-                    .map(|p| 1.0 - out.wn[p * batch.n] as f64)
-                    .sum::<f64>();
+                one_minus_wn += noise;
             }
         }
     }

@@ -38,16 +38,12 @@ impl GpuDenoiser {
         }
         // `--relax auto` (as on the CPU): the probe (the network on a sample of the input's
         // patches) decides the plan before the one run.
+        // Built (once per layout) only when the rule asks for it.
+        let topo = || prepared.host_topology.get_or_init(|| Topology::new(mesh));
         let (plan, decision) = crate::net::plan_tangential(
             opts,
-            || {
-                let topo = prepared.host_topology.get_or_init(|| Topology::new(mesh));
-                crate::net::tangential_ratio(mesh, topo)
-            },
-            || {
-                let topo = prepared.host_topology.get_or_init(|| Topology::new(mesh));
-                self.relax_probe(mesh, topo, prepared)
-            },
+            || crate::net::tangential_ratio(mesh, topo()),
+            || self.relax_probe(mesh, topo(), prepared),
         )?;
         let mut gpu_seconds = 0.0;
         self.run_passes(mesh, prepared, opts, plan, &mut gpu_seconds)?;

@@ -143,13 +143,6 @@ pub struct ProbeSample {
     pub pairs: Vec<(u32, u32)>,
 }
 
-impl ProbeSample {
-    /// Every patch centre the probe runs: the faces, then the partners.
-    pub fn centres(&self) -> impl Iterator<Item = u32> + '_ {
-        self.faces.iter().chain(&self.partners).copied()
-    }
-}
-
 /// The probe's sample of a mesh of `faces` faces. Up to 2 × [`PROBE_FACES`] faces: every
 /// face and every edge-adjacent pair once (then the probe's signals are a whole pass's).
 /// Otherwise one face at a random place in each of [`PROBE_FACES`] equal runs of the face
@@ -377,7 +370,7 @@ mod tests {
         want.sort_unstable();
         want.dedup();
         assert_eq!(s.partners, want);
-        assert!(s.centres().count() <= 2 * PROBE_FACES);
+        assert!(s.faces.len() + s.partners.len() <= 2 * PROBE_FACES);
         // The same sample every time.
         assert_eq!(probe_sample(&topo, nf), s);
     }
