@@ -1,18 +1,23 @@
 //! Vertex-update variants on one pass's filtered normals: for each validation mesh and
 //! noise, one plain FCL pass (built-in model, CPU, seed 0) gives the filtered normals; each
 //! variant then moves the *noisy* mesh onto them, and the CSV on stdout gives E_a of each
-//! result (columns `k<K>t<tangential share>l<fidelity λ>r<relaxation rounds>`), and of the
-//! update driven by the clean normals (`oracle_*`). The study behind the tangential share
-//! (docs/method.md, "The vertex update").
+//! result (columns `k<K>t<tangential share>[c<crease°>]l<fidelity λ>r<relaxation rounds>`),
+//! and of the update driven by the clean normals (`oracle_*`). The variants: K; a
+//! tangential share inside every iteration (towards the ring mean, projected off the vertex
+//! normal, or off the filtered normals' crease directions); a fidelity term towards the pass
+//! input; relaxation rounds after the update. The study behind the vertex-update decision
+//! (docs/method.md, "The vertex update: what was tried").
 //!
 //! ```sh
 //! cargo run --release --example vertex_update_study -- [--noise normal:0.1,...] [--only cow,...]
 //! ```
 
 use fcl_gpu::filter::{relax_tangential, update_vertices};
+use fcl_gpu::mesh::face_centroids;
 use fcl_gpu::net::{DenoiseOptions, PassCount};
 use fcl_gpu::{cpu, io, metrics, net::Model, noise::NoiseSpec, Mesh, Topology};
 use glam::Vec3;
+use rayon::prelude::*;
 use std::fmt::Write as _;
 
 const MESHES: [(&str, &str, &str); 9] = [
@@ -27,37 +32,122 @@ const MESHES: [(&str, &str, &str); 9] = [
     ("validation-extra", "buildings-merged", "CAD"),
 ];
 
+/// How the tangential offset is projected.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Projection {
+    /// Off the vertex's area-weighted normal (the relaxation round's tangent plane).
+    Plane,
+    /// Off the filtered normals' mean and each normal that leaves it by more than the
+    /// crease angle (at most three directions): on a crease only along the crease line.
+    Crease(f32),
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Variant {
     k: usize,
     /// Tangential step inside each iteration (share of the way to the ring mean).
     tau: f32,
+    proj: Projection,
     /// Fidelity to the pass input.
     lam: f32,
-    /// Existing relax rounds after the update.
+    /// Relaxation rounds (`filter::relax_tangential`, then the update again) after it.
     relax: usize,
+}
+
+impl Variant {
+    fn name(&self) -> String {
+        let proj = match self.proj {
+            Projection::Plane => String::new(),
+            Projection::Crease(deg) => format!("c{deg}"),
+        };
+        format!("k{}t{}{proj}l{}r{}", self.k, self.tau, self.lam, self.relax)
+    }
+}
+
+/// Vertex `v`'s area-weighted normal and the offset to its ring mean (the incident faces'
+/// other corners); `None` on the boundary (as `filter::relax_tangential` walks it).
+fn ring(p: &[Vec3], faces: &[[u32; 3]], topo: &Topology, v: usize) -> Option<(Vec3, Vec3)> {
+    let fs = topo.vertex_faces.row(v);
+    if fs.is_empty() || topo.boundary_vertex[v] {
+        return None;
+    }
+    let (mut n, mut sum) = (Vec3::ZERO, Vec3::ZERO);
+    for &f in fs {
+        let [a, b, c] = faces[f as usize].map(|i| p[i as usize]);
+        n += (b - a).cross(c - a);
+        sum += a + b + c - p[v];
+    }
+    Some((n.normalize_or_zero(), sum / (2 * fs.len()) as f32 - p[v]))
+}
+
+/// `d` without its components along the mean of `normals` and along each normal's part
+/// orthogonal to the directions held, when that part reaches sin(crease angle).
+fn along_creases(d: Vec3, normals: &[Vec3], crease_deg: f32) -> Vec3 {
+    let mean = normals.iter().sum::<Vec3>().normalize_or_zero();
+    let mut basis = vec![mean];
+    for &n in normals {
+        if basis.len() == 3 {
+            break;
+        }
+        let r = basis.iter().fold(n, |r, b| r - *b * b.dot(n));
+        if r.length() >= crease_deg.to_radians().sin() {
+            basis.push(r.normalize());
+        }
+    }
+    basis.iter().fold(d, |out, b| out - *b * b.dot(d))
+}
+
+/// One Jacobi step of the normal-guided update with a tangential share.
+fn step(m: &mut Mesh, topo: &Topology, normals: &[Vec3], var: Variant) {
+    let c = face_centroids(&m.positions, &m.faces);
+    let cur = m.positions.clone();
+    let faces = &m.faces;
+    m.positions.par_iter_mut().enumerate().for_each(|(v, out)| {
+        let fs = topo.vertex_faces.row(v);
+        if fs.is_empty() {
+            return;
+        }
+        let p = cur[v];
+        let mut d = Vec3::ZERO;
+        for &f in fs {
+            let n = normals[f as usize];
+            d += n * n.dot(c[f as usize] - p);
+        }
+        let mut y = p + d / fs.len() as f32;
+        if let Some((n, r)) = ring(&cur, faces, topo, v) {
+            y += var.tau
+                * match var.proj {
+                    Projection::Plane => r - n * n.dot(r),
+                    Projection::Crease(deg) => {
+                        let ns: Vec<Vec3> = fs.iter().map(|&f| normals[f as usize]).collect();
+                        along_creases(r, &ns, deg)
+                    }
+                };
+        }
+        *out = y;
+    });
 }
 
 /// The pass input moved onto `normals` by `var`.
 fn apply(input: &Mesh, topo: &Topology, normals: &[Vec3], var: Variant) -> Mesh {
     let mut m = input.clone();
-    let faces = &input.faces;
-    if var.lam == 0.0 {
-        update_vertices(&mut m.positions, faces, topo, normals, var.k, None, var.tau);
-    } else {
-        // Fidelity: each step's result pulled back towards the pass input, weight λ (the
-        // fixed point balances the normal term against λ (x − x⁰)).
-        let x0 = input.positions.clone();
+    let update = |m: &mut Mesh| {
+        if var.tau == 0.0 && var.lam == 0.0 {
+            update_vertices(&mut m.positions, &input.faces, topo, normals, var.k, None);
+            return;
+        }
         for _ in 0..var.k {
-            update_vertices(&mut m.positions, faces, topo, normals, 1, None, var.tau);
-            for (p, q) in m.positions.iter_mut().zip(&x0) {
+            step(m, topo, normals, var);
+            // Fidelity: pulled back towards the pass input with weight λ.
+            for (p, q) in m.positions.iter_mut().zip(&input.positions) {
                 *p = (*p + var.lam * *q) / (1.0 + var.lam);
             }
         }
-    }
+    };
+    update(&mut m);
     for _ in 0..var.relax {
-        relax_tangential(&mut m.positions, faces, topo);
-        update_vertices(&mut m.positions, faces, topo, normals, var.k, None, var.tau);
+        relax_tangential(&mut m.positions, &input.faces, topo);
+        update(&mut m);
     }
     m
 }
@@ -75,21 +165,29 @@ fn main() -> fcl_gpu::Result<()> {
     let only = arg("--only");
     let data = std::path::PathBuf::from("../shared/data");
     let model = Model::builtin();
-    let v = |k, tau, lam, relax| Variant { k, tau, lam, relax };
+    let v = |k, tau, proj, lam, relax| Variant {
+        k,
+        tau,
+        proj,
+        lam,
+        relax,
+    };
+    let (plane, crease) = (Projection::Plane, Projection::Crease(30.0));
     let variants = [
-        v(10, 0.0, 0.0, 0),
-        v(10, 0.0, 0.0, 1),
-        v(10, 0.1, 0.0, 0),
-        v(10, 0.25, 0.0, 0),
-        v(10, 0.1, 0.0, 1),
-        v(40, 0.0, 0.05, 0),
-        v(40, 0.1, 0.02, 0),
+        v(10, 0.0, plane, 0.0, 0),
+        v(10, 0.0, plane, 0.0, 1),
+        v(10, 0.1, plane, 0.0, 0),
+        v(10, 0.25, plane, 0.0, 0),
+        v(10, 0.1, crease, 0.0, 0),
+        v(10, 0.1, crease, 0.0, 1),
+        v(40, 0.0, plane, 0.05, 0),
+        v(40, 0.1, plane, 0.02, 0),
     ];
     let mut out = String::from("mesh,kind,noise,filtered");
     for var in &variants {
-        let _ = write!(out, ",k{}t{}l{}r{}", var.k, var.tau, var.lam, var.relax);
+        let _ = write!(out, ",{}", var.name());
     }
-    out.push_str(",oracle_base,oracle_t0.25\n");
+    out.push_str(",oracle_k10,oracle_k10t0.25,oracle_k10t0.25c30\n");
     print!("{out}");
     for (dir, name, kind) in MESHES {
         if only
@@ -117,7 +215,11 @@ fn main() -> fcl_gpu::Result<()> {
                 let m = apply(&noisy, &topo, &filtered, *var);
                 let _ = write!(line, ",{:.3}", metrics::angle_error(&m, &clean).0);
             }
-            for var in [v(10, 0.0, 0.0, 0), v(10, 0.25, 0.0, 0)] {
+            for var in [
+                v(10, 0.0, plane, 0.0, 0),
+                v(10, 0.25, plane, 0.0, 0),
+                v(10, 0.25, crease, 0.0, 0),
+            ] {
                 let m = apply(&noisy, &topo, &truth, var);
                 let _ = write!(line, ",{:.3}", metrics::angle_error(&m, &clean).0);
             }

@@ -25,7 +25,6 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         no_fcl,
         passes,
         relax,
-        tangential,
         vertex_iters,
         pictures,
         force,
@@ -56,7 +55,6 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         };
         let opts = relax.apply(passes.apply(DenoiseOptions {
             vertex_iters,
-            tangential,
             ..DenoiseOptions::plain()
         }));
         Some((model, opts))

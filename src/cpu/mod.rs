@@ -215,7 +215,6 @@ impl Run<'_> {
                     &filtered,
                     opts.vertex_iters,
                     None,
-                    plan.tangential,
                 );
             }
             stats.vertex_seconds += since(t);

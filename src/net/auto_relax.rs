@@ -64,15 +64,12 @@ pub fn relax_fires(ratio: f64, first: PassSignals) -> bool {
 }
 
 /// What a run does against noise along the surface.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TangentialPlan {
     /// Relaxation rounds per pass.
     pub relax: usize,
     /// Taubin steps on the input before the first pass.
     pub presmooth: usize,
-    /// The vertex update's tangential share ([`DenoiseOptions::tangential_share`]: 0 unless
-    /// the run relaxes).
-    pub tangential: f32,
 }
 
 /// What `--relax auto` measured and decided.
@@ -101,7 +98,6 @@ pub fn plan_tangential<E>(
     let asked = TangentialPlan {
         relax: opts.relax,
         presmooth: opts.presmooth,
-        tangential: opts.tangential_share(),
     };
     if !opts.auto_relax {
         return Ok((asked, None));
@@ -276,7 +272,6 @@ mod tests {
         let asked = TangentialPlan {
             relax: 1,
             presmooth: 1,
-            tangential: 0.0,
         };
         let sig = |noise_deg| PassSignals {
             noise_deg,
