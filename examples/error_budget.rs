@@ -17,22 +17,13 @@
 
 use fcl_gpu::filter::update_vertices;
 use fcl_gpu::net::{DenoiseOptions, PassCount};
-use fcl_gpu::{cpu, io, metrics, net::Model, noise::NoiseSpec, Mesh, Topology};
+use fcl_gpu::{cpu, metrics, net::Model, Mesh, Topology};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-/// The nine validation meshes: (folder under ../shared/data, name, kind).
-const MESHES: [(&str, &str, &str); 9] = [
-    ("train", "cow", "organic"),
-    ("train", "joint", "CAD"),
-    ("train", "star", "CAD"),
-    ("train", "lucy", "organic"),
-    ("validation-extra", "girl", "organic"),
-    ("validation-extra", "snoopy", "organic"),
-    ("validation-extra", "armor-cat", "organic"),
-    ("validation-extra", "building", "CAD"),
-    ("validation-extra", "buildings-merged", "CAD"),
-];
+#[path = "common/validation.rs"]
+mod validation;
+use validation::MESHES;
 
 /// Vertex update iteration counts measured beside the shipped one (the first).
 const KS: [usize; 3] = [10, 40, 200];
@@ -60,12 +51,7 @@ fn updated_error(
 
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let arg = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
+    let arg = |name: &str| validation::arg(&args, name);
     let passes: usize = arg("--passes").map_or(4, |s| s.parse().expect("a pass count"));
     let noises =
         arg("--noise").unwrap_or_else(|| "normal:0.1,normal:0.3,normal:0.5,iso:0.3".into());
@@ -77,12 +63,9 @@ fn main() -> fcl_gpu::Result<()> {
     );
     let mut rows = Vec::new();
     for (dir, name, kind) in MESHES {
-        let clean = io::read(&data.join(dir).join(format!("{name}.obj")))?.mesh;
-        let topo = Topology::new(&clean);
-        let truth = clean.face_normals();
+        let (clean, topo, truth) = validation::load(&data, dir, name)?;
         for spec in noises.split(',') {
-            let parsed: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
-            let noisy = fcl_gpu::noise::add_noise(&clean, &parsed.with_seed(0));
+            let noisy = validation::noisy(&clean, spec)?;
             let opts = PassCount::Fixed(passes).apply(DenoiseOptions::plain());
             let mut input = noisy.clone();
             let t = std::time::Instant::now();

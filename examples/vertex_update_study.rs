@@ -12,25 +12,16 @@
 //! cargo run --release --example vertex_update_study -- [--noise normal:0.1,...] [--only cow,...]
 //! ```
 
-use fcl_gpu::filter::{relax_tangential, update_vertices};
-use fcl_gpu::mesh::face_centroids;
+use fcl_gpu::filter::{relax_tangential, ring_offset, update_vertices};
 use fcl_gpu::net::{DenoiseOptions, PassCount};
-use fcl_gpu::{cpu, io, metrics, net::Model, noise::NoiseSpec, Mesh, Topology};
+use fcl_gpu::{cpu, metrics, net::Model, Mesh, Topology};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 
-const MESHES: [(&str, &str, &str); 9] = [
-    ("train", "cow", "organic"),
-    ("train", "joint", "CAD"),
-    ("train", "star", "CAD"),
-    ("train", "lucy", "organic"),
-    ("validation-extra", "girl", "organic"),
-    ("validation-extra", "snoopy", "organic"),
-    ("validation-extra", "armor-cat", "organic"),
-    ("validation-extra", "building", "CAD"),
-    ("validation-extra", "buildings-merged", "CAD"),
-];
+#[path = "common/validation.rs"]
+mod validation;
+use validation::MESHES;
 
 /// How the tangential offset is projected.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,22 +55,6 @@ impl Variant {
     }
 }
 
-/// Vertex `v`'s area-weighted normal and the offset to its ring mean (the incident faces'
-/// other corners); `None` on the boundary (as `filter::relax_tangential` walks it).
-fn ring(p: &[Vec3], faces: &[[u32; 3]], topo: &Topology, v: usize) -> Option<(Vec3, Vec3)> {
-    let fs = topo.vertex_faces.row(v);
-    if fs.is_empty() || topo.boundary_vertex[v] {
-        return None;
-    }
-    let (mut n, mut sum) = (Vec3::ZERO, Vec3::ZERO);
-    for &f in fs {
-        let [a, b, c] = faces[f as usize].map(|i| p[i as usize]);
-        n += (b - a).cross(c - a);
-        sum += a + b + c - p[v];
-    }
-    Some((n.normalize_or_zero(), sum / (2 * fs.len()) as f32 - p[v]))
-}
-
 /// `d` without its components along the mean of `normals` and along each normal's part
 /// orthogonal to the directions held, when that part reaches sin(crease angle).
 fn along_creases(d: Vec3, normals: &[Vec3], crease_deg: f32) -> Vec3 {
@@ -97,34 +72,25 @@ fn along_creases(d: Vec3, normals: &[Vec3], crease_deg: f32) -> Vec3 {
     basis.iter().fold(d, |out, b| out - *b * b.dot(d))
 }
 
-/// One Jacobi step of the normal-guided update with a tangential share.
+/// One Jacobi step of the normal-guided update with a tangential share: the plain step,
+/// plus the share of each interior vertex's projected ring offset, both from the step's
+/// input.
 fn step(m: &mut Mesh, topo: &Topology, normals: &[Vec3], var: Variant) {
-    let c = face_centroids(&m.positions, &m.faces);
     let cur = m.positions.clone();
+    update_vertices(&mut m.positions, &m.faces, topo, normals, 1, None);
     let faces = &m.faces;
     m.positions.par_iter_mut().enumerate().for_each(|(v, out)| {
-        let fs = topo.vertex_faces.row(v);
-        if fs.is_empty() {
-            return;
-        }
-        let p = cur[v];
-        let mut d = Vec3::ZERO;
-        for &f in fs {
-            let n = normals[f as usize];
-            d += n * n.dot(c[f as usize] - p);
-        }
-        let mut y = p + d / fs.len() as f32;
-        if let Some((n, r)) = ring(&cur, faces, topo, v) {
-            y += var.tau
+        if let Some((n, r)) = ring_offset(&cur, faces, topo, v) {
+            *out += var.tau
                 * match var.proj {
                     Projection::Plane => r - n * n.dot(r),
                     Projection::Crease(deg) => {
+                        let fs = topo.vertex_faces.row(v);
                         let ns: Vec<Vec3> = fs.iter().map(|&f| normals[f as usize]).collect();
                         along_creases(r, &ns, deg)
                     }
                 };
         }
-        *out = y;
     });
 }
 
@@ -154,12 +120,7 @@ fn apply(input: &Mesh, topo: &Topology, normals: &[Vec3], var: Variant) -> Mesh 
 
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let arg = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
+    let arg = |name: &str| validation::arg(&args, name);
     let noises = arg("--noise")
         .unwrap_or_else(|| "normal:0.1,normal:0.3,normal:0.5,iso:0.3,depth:0.3,corr:0.3".into());
     let only = arg("--only");
@@ -196,12 +157,9 @@ fn main() -> fcl_gpu::Result<()> {
         {
             continue;
         }
-        let clean = io::read(&data.join(dir).join(format!("{name}.obj")))?.mesh;
-        let topo = Topology::new(&clean);
-        let truth = clean.face_normals();
+        let (clean, topo, truth) = validation::load(&data, dir, name)?;
         for spec in noises.split(',') {
-            let parsed: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
-            let noisy = fcl_gpu::noise::add_noise(&clean, &parsed.with_seed(0));
+            let noisy = validation::noisy(&clean, spec)?;
             let opts = PassCount::Fixed(1).apply(DenoiseOptions::plain());
             let mut filtered = Vec::new();
             cpu::denoise_observed(&noisy, &topo, &model, &opts, &|_, _| {}, &mut |_, _, f| {

@@ -244,7 +244,7 @@ pub fn relax_tangential(positions: &mut [Vec3], faces: &[[u32; 3]], topo: &Topol
 /// Vertex `v`'s area-weighted unit normal and the offset from it to its ring mean (the
 /// incident faces' other corners), or `None` for boundary and isolated vertices: the walk
 /// [`relax_tangential`] and the tangential-noise signal share.
-pub(crate) fn ring_offset(
+pub fn ring_offset(
     p: &[Vec3],
     faces: &[[u32; 3]],
     topo: &Topology,
