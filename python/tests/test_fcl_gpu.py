@@ -236,8 +236,12 @@ def test_the_gil_is_released_while_it_works():
 
 
 def test_ctrl_c_stops_a_long_denoise():
+    # The child restores Python's Ctrl-C handler: a runner that starts the suite in the
+    # background (SIGINT ignored, inherited by every child) would otherwise leave a terminal
+    # user's situation untested and the run would simply finish.
     code = (
-        "import sys, numpy as np, fcl_gpu\n"
+        "import signal, sys, numpy as np, fcl_gpu\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "sys.path.insert(0, %r)\n"
         "from test_fcl_gpu import grid\n"
         "v, f = grid(220)\n"
