@@ -104,9 +104,11 @@ fn apply(input: &Mesh, topo: &Topology, normals: &[Vec3], var: Variant) -> Mesh 
         }
         for _ in 0..var.k {
             step(m, topo, normals, var);
-            // Fidelity: pulled back towards the pass input with weight λ.
-            for (p, q) in m.positions.iter_mut().zip(&input.positions) {
-                *p = (*p + var.lam * *q) / (1.0 + var.lam);
+            if var.lam > 0.0 {
+                // Fidelity: pulled back towards the pass input with weight λ.
+                for (p, q) in m.positions.iter_mut().zip(&input.positions) {
+                    *p = (*p + var.lam * *q) / (1.0 + var.lam);
+                }
             }
         }
     };
