@@ -45,7 +45,7 @@ fn updated_error(
     clean: &Mesh,
 ) -> f64 {
     let mut m = input.clone();
-    update_vertices(&mut m.positions, &m.faces, topo, normals, k, None);
+    update_vertices(&mut m.positions, &m.faces, topo, normals, k, None, 0.0);
     metrics::angle_error(&m, clean).0
 }
 

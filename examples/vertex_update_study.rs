@@ -77,7 +77,7 @@ fn along_creases(d: Vec3, normals: &[Vec3], crease_deg: f32) -> Vec3 {
 /// input.
 fn step(m: &mut Mesh, topo: &Topology, normals: &[Vec3], var: Variant) {
     let cur = m.positions.clone();
-    update_vertices(&mut m.positions, &m.faces, topo, normals, 1, None);
+    update_vertices(&mut m.positions, &m.faces, topo, normals, 1, None, 0.0);
     let faces = &m.faces;
     m.positions.par_iter_mut().enumerate().for_each(|(v, out)| {
         if let Some((n, r)) = ring_offset(&cur, faces, topo, v) {
@@ -99,7 +99,15 @@ fn apply(input: &Mesh, topo: &Topology, normals: &[Vec3], var: Variant) -> Mesh 
     let mut m = input.clone();
     let update = |m: &mut Mesh| {
         if var.tau == 0.0 && var.lam == 0.0 {
-            update_vertices(&mut m.positions, &input.faces, topo, normals, var.k, None);
+            update_vertices(
+                &mut m.positions,
+                &input.faces,
+                topo,
+                normals,
+                var.k,
+                None,
+                0.0,
+            );
             return;
         }
         for _ in 0..var.k {

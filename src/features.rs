@@ -26,7 +26,7 @@ pub fn mean_filter_normals(mesh: &Mesh, topo: &Topology, iters: usize) -> Vec<Ve
                 s.normalize_or_zero()
             })
             .collect();
-        update_vertices(&mut pos, &mesh.faces, topo, &filtered, 1, None);
+        update_vertices(&mut pos, &mesh.faces, topo, &filtered, 1, None, 0.0);
     }
     face_normals(&pos, &mesh.faces)
 }

@@ -10,6 +10,12 @@ use rayon::prelude::*;
 /// Spec §5, Eq. 7: `iters` Jacobi steps moving each vertex towards the planes of its faces,
 /// `normals` held fixed, centroids recomputed every step. Vertices flagged in `fixed` (and
 /// isolated vertices) stay where they are.
+///
+/// With `tangential` > 0 (a deviation, docs/method.md) each step also moves an interior
+/// vertex that share of the way towards its ring mean within its tangent plane (the
+/// [`relax_tangential`] offset, from the same step's input), so vertices that noise slid
+/// along the surface spread out while the normal term pulls them onto the planes; 0 is the
+/// spec's update.
 pub fn update_vertices(
     positions: &mut [Vec3],
     faces: &[[u32; 3]],
@@ -17,6 +23,7 @@ pub fn update_vertices(
     normals: &[Vec3],
     iters: usize,
     fixed: Option<&[bool]>,
+    tangential: f32,
 ) {
     let mut next = positions.to_vec();
     for _ in 0..iters {
@@ -34,7 +41,13 @@ pub fn update_vertices(
                 let n = normals[f as usize];
                 d += n * n.dot(c[f as usize] - p);
             }
-            *out = p + d / fs.len() as f32;
+            let mut y = p + d / fs.len() as f32;
+            if tangential > 0.0 {
+                if let Some((_, r)) = ring_offset(cur, faces, topo, v) {
+                    y += tangential * along_creases(r, fs.iter().map(|&f| normals[f as usize]));
+                }
+            }
+            *out = y;
         });
         positions.copy_from_slice(&next);
     }
@@ -148,6 +161,7 @@ pub fn bnf_with(mesh: &Mesh, topo: &Topology, params: &BnfParams) -> Mesh {
         &normals,
         params.vertex_iters,
         Some(&topo.boundary_vertex),
+        0.0,
     );
     out
 }
@@ -241,6 +255,44 @@ pub fn relax_tangential(positions: &mut [Vec3], faces: &[[u32; 3]], topo: &Topol
     });
 }
 
+/// Sine of the angle between a face normal and the directions already held by
+/// [`along_creases`] from which that normal counts as another side of a crease (15°: a
+/// dihedral of about 30° between two smooth sides).
+pub const CREASE_SIN: f32 = 0.5;
+
+/// `d` with its components along the vertex's constrained directions removed: the mean of
+/// `normals` (its incident faces' filtered normals) first, then each normal's part
+/// orthogonal to those held when that part reaches [`CREASE_SIN`] (at most three). On a
+/// smooth patch that is the tangent plane; on a crease the vertex may slide along the crease
+/// line only, at a corner not at all. The GPU's `vertex_update.wgsl` walks the same order.
+pub fn along_creases(d: Vec3, normals: impl Iterator<Item = Vec3> + Clone) -> Vec3 {
+    let mean = normals.clone().sum::<Vec3>().normalize_or_zero();
+    if mean == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let mut basis = [mean, Vec3::ZERO, Vec3::ZERO];
+    let mut held = 1;
+    for n in normals {
+        if held == 3 {
+            break;
+        }
+        let mut r = n;
+        for b in &basis[..held] {
+            r -= *b * b.dot(n);
+        }
+        let len = r.length();
+        if len >= CREASE_SIN {
+            basis[held] = r / len;
+            held += 1;
+        }
+    }
+    let mut out = d;
+    for b in &basis[..held] {
+        out -= *b * b.dot(d);
+    }
+    out
+}
+
 /// Vertex `v`'s area-weighted unit normal and the offset from it to its ring mean (the
 /// incident faces' other corners), or `None` for boundary and isolated vertices: the walk
 /// [`relax_tangential`] and the tangential-noise signal share.
@@ -287,6 +339,7 @@ mod tests {
             &normals,
             30,
             Some(&topo.boundary_vertex),
+            0.0,
         );
         let interior: f32 = noisy
             .positions
@@ -379,6 +432,66 @@ mod tests {
         assert_eq!(one.positions[0], Vec3::new(0.25, 0.25, 0.0));
         // Vertex 3's neighbours are 1 and 2: mean (0.5, 0.5, 0); from (1, 1, 1) half way.
         assert_eq!(one.positions[3], Vec3::new(0.75, 0.75, 0.5));
+    }
+
+    /// Vertices slid along a plane (noise inside the surface only): the plain update, whose
+    /// steps follow the face normals, leaves them where they are; a tangential share spreads
+    /// them back towards the even grid and keeps them on the plane; boundary vertices stay.
+    #[test]
+    fn a_tangential_share_spreads_vertices_slid_along_the_surface() {
+        let clean = procedural::grid(12, 12);
+        let topo = Topology::new(&clean);
+        let mut slid = clean.clone();
+        for (i, p) in slid.positions.iter_mut().enumerate() {
+            if !topo.boundary_vertex[i] {
+                let h = (i * 7919 % 17) as f32 / 17.0 - 0.5;
+                let g = (i * 104_729 % 13) as f32 / 13.0 - 0.5;
+                *p += Vec3::new(0.3 * h, 0.3 * g, 0.0);
+            }
+        }
+        let normals = clean.face_normals();
+        let off_grid = |m: &[Vec3]| -> f32 {
+            m.iter()
+                .zip(&clean.positions)
+                .map(|(a, b)| a.distance(*b))
+                .sum()
+        };
+        let run = |t: f32| {
+            let mut p = slid.positions.clone();
+            update_vertices(&mut p, &clean.faces, &topo, &normals, 20, None, t);
+            p
+        };
+        let (plain, spread) = (run(0.0), run(0.25));
+        let before = off_grid(&slid.positions);
+        assert!((off_grid(&plain) - before).abs() < 1e-3 * before);
+        assert!(
+            off_grid(&spread) < 0.5 * before,
+            "{} vs {before}",
+            off_grid(&spread)
+        );
+        for (i, (p, q)) in spread.iter().zip(&slid.positions).enumerate() {
+            assert!(p.z.abs() < 1e-6, "vertex {i} left the plane: {p}");
+            if topo.boundary_vertex[i] {
+                assert_eq!(p, q, "boundary vertex {i} moved");
+            }
+        }
+    }
+
+    /// A smooth ring keeps its tangent plane, a crease its line, a corner nothing; normals
+    /// within 15° of the mean count as one side.
+    #[test]
+    fn along_creases_keeps_the_tangent_plane_the_crease_line_or_nothing() {
+        let d = Vec3::new(0.3, -0.2, 0.5);
+        let tilt = |deg: f32| Vec3::new(deg.to_radians().sin(), 0.0, deg.to_radians().cos());
+        let smooth = along_creases(d, [tilt(5.0), tilt(-5.0), Vec3::Z].into_iter());
+        assert!(smooth.z.abs() < 1e-6 && (smooth.truncate() - d.truncate()).length() < 1e-6);
+        let crease = along_creases(d, [Vec3::X, Vec3::X, Vec3::Z, Vec3::Z].into_iter());
+        assert!(
+            (crease - Vec3::new(0.0, -0.2, 0.0)).length() < 1e-6,
+            "{crease}"
+        );
+        let corner = along_creases(d, [Vec3::X, Vec3::Y, Vec3::Z].into_iter());
+        assert!(corner.length() < 1e-6, "{corner}");
     }
 
     #[test]

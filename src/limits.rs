@@ -108,6 +108,14 @@ pub const VERTEX_ITERS: Count = Count {
     min: 0,
     max: 10_000,
 };
+/// Tangential share of each vertex iteration (`--tangential`); above 0.5 (the relaxation
+/// round's share) the update starts to shrink meshes.
+pub const TANGENTIAL: Real = Real {
+    name: "--tangential",
+    min: 0.0,
+    open_min: false,
+    max: 0.5,
+};
 /// Tangential relaxation rounds per pass (`--relax`).
 pub const RELAX: Count = Count {
     name: "--relax",

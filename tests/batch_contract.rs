@@ -570,6 +570,17 @@ fn bad_numbers_are_refused_before_any_work() {
     cases.push(den(&["--passes", "1000000"]));
     cases.push(den(&["--vertex-iters", "1000000000000"]));
     cases.push(den(&["--relax", "1000000000000"]));
+    for t in ["NaN", "-0.1", "0.6", "inf"] {
+        cases.push(den(&["--tangential", t]));
+        cases.push(eval(&[
+            "--noise",
+            "0.2",
+            "--methods",
+            "fcl",
+            "--tangential",
+            t,
+        ]));
+    }
     cases.push(den(&["--method", "bnf", "--normal-iters", "1000000000000"]));
     cases.push(den(&["--method", "taubin", "--steps", "1000000000000"]));
     cases.push(den(&["--method", "taubin", "--lambda", "NaN"]));

@@ -304,6 +304,58 @@ fn tangential_relaxation_matches_the_cpu() {
     assert!(matches!(err, fcl_gpu::Error::Unsupported(_)), "{err}");
 }
 
+/// The vertex update with a tangential share against the CPU's (the whole denoise's
+/// tolerances): the share `prepare` records (the default) on a closed cube under 3-D noise
+/// over two passes with a relaxation round, another share (recorded per run by `denoise`) on
+/// a grid whose boundary stays; `encode` takes the recorded shares and refuses another one
+/// clearly.
+#[test]
+fn the_tangential_vertex_update_matches_the_cpu() {
+    let iso = |m: Mesh, s: &str| {
+        let spec: noise::NoiseSpec = s.parse().unwrap();
+        noise::add_noise(&m, &spec.with_seed(7))
+    };
+    let default = DenoiseOptions {
+        passes: 2,
+        vertex_iters: 5,
+        relax: 1,
+        tangential: fcl_gpu::net::DEFAULT_TANGENTIAL,
+        ..DenoiseOptions::plain()
+    };
+    let cube = iso(noisy_cube(5, 2), "iso:0.3");
+    check_denoise(&cube, &Config::tiny(), &default);
+    // The share moves the result far beyond the tolerance, so the agreement says something.
+    let model = Model::init(Config::tiny(), 6).unwrap();
+    let topo = Topology::new(&cube);
+    let plain = DenoiseOptions {
+        tangential: 0.0,
+        ..default.clone()
+    };
+    let [a, b] = [&default, &plain].map(|o| cpu::denoise(&cube, &topo, &model, o, &|_, _| {}).0);
+    let moved = common::max_distance(&a.positions, &b.positions);
+    assert!(
+        moved > 1e-3 * cube.bbox_diagonal(),
+        "the share moved vertices by {moved}"
+    );
+    let other = DenoiseOptions {
+        tangential: 0.25,
+        relax: 1,
+        ..DenoiseOptions::plain()
+    };
+    check_denoise(
+        &iso(procedural::grid(14, 11), "iso:0.2"),
+        &Config::tiny(),
+        &other,
+    );
+    let Some(g) = gpu(&model) else { return };
+    let m = procedural::sphere(2);
+    let prepared = g.prepare_owned(&m).unwrap();
+    let mut enc = g.device().create_command_encoder(&Default::default());
+    g.encode(&mut enc, &prepared, &default).unwrap();
+    let err = g.encode(&mut enc, &prepared, &other).unwrap_err();
+    assert!(matches!(err, fcl_gpu::Error::Unsupported(_)), "{err}");
+}
+
 /// Every kernel variant (what `FCL_KERNELS` forces) against the CPU with the tolerances
 /// above: the network on awkward sizes, and whole denoises (one and two passes, and the
 /// `small` config on cow when ../shared is there, for the variants the adapter does not pick).

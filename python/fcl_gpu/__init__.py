@@ -126,6 +126,7 @@ class Denoiser:
         vertex_iters: Optional[int] = None,
         normal_iters: Optional[int] = None,
         progress: Optional[Progress] = None,
+        tangential: Optional[float] = None,
     ) -> np.ndarray:
         """Denoised vertices, a new array of the input's dtype; see `fcl_gpu.denoise`."""
         return self._d.denoise(
@@ -137,6 +138,7 @@ class Denoiser:
             vertex_iters,
             normal_iters,
             progress,
+            tangential,
         )
 
     def __repr__(self) -> str:
@@ -155,6 +157,7 @@ def denoise(
     vertex_iters: Optional[int] = None,
     normal_iters: Optional[int] = None,
     progress: Optional[Progress] = None,
+    tangential: Optional[float] = None,
 ) -> np.ndarray:
     """Remove noise from a triangle mesh: the denoised vertices, a new array.
 
@@ -171,6 +174,9 @@ def denoise(
         settle).
     relax: FCL tangential relaxation rounds per pass (0-100; 0: off), or "auto" (one
         round when the input shows noise along the surface).
+    tangential: the share of the way (0-0.5) each vertex iteration also slides vertices
+        along the surface towards an even spacing (default: the command line's
+        --tangential, 0.1; 0: vertices move along the surface's normals only).
     backend: where FCL runs: "auto" (a hardware GPU when there is one, else the CPU),
         "gpu" (RuntimeError without a usable GPU) or "cpu".
     model: a `Model` (`Model.load(path)`); default `Model.builtin()`.
@@ -191,6 +197,7 @@ def denoise(
         vertex_iters=vertex_iters,
         normal_iters=normal_iters,
         progress=progress,
+        tangential=tangential,
     )
 
 

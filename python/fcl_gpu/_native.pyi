@@ -41,6 +41,7 @@ class Denoiser:
         vertex_iters: Optional[int] = None,
         normal_iters: Optional[int] = None,
         progress: Optional[Callable[[str, int, int], Any]] = None,
+        tangential: Optional[float] = None,
     ) -> npt.NDArray[np.floating[Any]]: ...
 
 class MeshFile:

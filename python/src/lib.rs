@@ -191,7 +191,12 @@ impl PyModel {
 }
 
 /// The options of one FCL denoise from the Python arguments (the command line's parsers).
-fn fcl_options(passes: &str, relax: &str, vertex_iters: Option<usize>) -> PyResult<DenoiseOptions> {
+fn fcl_options(
+    passes: &str,
+    relax: &str,
+    vertex_iters: Option<usize>,
+    tangential: Option<f64>,
+) -> PyResult<DenoiseOptions> {
     let bad = |what: &str, e: String| PyValueError::new_err(format!("{what}: {e}"));
     let passes: PassCount = passes.parse().map_err(|e| bad("passes", e))?;
     let relax: RelaxCount = relax.parse().map_err(|e| bad("relax", e))?;
@@ -200,7 +205,14 @@ fn fcl_options(passes: &str, relax: &str, vertex_iters: Option<usize>) -> PyResu
             .check(k)
             .map_err(|e| bad("vertex_iters", e))?;
     }
-    Ok(DenoiseOptions::from_counts(passes, relax, vertex_iters))
+    let base = DenoiseOptions::from_counts(passes, relax, vertex_iters);
+    let tangential = match tangential {
+        Some(t) => limits::TANGENTIAL
+            .check(t)
+            .map_err(|e| bad("tangential", e))? as f32,
+        None => base.tangential,
+    };
+    Ok(DenoiseOptions { tangential, ..base })
 }
 
 /// What interrupted a run (Ctrl-C, or an exception from the progress callback).
@@ -302,7 +314,7 @@ impl Denoiser {
         self.model.config.name.clone()
     }
 
-    #[pyo3(signature = (vertices, faces, method="fcl", passes="auto", relax="auto", vertex_iters=None, normal_iters=None, progress=None))]
+    #[pyo3(signature = (vertices, faces, method="fcl", passes="auto", relax="auto", vertex_iters=None, normal_iters=None, progress=None, tangential=None))]
     #[allow(clippy::too_many_arguments)]
     fn denoise(
         &mut self,
@@ -315,11 +327,12 @@ impl Denoiser {
         vertex_iters: Option<usize>,
         normal_iters: Option<usize>,
         progress: Option<Py<PyAny>>,
+        tangential: Option<f64>,
     ) -> PyResult<Py<PyAny>> {
         let (mesh, map, dtype) = mesh_of(vertices, faces)?;
         let out = match method {
             "fcl" => {
-                let opts = fcl_options(passes, relax, vertex_iters)?;
+                let opts = fcl_options(passes, relax, vertex_iters, tangential)?;
                 self.fcl(py, &mesh, &opts, progress.as_ref())?
             }
             "bnf" => bnf_mesh(py, &mesh, normal_iters, vertex_iters)?,

@@ -66,6 +66,7 @@ CASES = [
     ({}, []),
     ({"passes": 2, "relax": 0}, ["--passes", "2", "--relax", "0"]),
     ({"passes": 1, "vertex_iters": 20}, ["--passes", "1", "--vertex-iters", "20"]),
+    ({"passes": 1, "relax": 1, "tangential": 0.25}, ["--passes", "1", "--relax", "1", "--tangential", "0.25"]),
     ({"method": "bnf"}, ["--method", "bnf"]),
     ({"method": "taubin"}, ["--method", "taubin"]),
 ]
@@ -151,6 +152,7 @@ def test_bad_input_raises_the_documented_exceptions(tmp_path):
         (lambda: fcl_gpu.denoise(v, f, passes=0), ValueError, "passes"),
         (lambda: fcl_gpu.denoise(v, f, passes=10**6), ValueError, "passes"),
         (lambda: fcl_gpu.denoise(v, f, relax=-1), ValueError, "relax"),
+        (lambda: fcl_gpu.denoise(v, f, tangential=0.9), ValueError, "tangential"),
         (lambda: fcl_gpu.denoise(v, f, vertex_iters=10**12), ValueError, "vertex"),
         (lambda: fcl_gpu.denoise(v, f, method="nope"), ValueError, "method"),
         (lambda: fcl_gpu.denoise(v, f, backend="nope"), ValueError, "backend"),

@@ -21,6 +21,7 @@ pub fn run(a: DenoiseArgs, quiet: bool, verbose: bool) -> Result<()> {
         model,
         passes,
         relax,
+        tangential,
         force,
         normal_iters,
         lambda,
@@ -43,7 +44,10 @@ pub fn run(a: DenoiseArgs, quiet: bool, verbose: bool) -> Result<()> {
             Job::Taubin(TaubinParams { lambda, mu, steps })
         }
         Method::Fcl => {
-            let opts = DenoiseOptions::from_counts(passes, relax, vertex_iters);
+            let opts = DenoiseOptions {
+                tangential,
+                ..DenoiseOptions::from_counts(passes, relax, vertex_iters)
+            };
             Job::Fcl {
                 model: Box::new(match &model {
                     Some(p) => Model::load(p)?,

@@ -25,6 +25,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         no_fcl,
         passes,
         relax,
+        tangential,
         vertex_iters,
         pictures,
         force,
@@ -55,6 +56,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         };
         let opts = relax.apply(passes.apply(DenoiseOptions {
             vertex_iters,
+            tangential,
             ..DenoiseOptions::plain()
         }));
         Some((model, opts))

@@ -55,7 +55,7 @@ mod parse {
     }
     real!(lambda: LAMBDA -> f32, mu: MU -> f32, lr: LR -> f32, impulsive: IMPULSIVE -> f32,
         gaussian: GAUSSIAN -> f32, noise_impulsive: NOISE_IMPULSIVE -> f32,
-        max_deg: MAX_DEG -> f32, peak_gflops: PEAK_GFLOPS -> f64);
+        max_deg: MAX_DEG -> f32, peak_gflops: PEAK_GFLOPS -> f64, tangential: TANGENTIAL -> f32);
 }
 
 use crate::eval::EvalMethod;
@@ -292,6 +292,12 @@ pub struct DenoiseArgs {
     /// input shows noise along the surface; README "Relaxation").
     #[arg(long, default_value = "auto")]
     pub relax: RelaxCount,
+    /// FCL: how far each vertex iteration also slides vertices along the surface (and along
+    /// creases) towards an even spacing, as a share of the way (0: vertices move along the
+    /// surface's normals only, so texture coordinates stay put unless --relax slides them;
+    /// README "Vertex update").
+    #[arg(long, default_value_t = crate::net::DEFAULT_TANGENTIAL, value_parser = parse::tangential)]
+    pub tangential: f32,
     /// Overwrite an existing output file.
     #[arg(long)]
     pub force: bool,
@@ -380,6 +386,10 @@ pub struct EvalArgs {
     /// FCL tangential relaxation rounds per pass, or `auto`.
     #[arg(long, default_value = "auto")]
     pub relax: RelaxCount,
+    /// FCL: the share of the way each vertex iteration slides vertices along the surface
+    /// (0: off).
+    #[arg(long, default_value_t = crate::net::DEFAULT_TANGENTIAL, value_parser = parse::tangential)]
+    pub tangential: f32,
     /// FCL vertex iterations per pass.
     #[arg(long, default_value_t = crate::net::DEFAULT_VERTEX_ITERS, value_parser = parse::vertex_iters)]
     pub vertex_iters: usize,
@@ -467,6 +477,8 @@ mod tests {
                 "2",
                 "--relax",
                 "1",
+                "--tangential",
+                "0.25",
             ],
             vec![
                 "fcl-gpu",
@@ -527,7 +539,10 @@ mod tests {
         };
         assert_eq!(a.method, Method::Fcl);
         assert_eq!(a.backend, Backend::Auto);
-        let opts = crate::net::DenoiseOptions::from_counts(a.passes, a.relax, a.vertex_iters);
+        let opts = crate::net::DenoiseOptions {
+            tangential: a.tangential,
+            ..crate::net::DenoiseOptions::from_counts(a.passes, a.relax, a.vertex_iters)
+        };
         assert_eq!(opts, crate::net::DenoiseOptions::default());
         // And the defaults are the auto rules, not the plain pipeline.
         assert!(opts.auto_passes && opts.auto_relax);

@@ -215,6 +215,7 @@ impl Run<'_> {
                     &filtered,
                     opts.vertex_iters,
                     None,
+                    opts.tangential,
                 );
             }
             stats.vertex_seconds += since(t);

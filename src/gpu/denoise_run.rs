@@ -92,10 +92,18 @@ impl GpuDenoiser {
             auto_passes: false,
             ..opts.clone()
         };
+        // A tangential share other than the two `prepare` recorded: its steps, recorded once
+        // for this run.
+        let share = opts.tangential;
+        let recorded = [0.0, crate::net::DEFAULT_TANGENTIAL].contains(&share);
+        let custom = (!recorded).then(|| self.record_vertex_steps(prepared, share));
         self.last_pass_signals.clear();
         for _ in 0..rounds {
             let mut enc = self.device.create_command_encoder(&Default::default());
-            self.encode(&mut enc, prepared, &round_opts)?;
+            match &custom {
+                Some(steps) => self.encode_with(&mut enc, prepared, &round_opts, steps),
+                None => self.encode(&mut enc, prepared, &round_opts)?,
+            }
             if stepwise {
                 self.encode_signals(&mut enc, prepared);
             }

@@ -56,8 +56,10 @@ pub(super) struct Programs {
     signals: Program,
     /// Features, network and filtering of every chunk, reading each side.
     network: [Program; 2],
-    /// One vertex-update step from each side to the other.
+    /// One vertex-update step from each side to the other (the spec's, tangential share 0).
     vertex_step: [Program; 2],
+    /// The same with [`DEFAULT_TANGENTIAL`](crate::net::DEFAULT_TANGENTIAL).
+    vertex_step_tangential: [Program; 2],
     /// One tangential relaxation step from each side to the other.
     relax_step: [Program; 2],
     /// Each side → host vertex buffer.
@@ -473,6 +475,40 @@ impl GpuDenoiser {
         net
     }
 
+    /// Records one vertex-update step of `p` from `src` to `dst` (face geometry, then the
+    /// step) with tangential share `tangential`.
+    pub(super) fn record_vertex_step(
+        &self,
+        p: &Prepared,
+        src: &wgpu::Buffer,
+        dst: &wgpu::Buffer,
+        tangential: f32,
+    ) -> Program {
+        let (k, d) = (&*self.kernels, &self.device);
+        let (m, g) = (&p.mesh, &p.geo);
+        let mut step = Program::new();
+        geometry::face_geometry(k, d, &mut step, m, src, &g.normal_m, &g.centroid);
+        geometry::vertex_step(
+            k,
+            d,
+            &mut step,
+            m,
+            src,
+            &g.filtered,
+            &g.centroid,
+            dst,
+            tangential,
+        );
+        step
+    }
+
+    /// Both sides' vertex steps of `p` with tangential share `tangential`, recorded now (for
+    /// shares other than the two `prepare` records).
+    pub(super) fn record_vertex_steps(&self, p: &Prepared, tangential: f32) -> [Program; 2] {
+        let side = [&p.pos, &p.geo.pos_b];
+        [0, 1].map(|i| self.record_vertex_step(p, side[i], side[1 - i], tangential))
+    }
+
     /// Records the whole pipeline of `p` once.
     fn record(&self, p: &Prepared) -> Programs {
         let (k, d) = (&*self.kernels, &self.device);
@@ -498,18 +534,8 @@ impl GpuDenoiser {
         );
         let per_side = |i: usize| {
             let net = self.record_network(p, side[i], &p.chunks, &p.noise_sum);
-            let mut step = Program::new();
-            geometry::face_geometry(k, d, &mut step, m, side[i], &g.normal_m, &g.centroid);
-            geometry::vertex_step(
-                k,
-                d,
-                &mut step,
-                m,
-                side[i],
-                &g.filtered,
-                &g.centroid,
-                side[1 - i],
-            );
+            let [step, tangential] = [0.0, crate::net::DEFAULT_TANGENTIAL]
+                .map(|t| self.record_vertex_step(p, side[i], side[1 - i], t));
             let mut relax = Program::new();
             geometry::relax_step(k, d, &mut relax, m, side[i], side[1 - i]);
             let mut store = Program::new();
@@ -521,7 +547,7 @@ impl GpuDenoiser {
                 &[&p.target, side[i], &p.host_map, &m.tri, &m.vf_off, &m.vf],
                 p.host_vertices,
             );
-            (net, step, relax, store)
+            (net, [step, tangential], relax, store)
         };
         // `--passes auto`'s flatness and shift of the pass just run, for `denoise` only: they
         // read the filtered normals and the pass input's normals (g.normal), which the vertex
@@ -543,13 +569,14 @@ impl GpuDenoiser {
             &[&g.filtered, &g.normal, &p.normal_shift],
             (1, 1, 1),
         );
-        let (n0, v0, r0, s0) = per_side(0);
-        let (n1, v1, r1, s1) = per_side(1);
+        let (n0, [v0, t0], r0, s0) = per_side(0);
+        let (n1, [v1, t1], r1, s1) = per_side(1);
         Programs {
             load,
             signals,
             network: [n0, n1],
             vertex_step: [v0, v1],
+            vertex_step_tangential: [t0, t1],
             relax_step: [r0, r1],
             store: [s0, s1],
         }
@@ -563,7 +590,10 @@ impl GpuDenoiser {
     /// ([`DenoiseOptions::default`], what the command line does) decide from numbers read
     /// back after each pass, which a recording that is submitted later cannot do, so
     /// `encode` refuses them: give fixed counts ([`DenoiseOptions::plain`]), or call
-    /// [`Self::denoise`], which submits and decides.
+    /// [`Self::denoise`], which submits and decides. The vertex update's tangential share
+    /// ([`DenoiseOptions::tangential`]) must be 0 (the spec's) or
+    /// [`DEFAULT_TANGENTIAL`](crate::net::DEFAULT_TANGENTIAL) ([`DenoiseOptions::default`]):
+    /// `prepare` records those two; `denoise` takes any share.
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -581,6 +611,30 @@ impl GpuDenoiser {
                 "pre-smoothing (DenoiseOptions::presmooth) runs on the host in denoise; encode records passes only".into(),
             ));
         }
+        let pr = &prepared.programs;
+        let share = opts.tangential;
+        let steps = if share == 0.0 {
+            &pr.vertex_step
+        } else if share == crate::net::DEFAULT_TANGENTIAL {
+            &pr.vertex_step_tangential
+        } else {
+            return Err(Error::Unsupported(format!(
+                "encode records the vertex update with tangential share 0 or {} (prepared once); {share} needs denoise, which records it per run",
+                crate::net::DEFAULT_TANGENTIAL,
+            )));
+        };
+        self.encode_with(encoder, prepared, opts, steps);
+        Ok(())
+    }
+
+    /// [`Self::encode`] once the options are checked, with the vertex steps to run.
+    pub(super) fn encode_with(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        prepared: &Prepared,
+        opts: &DenoiseOptions,
+        steps: &[Program; 2],
+    ) {
         let (k, pr) = (&*self.kernels, &prepared.programs);
         let timestamp_writes = self
             .timer
@@ -606,7 +660,7 @@ impl GpuDenoiser {
                     side = 1 - side;
                 }
                 for _ in 0..opts.vertex_iters {
-                    k.run(&mut pass, &pr.vertex_step[side]);
+                    k.run(&mut pass, &steps[side]);
                     side = 1 - side;
                 }
             }
@@ -616,7 +670,6 @@ impl GpuDenoiser {
         if let Some(t) = &self.timer {
             encoder.resolve_query_set(&t.set, 0..2, &t.resolve, 0);
         }
-        Ok(())
     }
 
     /// Denoises `mesh` and returns the result (submits and waits: the convenience path).

@@ -105,7 +105,9 @@ pub fn face_geometry(
     );
 }
 
-/// Records one Jacobi vertex step `src → dst` with fixed `normal` and the centroids of `src`.
+/// Records one Jacobi vertex step `src → dst` with fixed `normal` and the centroids of `src`,
+/// moving interior vertices `tangential` of the way to their ring mean within the tangent
+/// plane as well (0: the spec's step; [`crate::filter::update_vertices`] on the CPU).
 #[allow(clippy::too_many_arguments)]
 pub fn vertex_step(
     k: &Kernels,
@@ -116,13 +118,16 @@ pub fn vertex_step(
     normal: &wgpu::Buffer,
     centroid: &wgpu::Buffer,
     dst: &wgpu::Buffer,
+    tangential: f32,
 ) {
     k.dispatch_1d(
         d,
         pass,
         Kernel::VertexUpdate,
-        &params4(m.vertices as u32, 0, 0, 0),
-        &[src, normal, centroid, &m.vf_off, &m.vf, dst],
+        &params4(m.vertices as u32, tangential.to_bits(), 0, 0),
+        &[
+            src, normal, centroid, &m.vf_off, &m.vf, &m.tri, &m.fixed, dst,
+        ],
         m.vertices,
     );
 }
@@ -147,8 +152,8 @@ pub fn relax_step(
     );
 }
 
-/// Records `iters` vertex-update steps starting from `bufs[0]`, ping-ponging with `bufs[1]`,
-/// normals fixed; `tmp_normal` receives the (unused) normals of the centroid pass. Returns the
+/// Records `iters` vertex-update steps (tangential share `tangential`) starting from
+/// `bufs[0]`, ping-ponging with `bufs[1]`, normals fixed; `tmp_normal` receives the (unused) normals of the centroid pass. Returns the
 /// index into `bufs` that holds the result.
 #[allow(clippy::too_many_arguments)]
 pub fn update_vertices(
@@ -161,11 +166,22 @@ pub fn update_vertices(
     tmp_normal: &wgpu::Buffer,
     centroid: &wgpu::Buffer,
     iters: usize,
+    tangential: f32,
 ) -> usize {
     let mut cur = 0;
     for _ in 0..iters {
         face_geometry(k, d, pass, m, bufs[cur], tmp_normal, centroid);
-        vertex_step(k, d, pass, m, bufs[cur], normal, centroid, bufs[1 - cur]);
+        vertex_step(
+            k,
+            d,
+            pass,
+            m,
+            bufs[cur],
+            normal,
+            centroid,
+            bufs[1 - cur],
+            tangential,
+        );
         cur = 1 - cur;
     }
     cur
@@ -211,6 +227,7 @@ pub fn mean_filter_angle(
             &s.normal_f,
             &s.centroid_m,
             &s.pos_m[1 - cur],
+            0.0,
         );
         cur = 1 - cur;
     }

@@ -61,13 +61,15 @@ pub fn prelude(precision: Precision) -> String {
          const GEMM_TILE_WG: u32 = {GEMM_TILE_WG}u;\n\
          const GEMM_TILE_K: u32 = {GEMM_TILE_K}u;\n\
          const FLAT_PAIR_COS: f32 = {:?}f;\n\
-         const RELAX_ALPHA: f32 = {:?}f;\n",
+         const RELAX_ALPHA: f32 = {:?}f;\n\
+         const CREASE_SIN: f32 = {:?}f;\n",
         crate::patch::EMPTY,
         Act::Linear.code(),
         Act::LRelu.code(),
         Act::Sigmoid.code(),
         crate::net::flat_pair_cos(),
         crate::filter::RELAX_ALPHA,
+        crate::filter::CREASE_SIN,
     )
 }
 
@@ -140,8 +142,8 @@ kernels! {
     FaceGeometry = "face_geometry": "main", Params4, [Read, Read, ReadWrite, ReadWrite];
     /// One mean-filter step over edge neighbours (spec §2).
     MeanFilter = "mean_filter": "main", Params4, [Read, Read, Read, ReadWrite];
-    /// One Jacobi vertex-update step.
-    VertexUpdate = "vertex_update": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite];
+    /// One Jacobi vertex-update step (with an optional tangential share).
+    VertexUpdate = "vertex_update": "main", Params4, [Read, Read, Read, Read, Read, Read, Read, ReadWrite];
     /// One tangential relaxation step.
     Relax = "relax": "main", Params4, [Read, Read, Read, Read, Read, ReadWrite];
     /// a^M from noisy and mean-filtered normals.

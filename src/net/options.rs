@@ -14,6 +14,12 @@ pub struct DenoiseOptions {
     /// Vertex update iterations K after each pass (default 10: chosen on the validation
     /// split, see docs/training.md; the spec's default is 20).
     pub vertex_iters: usize,
+    /// The share of the way each vertex iteration also moves a vertex towards its ring mean
+    /// along the surface (within its tangent plane, or along a crease;
+    /// [`update_vertices`](crate::filter::update_vertices)); 0: vertex iterations move
+    /// vertices along face normals only, as the spec's. [`Self::default`] uses
+    /// [`DEFAULT_TANGENTIAL`], [`Self::plain`] 0.
+    pub tangential: f32,
     /// Patches per network chunk on the CPU backend (bounds memory on any mesh size). The GPU
     /// sizes its chunks from the device's binding limits when it prepares a mesh instead
     /// (`GpuDenoiser::set_max_chunk_patches` caps them), so it does not read this field.
@@ -38,9 +44,11 @@ impl DenoiseOptions {
     /// An error naming the first field outside its range ([`crate::limits`]): the same
     /// ranges the command line parses with.
     pub fn validate(&self) -> crate::Result<()> {
-        use crate::limits::{CHUNK, PASSES, PRESMOOTH, RELAX, VERTEX_ITERS};
-        PASSES
-            .check(self.passes)
+        use crate::limits::{CHUNK, PASSES, PRESMOOTH, RELAX, TANGENTIAL, VERTEX_ITERS};
+        TANGENTIAL
+            .check(self.tangential as f64)
+            .map(|_| 0)
+            .and(PASSES.check(self.passes))
             .and(VERTEX_ITERS.check(self.vertex_iters))
             .and(RELAX.check(self.relax))
             .and(PRESMOOTH.check(self.presmooth))
@@ -52,6 +60,10 @@ impl DenoiseOptions {
 
 /// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
 pub const DEFAULT_VERTEX_ITERS: usize = 10;
+
+/// Default tangential share of the vertex update (docs/method.md, "The vertex update"): the
+/// command line's and [`DenoiseOptions::default`]'s; [`DenoiseOptions::plain`] has 0.
+pub const DEFAULT_TANGENTIAL: f32 = 0.1;
 
 /// How many FCL passes to run: a fixed count, or noise-adaptive (`auto`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -175,6 +187,7 @@ impl DenoiseOptions {
     pub fn from_counts(passes: PassCount, relax: RelaxCount, vertex_iters: Option<usize>) -> Self {
         relax.apply(passes.apply(Self {
             vertex_iters: vertex_iters.unwrap_or(DEFAULT_VERTEX_ITERS),
+            tangential: DEFAULT_TANGENTIAL,
             ..Self::plain()
         }))
     }
@@ -186,6 +199,7 @@ impl DenoiseOptions {
         Self {
             passes: 1,
             vertex_iters: DEFAULT_VERTEX_ITERS,
+            tangential: 0.0,
             chunk: 2048,
             relax: 0,
             presmooth: 0,
