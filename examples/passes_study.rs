@@ -6,11 +6,16 @@
 //! normals). One CSV row per mesh, noise and pass on stdout.
 //!
 //! ```sh
-//! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4 [P]
+//! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4 [P] [plain|shipped]
 //! ```
+//!
+//! The first argument may name several folders, comma separated (each mesh is read from the
+//! first that has it). `plain` (the default) runs the spec's pass (no relaxation, no
+//! tangential share); `shipped` what `denoise` runs with `--passes P` and no other flag
+//! (`--relax auto`, the default tangential share).
 
 use fcl_gpu::cpu;
-use fcl_gpu::net::{flat_pair_counts_within, flat_share, DenoiseOptions, PassCount};
+use fcl_gpu::net::{flat_pair_counts_within, flat_share, DenoiseOptions, PassCount, RelaxCount};
 use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Topology};
 use glam::Vec3;
 
@@ -27,25 +32,39 @@ fn flat_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> Vec<f64
 
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    let dir = std::path::PathBuf::from(args.get(1).map_or("../shared/data/train", |s| s));
+    let dirs: Vec<std::path::PathBuf> = args
+        .get(1)
+        .map_or("../shared/data/train", |s| s)
+        .split(',')
+        .map(std::path::PathBuf::from)
+        .collect();
     let meshes = args.get(2).map_or("cow,star", |s| s);
     let specs = args.get(3).map_or("normal:0.1,normal:0.5", |s| s);
     let passes: usize = args
         .get(4)
         .map_or(Ok(3), |s| s.parse())
         .expect("a pass count");
+    let opts = match args.get(5).map_or("plain", |s| s) {
+        "plain" => PassCount::Fixed(passes).apply(DenoiseOptions::plain()),
+        "shipped" => DenoiseOptions::from_counts(PassCount::Fixed(passes), RelaxCount::Auto, None),
+        other => panic!("'{other}': plain or shipped"),
+    };
     let model = Model::builtin();
     println!(
         "mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2,shift_deg"
     );
     for name in meshes.split(',') {
-        let clean = io::read(&dir.join(format!("{name}.obj")))?.mesh;
+        let path = dirs
+            .iter()
+            .map(|d| d.join(format!("{name}.obj")))
+            .find(|p| p.exists())
+            .unwrap_or_else(|| panic!("{name}.obj in none of {dirs:?}"));
+        let clean = io::read(&path)?.mesh;
         let topo = Topology::new(&clean);
         for spec in specs.split(',') {
             let spec: NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
             let noisy = fcl_gpu::noise::add_noise(&clean, &spec.clone().with_seed(0));
             let noisy_flat = flat_shares(&noisy.face_normals(), &topo, &[1.0, 2.0]);
-            let opts = PassCount::Fixed(passes).apply(DenoiseOptions::plain());
             let mut rows = Vec::new();
             let (_, stats) = cpu::denoise_observed(
                 &noisy,

@@ -65,7 +65,7 @@ pub fn synthetic(
     fcl: Option<(&Model, &DenoiseOptions)>,
     progress: &dyn Fn(&str, &str),
 ) -> Result<Vec<EvalRow>> {
-    synthetic_with(meshes, specs, methods, fcl, progress, None)
+    synthetic_with(meshes, specs, methods, fcl, progress, &mut |_| {}, None)
 }
 
 /// What [`synthetic_with`] hands over per (mesh, noise): mesh name, noise spec string, the
@@ -75,16 +75,19 @@ pub type PairResults<'a> = (&'a str, &'a str, &'a Mesh, &'a [(EvalMethod, Mesh)]
 /// A receiver of [`PairResults`].
 pub type PairSink<'a> = &'a mut dyn FnMut(PairResults) -> Result<()>;
 
-/// [`synthetic`], also handing every (mesh, noise) pair's results to `on_pair` (for pictures).
+/// [`synthetic`], also handing every (mesh, noise) pair's rows to `on_rows` as soon as they
+/// are scored (a long run's table can be printed as it grows), and its output meshes to
+/// `on_pair` (for pictures).
 pub fn synthetic_with(
     meshes: &[(String, Mesh)],
     specs: &[NoiseSpec],
     methods: &[EvalMethod],
     fcl: Option<(&Model, &DenoiseOptions)>,
     progress: &dyn Fn(&str, &str),
+    on_rows: &mut dyn FnMut(&[EvalRow]),
     mut on_pair: Option<PairSink>,
 ) -> Result<Vec<EvalRow>> {
-    let mut rows = Vec::new();
+    let mut rows: Vec<EvalRow> = Vec::new();
     for (name, clean) in meshes {
         let topo = Topology::new(clean);
         for spec in specs {
@@ -92,6 +95,7 @@ pub fn synthetic_with(
             progress(name, &label);
             let noisy = noise::add_noise(clean, spec);
             let mut kept = Vec::new();
+            let first = rows.len();
             for &m in methods {
                 let mut passes = None;
                 let out = match m {
@@ -118,6 +122,7 @@ pub fn synthetic_with(
                     kept.push((m, out));
                 }
             }
+            on_rows(&rows[first..]);
             if let Some(f) = on_pair.as_mut() {
                 f((name, &label, clean, &kept))?;
             }
@@ -126,24 +131,31 @@ pub fn synthetic_with(
     Ok(rows)
 }
 
-/// One row per (mesh, noise, method), as markdown.
+/// One row per (mesh, noise, method), as markdown: [`PER_MESH_HEADER`], then a
+/// [`per_mesh_row`] per row.
 pub fn per_mesh_table(rows: &[EvalRow]) -> String {
-    let mut s = String::from(
-        "| mesh | noise | method | E_a (°) | E_v (×1e-3) | E_s (×1e-3) |\n|---|---|---|---|---|---|\n",
-    );
+    let mut s = String::from(PER_MESH_HEADER);
     for r in rows {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {:.2} | {:.4} | {:.4} |",
-            r.mesh,
-            r.noise,
-            r.method.label(),
-            r.scores.e_a,
-            r.scores.e_v * 1e3,
-            r.scores.e_s * 1e3
-        );
+        let _ = writeln!(s, "{}", per_mesh_row(r));
     }
     s
+}
+
+/// The header lines of [`per_mesh_table`] (newline-terminated).
+pub const PER_MESH_HEADER: &str =
+    "| mesh | noise | method | E_a (°) | E_v (×1e-3) | E_s (×1e-3) |\n|---|---|---|---|---|---|\n";
+
+/// One line of [`per_mesh_table`] (no newline).
+pub fn per_mesh_row(r: &EvalRow) -> String {
+    format!(
+        "| {} | {} | {} | {:.2} | {:.4} | {:.4} |",
+        r.mesh,
+        r.noise,
+        r.method.label(),
+        r.scores.e_a,
+        r.scores.e_v * 1e3,
+        r.scores.e_s * 1e3
+    )
 }
 
 /// A summary metric: its accessor, display scale and decimals.

@@ -254,6 +254,9 @@ fn eval_synth(
             &super::render::png_bytes(&img)?,
         )
     };
+    // The per-mesh rows go out as each pair is scored (a long run can be watched, and what
+    // it printed survives an interrupt); the summary needs them all.
+    print!("{}", eval::PER_MESH_HEADER);
     let rows = eval::synthetic_with(
         &meshes,
         specs,
@@ -262,6 +265,13 @@ fn eval_synth(
         &|mesh, noise| {
             pb.set_message(format!("{mesh} {noise}"));
             pb.inc(1);
+        },
+        &mut |done| {
+            pb.suspend(|| {
+                for r in done {
+                    println!("{}", eval::per_mesh_row(r));
+                }
+            })
         },
         pictures
             .is_some()
@@ -287,7 +297,7 @@ fn eval_synth(
     for c in clean.iter().filter(|c| c.is_dir()) {
         kinds.extend(mesh_kinds(c));
     }
-    println!("{}", eval::per_mesh_table(&rows));
+    println!();
     if meshes.len() > 1 || specs.len() > 1 {
         println!("{}", eval::summary_table(&rows, &kinds));
     }
