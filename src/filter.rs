@@ -12,10 +12,11 @@ use rayon::prelude::*;
 /// isolated vertices) stay where they are.
 ///
 /// With `tangential` > 0 (a deviation, docs/method.md) each step also moves an interior
-/// vertex that share of the way towards its ring mean within its tangent plane (the
-/// [`relax_tangential`] offset, from the same step's input), so vertices that noise slid
-/// along the surface spread out while the normal term pulls them onto the planes; 0 is the
-/// spec's update.
+/// vertex that share of the way towards its ring mean (the [`relax_tangential`] offset, from
+/// the same step's input) along the surface as its faces' filtered normals describe it: in
+/// their plane, along a crease, not at all on a corner ([`along_creases`]). Vertices that
+/// noise slid along the surface spread out while the normal term pulls them onto the
+/// planes; 0 is the spec's update.
 pub fn update_vertices(
     positions: &mut [Vec3],
     faces: &[[u32; 3]],
