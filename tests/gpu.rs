@@ -305,7 +305,7 @@ fn tangential_relaxation_matches_the_cpu() {
 }
 
 /// The vertex update with a tangential share against the CPU's (the whole denoise's
-/// tolerances): the share `prepare` records (the default) on a closed cube under 3-D noise
+/// tolerances): the share `prepare` records besides 0 (`--tangential 0.1`) on a closed cube under 3-D noise
 /// over two passes with a relaxation round, another share (recorded per run by `denoise`) on
 /// a grid whose boundary stays; `encode` takes the recorded shares and refuses another one
 /// clearly.
@@ -319,7 +319,7 @@ fn the_tangential_vertex_update_matches_the_cpu() {
         passes: 2,
         vertex_iters: 5,
         relax: 1,
-        tangential: fcl_gpu::net::DEFAULT_TANGENTIAL,
+        tangential: fcl_gpu::net::HEAVY_NOISE_TANGENTIAL,
         ..DenoiseOptions::plain()
     };
     let cube = iso(noisy_cube(5, 2), "iso:0.3");

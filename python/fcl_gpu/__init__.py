@@ -175,8 +175,9 @@ def denoise(
     relax: FCL tangential relaxation rounds per pass (0-100; 0: off), or "auto" (one
         round when the input shows noise along the surface).
     tangential: the share of the way (0-0.5) each vertex iteration also slides vertices
-        along the surface towards an even spacing (default: the command line's
-        --tangential, 0.1; 0: vertices move along the surface's normals only).
+        along the surface towards an even spacing (default 0, as the command line's
+        --tangential: vertices move along the surface's normals only; 0.1 gives heavy
+        noise a cleaner surface but moves vertices away from where they were).
     backend: where FCL runs: "auto" (a hardware GPU when there is one, else the CPU),
         "gpu" (RuntimeError without a usable GPU) or "cpu".
     model: a `Model` (`Model.load(path)`); default `Model.builtin()`.

@@ -293,9 +293,10 @@ pub struct DenoiseArgs {
     #[arg(long, default_value = "auto")]
     pub relax: RelaxCount,
     /// FCL: how far each vertex iteration also slides vertices along the surface (and along
-    /// creases) towards an even spacing, as a share of the way (0: vertices move along the
-    /// surface's normals only, so texture coordinates stay put unless --relax slides them;
-    /// README "Vertex update").
+    /// creases) towards an even spacing, as a share of the way. 0 (the default): vertices
+    /// move along the surface's normals only; 0.1 gives heavy noise a cleaner surface but
+    /// moves vertices away from where they were, and texture coordinates with them (README
+    /// "Vertex update").
     #[arg(long, default_value_t = crate::net::DEFAULT_TANGENTIAL, value_parser = parse::tangential)]
     pub tangential: f32,
     /// Overwrite an existing output file.
@@ -387,7 +388,7 @@ pub struct EvalArgs {
     #[arg(long, default_value = "auto")]
     pub relax: RelaxCount,
     /// FCL: the share of the way each vertex iteration slides vertices along the surface
-    /// (0: off).
+    /// (0, the default: off; 0.1 for heavy noise).
     #[arg(long, default_value_t = crate::net::DEFAULT_TANGENTIAL, value_parser = parse::tangential)]
     pub tangential: f32,
     /// FCL vertex iterations per pass.

@@ -58,7 +58,7 @@ pub(super) struct Programs {
     network: [Program; 2],
     /// One vertex-update step from each side to the other (the spec's, tangential share 0).
     vertex_step: [Program; 2],
-    /// The same with [`DEFAULT_TANGENTIAL`](crate::net::DEFAULT_TANGENTIAL).
+    /// The same with [`HEAVY_NOISE_TANGENTIAL`](crate::net::HEAVY_NOISE_TANGENTIAL).
     vertex_step_tangential: [Program; 2],
     /// One tangential relaxation step from each side to the other.
     relax_step: [Program; 2],
@@ -534,7 +534,7 @@ impl GpuDenoiser {
         );
         let per_side = |i: usize| {
             let net = self.record_network(p, side[i], &p.chunks, &p.noise_sum);
-            let [step, tangential] = [0.0, crate::net::DEFAULT_TANGENTIAL]
+            let [step, tangential] = [0.0, crate::net::HEAVY_NOISE_TANGENTIAL]
                 .map(|t| self.record_vertex_step(p, side[i], side[1 - i], t));
             let mut relax = Program::new();
             geometry::relax_step(k, d, &mut relax, m, side[i], side[1 - i]);
@@ -592,7 +592,7 @@ impl GpuDenoiser {
     /// `encode` refuses them: give fixed counts ([`DenoiseOptions::plain`]), or call
     /// [`Self::denoise`], which submits and decides. The vertex update's tangential share
     /// ([`DenoiseOptions::tangential`]) must be 0 (the spec's) or
-    /// [`DEFAULT_TANGENTIAL`](crate::net::DEFAULT_TANGENTIAL) ([`DenoiseOptions::default`]):
+    /// [`HEAVY_NOISE_TANGENTIAL`](crate::net::HEAVY_NOISE_TANGENTIAL) (`--tangential 0.1`):
     /// `prepare` records those two; `denoise` takes any share.
     pub fn encode(
         &self,
@@ -615,12 +615,12 @@ impl GpuDenoiser {
         let share = opts.tangential;
         let steps = if share == 0.0 {
             &pr.vertex_step
-        } else if share == crate::net::DEFAULT_TANGENTIAL {
+        } else if share == crate::net::HEAVY_NOISE_TANGENTIAL {
             &pr.vertex_step_tangential
         } else {
             return Err(Error::Unsupported(format!(
                 "encode records the vertex update with tangential share 0 or {} (prepared once); {share} needs denoise, which records it per run",
-                crate::net::DEFAULT_TANGENTIAL,
+                crate::net::HEAVY_NOISE_TANGENTIAL,
             )));
         };
         self.encode_with(encoder, prepared, opts, steps);

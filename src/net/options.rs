@@ -17,8 +17,9 @@ pub struct DenoiseOptions {
     /// The share of the way each vertex iteration also moves a vertex towards its ring mean
     /// along the surface (within its tangent plane, or along a crease;
     /// [`update_vertices`](crate::filter::update_vertices)); 0: vertex iterations move
-    /// vertices along face normals only, as the spec's. [`Self::default`] uses
-    /// [`DEFAULT_TANGENTIAL`], [`Self::plain`] 0.
+    /// vertices along face normals only, as the spec's, and the default
+    /// ([`DEFAULT_TANGENTIAL`]); [`HEAVY_NOISE_TANGENTIAL`] is the share measured for heavy
+    /// noise.
     pub tangential: f32,
     /// Patches per network chunk on the CPU backend (bounds memory on any mesh size). The GPU
     /// sizes its chunks from the device's binding limits when it prepares a mesh instead
@@ -61,9 +62,17 @@ impl DenoiseOptions {
 /// Default K: chosen on the validation split (docs/training.md); the spec's default is 20.
 pub const DEFAULT_VERTEX_ITERS: usize = 10;
 
-/// Default tangential share of the vertex update (docs/method.md, "The vertex update"): the
-/// command line's and [`DenoiseOptions::default`]'s; [`DenoiseOptions::plain`] has 0.
-pub const DEFAULT_TANGENTIAL: f32 = 0.1;
+/// Default tangential share of the vertex update: 0, the spec's update (the command line's,
+/// [`DenoiseOptions::default`]'s and [`DenoiseOptions::plain`]'s). A share lowers E_a under
+/// heavy noise but moves vertices along the surface, away from where the clean mesh has
+/// them (E_v up by half or more; docs/method.md, "The vertex update").
+pub const DEFAULT_TANGENTIAL: f32 = 0.0;
+
+/// The tangential share measured on the validation meshes for heavy noise
+/// (`--tangential 0.1`: E_a −6% at σ 0.5, −13% at σ 0.7; docs/method.md);
+/// [`GpuDenoiser::prepare`](crate::gpu::GpuDenoiser::prepare) records its steps beside the
+/// spec's, so [`GpuDenoiser::encode`](crate::gpu::GpuDenoiser::encode) takes either.
+pub const HEAVY_NOISE_TANGENTIAL: f32 = 0.1;
 
 /// How many FCL passes to run: a fixed count, or noise-adaptive (`auto`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
