@@ -65,7 +65,7 @@ pub const DEFAULT_VERTEX_ITERS: usize = 10;
 /// Default tangential share of the vertex update: 0, the spec's update (the command line's,
 /// [`DenoiseOptions::default`]'s and [`DenoiseOptions::plain`]'s). A share lowers E_a under
 /// heavy noise but moves vertices along the surface, away from where the clean mesh has
-/// them (E_v up by half or more; docs/method.md, "The vertex update").
+/// them (E_v up 22–82% on the validation meshes; docs/method.md, "The vertex update").
 pub const DEFAULT_TANGENTIAL: f32 = 0.0;
 
 /// The tangential share measured on the validation meshes for heavy noise
