@@ -9,7 +9,7 @@
 //! (docs/method.md, "The vertex update: what was tried").
 //!
 //! ```sh
-//! cargo run --release --example vertex_update_study -- [--noise normal:0.1,...] [--only cow,...]
+//! cargo run --release --example vertex_update_study -- [--noise normal:0.1,...] [--only cow,...] [--data ../shared/data]
 //! ```
 
 use fcl_gpu::filter::{relax_tangential, ring_offset, update_vertices};
@@ -134,7 +134,7 @@ fn main() -> fcl_gpu::Result<()> {
     let noises = arg("--noise")
         .unwrap_or_else(|| "normal:0.1,normal:0.3,normal:0.5,iso:0.3,depth:0.3,corr:0.3".into());
     let only = arg("--only");
-    let data = std::path::PathBuf::from("../shared/data");
+    let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));
     let model = Model::builtin();
     let v = |k, tau, proj, lam, relax| Variant {
         k,
