@@ -30,7 +30,7 @@ const KS: [usize; 3] = [10, 40, 200];
 
 /// One row: (a), then (b) at each of [`KS`], then (c) at each of [`KS`].
 struct Row {
-    kind: &'static str,
+    kind: String,
     noise: String,
     pass: usize,
     e: [f64; 7],
@@ -62,7 +62,8 @@ fn main() -> fcl_gpu::Result<()> {
         "mesh,kind,noise,pass,filtered,after_k10,after_k40,after_k200,oracle_k10,oracle_k40,oracle_k200\n",
     );
     let mut rows = Vec::new();
-    for (dir, name, kind) in MESHES {
+    for (dir, name) in MESHES {
+        let kind = validation::kind(&data, dir, name)?;
         let (clean, topo, truth) = validation::load(&data, dir, name)?;
         for spec in noises.split(',') {
             let noisy = validation::noisy(&clean, spec)?;
@@ -88,7 +89,7 @@ fn main() -> fcl_gpu::Result<()> {
                     let cells: Vec<String> = e.iter().map(|x| format!("{x:.3}")).collect();
                     let _ = writeln!(csv, "{name},{kind},{spec},{},{}", pass + 1, cells.join(","));
                     rows.push(Row {
-                        kind,
+                        kind: kind.clone(),
                         noise: spec.to_string(),
                         pass: pass + 1,
                         e,
@@ -114,7 +115,7 @@ fn table(rows: &[Row]) -> String {
     // Noises in the order asked for, then the groups, then the passes.
     let order = |noise: &str| rows.iter().position(|r| r.noise == noise).unwrap_or(0);
     for r in rows {
-        for g in ["all 9", r.kind] {
+        for g in ["all 9", r.kind.as_str()] {
             let gi = GROUPS.iter().position(|&x| x == g).unwrap_or(0);
             let slot = groups
                 .entry((order(&r.noise), gi, r.pass))

@@ -160,13 +160,14 @@ fn main() -> fcl_gpu::Result<()> {
     }
     out.push_str(",oracle_k10,oracle_k10t0.25,oracle_k10t0.25c30\n");
     print!("{out}");
-    for (dir, name, kind) in MESHES {
+    for (dir, name) in MESHES {
         if only
             .as_ref()
             .is_some_and(|o| !o.split(',').any(|x| x == name))
         {
             continue;
         }
+        let kind = validation::kind(&data, dir, name)?;
         let (clean, topo, truth) = validation::load(&data, dir, name)?;
         for spec in noises.split(',') {
             let noisy = validation::noisy(&clean, spec)?;

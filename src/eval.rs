@@ -11,6 +11,7 @@ use crate::noise::{self, NoiseSpec};
 use crate::{Mesh, Result, Topology};
 use std::collections::HashMap;
 use std::fmt::Write;
+use std::path::Path;
 
 /// A column of the evaluation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -248,10 +249,75 @@ pub fn summary_table(rows: &[EvalRow], kinds: &HashMap<String, String>) -> Strin
     s
 }
 
+/// Mesh kinds ("CAD", "organic", ...) from a markdown table with `file` and `kind` columns in
+/// `<dir>/README.md`, or its parent's (the layout of ../shared/data/README.md); empty when
+/// there is none. `eval` groups its summary by these, and the studies label their rows.
+pub fn mesh_kinds(dir: &Path) -> HashMap<String, String> {
+    let mut out = HashMap::new();
+    let Ok(text) = std::fs::read_to_string(dir.join("README.md"))
+        .or_else(|_| std::fs::read_to_string(dir.join("../README.md")))
+    else {
+        return out;
+    };
+    let mut cols: Option<(usize, usize)> = None;
+    for line in text.lines() {
+        let cells: Vec<&str> = line
+            .trim()
+            .trim_matches('|')
+            .split('|')
+            .map(str::trim)
+            .collect();
+        match cols {
+            None => {
+                if let (Some(f), Some(k)) = (
+                    cells.iter().position(|c| *c == "file"),
+                    cells.iter().position(|c| *c == "kind"),
+                ) {
+                    cols = Some((f, k));
+                }
+            }
+            Some((f, k)) => {
+                if !line.trim_start().starts_with('|') {
+                    cols = None;
+                    continue;
+                }
+                if let (Some(file), Some(kind)) = (cells.get(f), cells.get(k)) {
+                    if !file.starts_with('-') {
+                        let stem = Path::new(file)
+                            .file_stem()
+                            .and_then(|s| s.to_str())
+                            .unwrap_or(file);
+                        out.insert(stem.to_string(), kind.to_string());
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::procedural;
+
+    #[test]
+    fn mesh_kinds_come_from_the_readme_table_of_the_folder_or_its_parent() {
+        let root = std::env::temp_dir().join(format!("fcl-kinds-{}", std::process::id()));
+        let sub = root.join("train");
+        std::fs::create_dir_all(&sub).unwrap();
+        std::fs::write(
+            root.join("README.md"),
+            "Meshes.\n\n| file | faces | kind |\n|---|---|---|\n| cow.obj | 5804 | organic |\n| joint.obj | 41808 | CAD |\n\nNot a table row: | x.obj | 1 | odd |\n",
+        )
+        .unwrap();
+        let kinds = mesh_kinds(&sub);
+        assert_eq!(kinds.get("cow").map(String::as_str), Some("organic"));
+        assert_eq!(kinds.get("joint").map(String::as_str), Some("CAD"));
+        assert_eq!(kinds.len(), 2, "{kinds:?}");
+        assert!(mesh_kinds(&root.join("missing/deeper")).is_empty());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 
     #[test]
     fn summary_bolds_the_best_and_groups_by_kind() {

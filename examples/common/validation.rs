@@ -2,18 +2,31 @@
 //! validation split of ../shared/data/train and the meshes of ../shared/data/validation-extra)
 //! and their `--name value` arguments.
 
-/// (folder under ../shared/data, name, kind).
-pub const MESHES: [(&str, &str, &str); 9] = [
-    ("train", "cow", "organic"),
-    ("train", "joint", "CAD"),
-    ("train", "star", "CAD"),
-    ("train", "lucy", "organic"),
-    ("validation-extra", "girl", "organic"),
-    ("validation-extra", "snoopy", "organic"),
-    ("validation-extra", "armor-cat", "organic"),
-    ("validation-extra", "building", "CAD"),
-    ("validation-extra", "buildings-merged", "CAD"),
+/// (folder under ../shared/data, name); each mesh's kind (CAD, organic) comes from the data
+/// folder's README, as `fcl-gpu eval` reads it ([`kind`]).
+pub const MESHES: [(&str, &str); 9] = [
+    ("train", "cow"),
+    ("train", "joint"),
+    ("train", "star"),
+    ("train", "lucy"),
+    ("validation-extra", "girl"),
+    ("validation-extra", "snoopy"),
+    ("validation-extra", "armor-cat"),
+    ("validation-extra", "building"),
+    ("validation-extra", "buildings-merged"),
 ];
+
+/// The kind of mesh `name` in `data`/`dir` by the folder's README (`fcl_gpu::eval::mesh_kinds`).
+pub fn kind(data: &std::path::Path, dir: &str, name: &str) -> fcl_gpu::Result<String> {
+    fcl_gpu::eval::mesh_kinds(&data.join(dir))
+        .remove(name)
+        .ok_or_else(|| {
+            fcl_gpu::Error::Invalid(format!(
+                "{name}: no kind in the README of {}",
+                data.join(dir).display()
+            ))
+        })
+}
 
 /// The value after `--name` in `args`, if any.
 pub fn arg(args: &[String], name: &str) -> Option<String> {

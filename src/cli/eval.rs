@@ -295,7 +295,7 @@ fn eval_synth(
     // Each folder's kinds; with several, a later folder's table adds to an earlier one's.
     let mut kinds = std::collections::HashMap::new();
     for c in clean.iter().filter(|c| c.is_dir()) {
-        kinds.extend(mesh_kinds(c));
+        kinds.extend(eval::mesh_kinds(c));
     }
     println!();
     if meshes.len() > 1 || specs.len() > 1 {
@@ -318,50 +318,4 @@ fn sheet_path(dir: &Path, mesh: &str, noise: &str) -> PathBuf {
         })
         .collect();
     dir.join(format!("{name}.png"))
-}
-
-/// Mesh kinds ("CAD", "organic", ...) from a markdown table with `file` and `kind` columns in
-/// `<dir>/README.md` (the layout of ../shared/data/README.md); empty when there is none.
-fn mesh_kinds(dir: &Path) -> std::collections::HashMap<String, String> {
-    let mut out = std::collections::HashMap::new();
-    let Ok(text) = std::fs::read_to_string(dir.join("README.md"))
-        .or_else(|_| std::fs::read_to_string(dir.join("../README.md")))
-    else {
-        return out;
-    };
-    let mut cols: Option<(usize, usize)> = None;
-    for line in text.lines() {
-        let cells: Vec<&str> = line
-            .trim()
-            .trim_matches('|')
-            .split('|')
-            .map(str::trim)
-            .collect();
-        match cols {
-            None => {
-                if let (Some(f), Some(k)) = (
-                    cells.iter().position(|c| *c == "file"),
-                    cells.iter().position(|c| *c == "kind"),
-                ) {
-                    cols = Some((f, k));
-                }
-            }
-            Some((f, k)) => {
-                if !line.trim_start().starts_with('|') {
-                    cols = None;
-                    continue;
-                }
-                if let (Some(file), Some(kind)) = (cells.get(f), cells.get(k)) {
-                    if !file.starts_with('-') {
-                        let stem = Path::new(file)
-                            .file_stem()
-                            .and_then(|s| s.to_str())
-                            .unwrap_or(file);
-                        out.insert(stem.to_string(), kind.to_string());
-                    }
-                }
-            }
-        }
-    }
-    out
 }
