@@ -221,7 +221,7 @@ impl Run<'_> {
             stats.vertex_seconds += since(t);
             let (flat, pairs) = flat_pair_counts(&filtered, topo);
             let signals = PassSignals {
-                noise_deg: predicted_noise_deg(one_minus_wn, nf),
+                noise_deg: cfg.rule_noise_deg(predicted_noise_deg(one_minus_wn, nf)),
                 flat_share: flat_share(flat, pairs),
                 shift_deg: normal_shift_deg(normal_shift_sum(&filtered, &pf.normals), nf),
             };
@@ -302,5 +302,9 @@ pub fn probe(
             }
         }
     }
-    probe_signals(&sample, one_minus_wn, &filtered, &pf.normals)
+    let signals = probe_signals(&sample, one_minus_wn, &filtered, &pf.normals);
+    PassSignals {
+        noise_deg: model.config.rule_noise_deg(signals.noise_deg),
+        ..signals
+    }
 }

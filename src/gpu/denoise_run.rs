@@ -147,7 +147,9 @@ impl GpuDenoiser {
         self.check_errors()?;
         let sum: f64 = sums.iter().map(|&x| f32::from_bits(x) as f64).sum();
         Ok(PassSignals {
-            noise_deg: crate::net::predicted_noise_deg(sum, prepared.patches),
+            noise_deg: self
+                .config()
+                .rule_noise_deg(crate::net::predicted_noise_deg(sum, prepared.patches)),
             flat_share: crate::net::flat_share(flat[0] as u64, flat[1] as u64),
             shift_deg: crate::net::normal_shift_deg(
                 f32::from_bits(shift[0]) as f64,

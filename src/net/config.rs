@@ -39,6 +39,22 @@ pub struct Config {
     pub mg_mlp: Vec<usize>,
     /// Similarity FC widths (before the final Linear → N).
     pub sim_fc: Vec<usize>,
+    /// How this model's noise estimate maps onto the scale `--passes auto` and `--relax auto`
+    /// were fitted on (the built-in model's); absent: as it is. Written by
+    /// `examples/noise_calibration.rs`, read wherever a pass's predicted noise is formed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_calibration: Option<NoiseCalibration>,
+}
+
+/// A linear map of a model's predicted mean noise angle onto the built-in model's scale:
+/// `scale × raw + offset`, degrees (fitted by least squares on the training meshes, never on
+/// the validation meshes: `examples/noise_calibration.rs`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NoiseCalibration {
+    /// Multiplies the raw estimate.
+    pub scale: f64,
+    /// Added after scaling, degrees.
+    pub offset: f64,
 }
 
 /// Largest patch size N a config may ask for.
@@ -60,6 +76,14 @@ pub const GEO_IN: usize = 6;
 pub const CATEGORIES: usize = 4;
 
 impl Config {
+    /// A pass's predicted mean noise angle (degrees, [`predicted_noise_deg`]
+    /// (super::predicted_noise_deg)) on the scale the `auto` rules read: through
+    /// [`Self::noise_calibration`] when the model has one.
+    pub fn rule_noise_deg(&self, raw: f64) -> f64 {
+        self.noise_calibration
+            .map_or(raw, |c| c.scale * raw + c.offset)
+    }
+
     /// The paper's widths.
     pub fn paper() -> Self {
         Self {
@@ -76,6 +100,7 @@ impl Config {
             mg_gc: [128, 128, 256],
             mg_mlp: vec![512, 512],
             sim_fc: vec![128, 128],
+            noise_calibration: None,
         }
     }
 
@@ -148,6 +173,11 @@ impl Config {
     /// Checks that every size is usable.
     pub fn validate(&self) -> Result<()> {
         let bad = |m: &str| Err(Error::Invalid(format!("model config: {m}")));
+        if let Some(c) = self.noise_calibration {
+            if !(c.scale.is_finite() && c.scale > 0.0 && c.offset.is_finite()) {
+                return bad("noise_calibration needs a finite positive scale and a finite offset");
+            }
+        }
         // Ranges generous next to every preset (paper: N 128, r 3, I 20, widths ≤ 512) yet
         // tight enough that a crafted file cannot make a denoise run for days.
         if !(2..=MAX_N).contains(&self.n) {

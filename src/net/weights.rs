@@ -218,12 +218,41 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::net::NoiseCalibration;
 
     #[test]
     fn builtin_model_loads() {
         let m = Model::builtin();
         assert_eq!(m.config.name, "small");
         assert!(BUILTIN.len() < 5 << 20, "shipped model under 5 MB");
+    }
+
+    #[test]
+    fn a_noise_calibration_travels_with_the_model_and_maps_the_rules_noise() {
+        // The built-in model has none: its estimate is the rules' scale.
+        assert_eq!(Model::builtin().config.noise_calibration, None);
+        assert_eq!(Model::builtin().config.rule_noise_deg(57.5), 57.5);
+        let mut m = Model::init(Config::tiny(), 3).unwrap();
+        let plain = m.to_safetensors(Precision::F32).unwrap();
+        m.config.noise_calibration = Some(NoiseCalibration {
+            scale: 1.25,
+            offset: -4.0,
+        });
+        let bytes = m.to_safetensors(Precision::F32).unwrap();
+        assert_ne!(bytes, plain);
+        let back = Model::from_safetensors(&bytes).unwrap();
+        assert_eq!(back.config.noise_calibration, m.config.noise_calibration);
+        assert_eq!(back.config.rule_noise_deg(40.0), 46.0);
+        // Files without one (every model written before it existed) read as before.
+        let old = Model::from_safetensors(&plain).unwrap();
+        assert_eq!(old.config.noise_calibration, None);
+        for bad in [0.0, -1.0, f64::NAN] {
+            m.config.noise_calibration = Some(NoiseCalibration {
+                scale: bad,
+                offset: 0.0,
+            });
+            assert!(m.config.validate().is_err(), "scale {bad}");
+        }
     }
 
     #[test]
