@@ -304,6 +304,64 @@ fn tangential_relaxation_matches_the_cpu() {
     assert!(matches!(err, fcl_gpu::Error::Unsupported(_)), "{err}");
 }
 
+/// A model's noise calibration moves both backends' noise estimates alike (the probe's and
+/// every pass's), and with them the auto decisions: the built-in model relaxes a sphere under
+/// 3-D noise; the same model told that it reads twice too high does not, on either backend.
+#[test]
+fn a_noise_calibration_moves_both_backends_alike() {
+    let base = Model::builtin();
+    let mut model = base.clone();
+    model.config.noise_calibration = Some(fcl_gpu::net::NoiseCalibration {
+        scale: 0.5,
+        offset: 0.0,
+    });
+    let Some(mut g) = gpu(&model) else { return };
+    let spec: noise::NoiseSpec = "iso:0.4".parse().unwrap();
+    let m = noise::add_noise(&procedural::sphere(3), &spec.with_seed(5));
+    let topo = Topology::new(&m);
+    let auto = fcl_gpu::net::DenoiseOptions::from_counts(
+        fcl_gpu::net::PassCount::Auto,
+        fcl_gpu::net::RelaxCount::Auto,
+        None,
+    );
+    let (_, plain) = cpu::denoise(&m, &topo, &base, &auto, &|_, _| {});
+    let (_, cal) = cpu::denoise(&m, &topo, &model, &auto, &|_, _| {});
+    let (p, c) = (plain.tangential.unwrap(), cal.tangential.unwrap());
+    let (pp, cp) = (p.probe.unwrap(), c.probe.unwrap());
+    assert!(
+        (cp.noise_deg - 0.5 * pp.noise_deg).abs() < 1e-9,
+        "{cp:?} vs {pp:?}"
+    );
+    assert!(
+        p.relaxed && !c.relaxed,
+        "calibration turns relaxation off: {p:?} {c:?}"
+    );
+    // Unrelaxed, the first pass has the same input as the base model's unrelaxed run.
+    let unrelaxed = fcl_gpu::net::DenoiseOptions::from_counts(
+        fcl_gpu::net::PassCount::Auto,
+        fcl_gpu::net::RelaxCount::Fixed(0),
+        None,
+    );
+    let (_, base_plain) = cpu::denoise(&m, &topo, &base, &unrelaxed, &|_, _| {});
+    assert_eq!(
+        (cal.pass_signals[0].noise_deg / base_plain.pass_signals[0].noise_deg * 1e6).round(),
+        0.5e6,
+        "the pass's estimate is scaled too"
+    );
+    check_denoise_on(&mut g, &model, &m, &auto);
+    let d = g.last_tangential().expect("auto records its decision");
+    assert_eq!((d.ratio, d.relaxed), (c.ratio, c.relaxed));
+    same_probe(d.probe, c.probe, "calibrated");
+    let gs = g.last_pass_signals();
+    assert_eq!(gs.len(), cal.pass_signals.len(), "the same pass count");
+    for (a, b) in gs.iter().zip(&cal.pass_signals) {
+        assert!(
+            (a.noise_deg - b.noise_deg).abs() < 1e-3 * b.noise_deg.max(1.0),
+            "{a:?} vs {b:?}"
+        );
+    }
+}
+
 /// The vertex update with a tangential share against the CPU's (the whole denoise's
 /// tolerances): the share `prepare` records besides 0 (`--tangential 0.1`) on a closed cube under 3-D noise
 /// over two passes with a relaxation round, another share (recorded per run by `denoise`) on
