@@ -76,9 +76,9 @@ pub const GEO_IN: usize = 6;
 pub const CATEGORIES: usize = 4;
 
 impl Config {
-    /// A pass's predicted mean noise angle (degrees, [`predicted_noise_deg`]
-    /// (super::predicted_noise_deg)) on the scale the `auto` rules read: through
-    /// [`Self::noise_calibration`] when the model has one.
+    /// A pass's predicted mean noise angle in degrees (`raw`, from
+    /// [`predicted_noise_deg`](super::predicted_noise_deg)) on the scale the `auto` rules
+    /// read: through [`Self::noise_calibration`] when the model has one.
     pub fn rule_noise_deg(&self, raw: f64) -> f64 {
         self.noise_calibration
             .map_or(raw, |c| c.scale * raw + c.offset)
