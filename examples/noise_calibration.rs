@@ -44,16 +44,11 @@ fn main() -> fcl_gpu::Result<()> {
     let mut candidate = Model::load(std::path::Path::new(&path))?;
     candidate.config.noise_calibration = None;
     let validation: Vec<&str> = validation::MESHES.iter().map(|(_, n)| *n).collect();
-    let mut files: Vec<_> = std::fs::read_dir(&data)
-        .map_err(|e| fcl_gpu::Error::Invalid(format!("{}: {e}", data.display())))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "obj"))
-        .filter(|p| {
-            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-            !validation.contains(&stem)
-        })
-        .collect();
-    files.sort();
+    let mut files = fcl_gpu::batch::list_meshes(&data)?;
+    files.retain(|p| {
+        let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        !validation.contains(&stem)
+    });
     println!("mesh,noise,reference_deg,raw_deg");
     let mut pairs = Vec::new();
     for f in &files {

@@ -104,6 +104,18 @@ pub fn is_mesh_file(p: &Path) -> bool {
     p.is_file() && io::Format::from_path(p).is_ok()
 }
 
+/// The mesh files directly in `dir` ([`is_mesh_file`]), sorted: what `train --data` and
+/// `eval --clean` read from a folder.
+pub fn list_meshes(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| is_mesh_file(p))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
 /// `<stem>-<tag>.<ext>` beside `input` (a command's default output), byte for byte whatever
 /// the name's encoding.
 pub fn default_output(input: &Path, tag: &str) -> PathBuf {

@@ -30,6 +30,12 @@ fn noisy_cube(n: usize, seed: u64) -> Mesh {
     )
 }
 
+/// `m` with the noise of spec string `spec` and `seed`.
+fn noised(m: &Mesh, spec: &str, seed: u64) -> Mesh {
+    let spec: noise::NoiseSpec = spec.parse().unwrap();
+    noise::add_noise(m, &spec.with_seed(seed))
+}
+
 fn real_mesh() -> Option<Mesh> {
     let shared = common::shared_dir()?;
     let clean = io::read(&shared.join("data/train/cow.obj")).unwrap().mesh;
@@ -223,10 +229,7 @@ fn whole_denoise_matches_the_cpu() {
 /// backends.
 #[test]
 fn tangential_relaxation_matches_the_cpu() {
-    let iso = |m: Mesh, s: &str| {
-        let spec: noise::NoiseSpec = s.parse().unwrap();
-        noise::add_noise(&m, &spec.with_seed(5))
-    };
+    let iso = |m: Mesh, s: &str| noised(&m, s, 5);
     let rounds = DenoiseOptions {
         passes: 2,
         vertex_iters: 5,
@@ -316,8 +319,7 @@ fn a_noise_calibration_moves_both_backends_alike() {
         offset: 0.0,
     });
     let Some(mut g) = gpu(&model) else { return };
-    let spec: noise::NoiseSpec = "iso:0.4".parse().unwrap();
-    let m = noise::add_noise(&procedural::sphere(3), &spec.with_seed(5));
+    let m = noised(&procedural::sphere(3), "iso:0.4", 5);
     let topo = Topology::new(&m);
     let auto = fcl_gpu::net::DenoiseOptions::from_counts(
         fcl_gpu::net::PassCount::Auto,
@@ -369,10 +371,7 @@ fn a_noise_calibration_moves_both_backends_alike() {
 /// clearly.
 #[test]
 fn the_tangential_vertex_update_matches_the_cpu() {
-    let iso = |m: Mesh, s: &str| {
-        let spec: noise::NoiseSpec = s.parse().unwrap();
-        noise::add_noise(&m, &spec.with_seed(7))
-    };
+    let iso = |m: Mesh, s: &str| noised(&m, s, 7);
     let default = DenoiseOptions {
         passes: 2,
         vertex_iters: 5,

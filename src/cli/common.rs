@@ -45,18 +45,8 @@ pub(super) fn check_outputs(loaded: &LoadedMesh, out: &Path, force: bool) -> Res
     Ok(())
 }
 
-pub(super) fn is_mesh(p: &Path) -> bool {
-    crate::batch::is_mesh_file(p)
-}
-
 pub(super) fn list_meshes(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| Error::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| is_mesh(p))
-        .collect();
-    v.sort();
-    Ok(v)
+    crate::batch::list_meshes(dir)
 }
 
 pub(super) fn stem(p: &Path) -> String {

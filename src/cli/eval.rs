@@ -54,11 +54,11 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
             Some(p) => Model::load(&p)?,
             None => Model::builtin(),
         };
-        let opts = relax.apply(passes.apply(DenoiseOptions {
-            vertex_iters,
+        // What `denoise` runs with the same flags.
+        let opts = DenoiseOptions {
             tangential,
-            ..DenoiseOptions::plain()
-        }));
+            ..DenoiseOptions::from_counts(passes, relax, Some(vertex_iters))
+        };
         Some((model, opts))
     };
     let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();

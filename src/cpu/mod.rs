@@ -302,9 +302,5 @@ pub fn probe(
             }
         }
     }
-    let signals = probe_signals(&sample, one_minus_wn, &filtered, &pf.normals);
-    PassSignals {
-        noise_deg: model.config.rule_noise_deg(signals.noise_deg),
-        ..signals
-    }
+    probe_signals(&model.config, &sample, one_minus_wn, &filtered, &pf.normals)
 }

@@ -95,8 +95,11 @@ impl GpuDenoiser {
         // A tangential share other than the two `prepare` recorded: its steps, recorded once
         // for this run.
         let share = opts.tangential;
-        let recorded = [0.0, crate::net::HEAVY_NOISE_TANGENTIAL].contains(&share);
-        let custom = (!recorded).then(|| self.record_vertex_steps(prepared, share));
+        let custom = prepared
+            .programs
+            .vertex_steps(share)
+            .is_none()
+            .then(|| self.record_vertex_steps(prepared, share));
         self.last_pass_signals.clear();
         for _ in 0..rounds {
             let mut enc = self.device.create_command_encoder(&Default::default());

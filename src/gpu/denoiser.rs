@@ -66,6 +66,21 @@ pub(super) struct Programs {
     store: [Program; 2],
 }
 
+impl Programs {
+    /// The vertex steps recorded for tangential share `share`: 0 (the spec's) and
+    /// [`HEAVY_NOISE_TANGENTIAL`](crate::net::HEAVY_NOISE_TANGENTIAL); `None` for any other,
+    /// which a run records for itself.
+    pub(super) fn vertex_steps(&self, share: f32) -> Option<&[Program; 2]> {
+        if share == 0.0 {
+            Some(&self.vertex_step)
+        } else if share == crate::net::HEAVY_NOISE_TANGENTIAL {
+            Some(&self.vertex_step_tangential)
+        } else {
+            None
+        }
+    }
+}
+
 impl Prepared {
     /// Number of network chunks.
     pub fn chunks(&self) -> usize {
@@ -611,13 +626,8 @@ impl GpuDenoiser {
                 "pre-smoothing (DenoiseOptions::presmooth) runs on the host in denoise; encode records passes only".into(),
             ));
         }
-        let pr = &prepared.programs;
         let share = opts.tangential;
-        let steps = if share == 0.0 {
-            &pr.vertex_step
-        } else if share == crate::net::HEAVY_NOISE_TANGENTIAL {
-            &pr.vertex_step_tangential
-        } else {
+        let Some(steps) = prepared.programs.vertex_steps(share) else {
             return Err(Error::Unsupported(format!(
                 "encode records the vertex update with tangential share 0 or {} (prepared once); {share} needs denoise, which records it per run",
                 crate::net::HEAVY_NOISE_TANGENTIAL,

@@ -106,8 +106,9 @@ pub fn face_geometry(
 }
 
 /// Records one Jacobi vertex step `src → dst` with fixed `normal` and the centroids of `src`,
-/// moving interior vertices `tangential` of the way to their ring mean within the tangent
-/// plane as well (0: the spec's step; [`crate::filter::update_vertices`] on the CPU).
+/// moving interior vertices `tangential` of the way to their ring mean along the surface as
+/// well (in its plane, along a crease; 0: the spec's step; [`crate::filter::update_vertices`]
+/// on the CPU).
 #[allow(clippy::too_many_arguments)]
 pub fn vertex_step(
     k: &Kernels,

@@ -58,10 +58,12 @@ impl GpuDenoiser {
         self.check_errors()?;
         let vecs = |v: &[f32]| -> Vec<Vec3> { v.chunks_exact(3).map(Vec3::from_slice).collect() };
         let sum: f64 = sums[..counted].iter().map(|&x| x as f64).sum();
-        let signals = probe_signals(&sample, sum, &vecs(&filtered), &vecs(&input));
-        Ok(PassSignals {
-            noise_deg: self.config().rule_noise_deg(signals.noise_deg),
-            ..signals
-        })
+        Ok(probe_signals(
+            self.config(),
+            &sample,
+            sum,
+            &vecs(&filtered),
+            &vecs(&input),
+        ))
     }
 }

@@ -197,9 +197,12 @@ pub fn probe_sample(topo: &Topology, faces: usize) -> ProbeSample {
 
 /// A plain first pass's signals estimated from the probe: `sum_one_minus_wn` is Σ 1 − W^n
 /// over the sample's faces (not the partners), `filtered` and `input` are per face (only the
-/// sample's centres are read) the filtered normals and the input's face normals. Both
-/// backends call this with what their network made of the sample.
+/// sample's centres are read) the filtered normals and the input's face normals; the noise
+/// estimate goes through `config`'s calibration
+/// ([`rule_noise_deg`](super::Config::rule_noise_deg)), as every pass's does. Both backends
+/// call this with what their network made of the sample.
 pub fn probe_signals(
+    config: &super::Config,
     sample: &ProbeSample,
     sum_one_minus_wn: f64,
     filtered: &[Vec3],
@@ -216,8 +219,9 @@ pub fn probe_signals(
         .iter()
         .map(|&f| shift_angle(filtered[f as usize], input[f as usize]) as f64)
         .sum();
+    let raw = predicted_noise_deg(sum_one_minus_wn, sample.faces.len());
     PassSignals {
-        noise_deg: predicted_noise_deg(sum_one_minus_wn, sample.faces.len()),
+        noise_deg: config.rule_noise_deg(raw),
         flat_share: super::flat_share(flat as u64, sample.pairs.len() as u64),
         shift_deg: normal_shift_deg(shift, sample.faces.len()),
     }
@@ -337,7 +341,7 @@ mod tests {
                 }
             })
             .collect();
-        let got = probe_signals(&s, 7.5, &filtered, &input);
+        let got = probe_signals(&crate::net::Config::tiny(), &s, 7.5, &filtered, &input);
         let (flat, pairs) = crate::net::flat_pair_counts(&filtered, &topo);
         assert_eq!(got.flat_share, crate::net::flat_share(flat, pairs));
         assert_eq!(got.noise_deg, predicted_noise_deg(7.5, m.num_faces()));
