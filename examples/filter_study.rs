@@ -1,0 +1,211 @@
+//! What limits the filtered normals of one pass (built-in model, CPU, seed 0, the nine
+//! validation meshes), three questions at once:
+//!
+//! - **Turns.** The spec's patch frame turns the mean normal onto +z by the minimal rotation,
+//!   so the turn about z follows the mesh's orientation. E_a of the filtered normals with the
+//!   patch features turned by 0°, 90°, 180°, 270° about z, and with the coefficients averaged
+//!   over the four (a test-time ensemble at 4× the network's cost).
+//! - **W^n as a noise estimate.** W^n's training target is 1 − angle/π between a face's noisy
+//!   and clean normal: the mean true angle, the mean predicted one, their correlation over the
+//!   centre faces, and the mean turn the filter gives each normal.
+//! - **A cap on the turn.** Each filtered normal reached from the noisy one by turning at most
+//!   κ × a noise angle: the network's own per-face estimate (κ 2), the true per-face angle
+//!   (an oracle, κ 1), the true mean angle of the mesh (an oracle, κ 1.5), and the median
+//!   angle between edge-adjacent input faces (measurable, κ 2). E_a of the normals (a) and of
+//!   the mesh after the K = 10 vertex update (b).
+//!
+//! One CSV row per mesh and noise on stdout, then the group means (all nine, CAD, organic).
+//!
+//! ```sh
+//! cargo run --release --example filter_study -- [--noise normal:0.1,...] [--data ../shared/data]
+//! ```
+
+use fcl_gpu::filter::update_vertices;
+use fcl_gpu::patch::{self, FEAT};
+use fcl_gpu::{cpu, metrics, net::Model, Mesh, Topology};
+use glam::Vec3;
+use std::collections::BTreeMap;
+
+#[path = "common/validation.rs"]
+mod validation;
+use validation::MESHES;
+
+/// Turns of the patch frame about z.
+const TURNS: usize = 4;
+
+const COLUMNS: &str = "turn0,turn90,turn180,turn270,turns_mean,\
+true_deg,wn_deg,wn_r,filter_turn_deg,\
+plain_a,plain_b,cap_wn2_a,cap_wn2_b,cap_oracle_face1_a,cap_oracle_face1_b,\
+cap_oracle_level1.5_a,cap_oracle_level1.5_b,cap_dihedral2_a,cap_dihedral2_b";
+
+/// `feat` with every slot's normal and centroid turned by `a` radians about z.
+fn turned(feat: &[f32], a: f32) -> Vec<f32> {
+    let (s, c) = a.sin_cos();
+    let mut out = feat.to_vec();
+    for slot in out.chunks_exact_mut(FEAT) {
+        for o in [0, 3] {
+            let (x, y) = (slot[o], slot[o + 1]);
+            slot[o] = c * x - s * y;
+            slot[o + 1] = s * x + c * y;
+        }
+    }
+    out
+}
+
+/// `from` turned towards `to` by at most `limit` radians.
+fn turn_towards(from: Vec3, to: Vec3, limit: f32) -> Vec3 {
+    let phi = angle(from, to);
+    let axis = from.cross(to);
+    if phi <= limit || axis.length() < 1e-9 {
+        return to;
+    }
+    glam::Quat::from_axis_angle(axis.normalize(), limit) * from
+}
+
+fn angle(a: Vec3, b: Vec3) -> f32 {
+    a.dot(b).clamp(-1.0, 1.0).acos()
+}
+
+/// The median angle between the normals of edge-adjacent faces (each pair once).
+fn median_dihedral(normals: &[Vec3], topo: &Topology) -> f32 {
+    let mut d: Vec<f32> = Vec::new();
+    for (f, n) in normals.iter().enumerate() {
+        for &g in topo.face_edge_neighbors.row(f) {
+            if g as usize > f {
+                d.push(angle(*n, normals[g as usize]));
+            }
+        }
+    }
+    if d.is_empty() {
+        return std::f32::consts::PI;
+    }
+    let k = d.len() / 2;
+    *d.select_nth_unstable_by(k, |a, b| a.total_cmp(b)).1
+}
+
+/// E_a of `normals` and of `noisy` moved onto them by K = 10 vertex iterations.
+fn both_errors(
+    noisy: &Mesh,
+    topo: &Topology,
+    normals: &[Vec3],
+    clean: &Mesh,
+    truth: &[Vec3],
+) -> [f64; 2] {
+    let mut m = noisy.clone();
+    update_vertices(&mut m.positions, &m.faces, topo, normals, 10, None, 0.0);
+    [
+        metrics::angle_error_normals(normals, truth).0,
+        metrics::angle_error(&m, clean).0,
+    ]
+}
+
+/// Pearson correlation of two equally long series.
+fn correlation(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    sxy / (sxx * syy).sqrt().max(1e-300)
+}
+
+fn main() -> fcl_gpu::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let arg = |name: &str| validation::arg(&args, name);
+    let noises = arg("--noise").unwrap_or_else(|| "normal:0.1,normal:0.3,iso:0.3,view:0.3".into());
+    let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));
+    let model = Model::builtin();
+    let cfg = &model.config;
+    let mut sums: BTreeMap<(usize, String), (usize, Vec<f64>)> = BTreeMap::new();
+    println!("mesh,kind,noise,{COLUMNS}");
+    for (dir, name) in MESHES {
+        let kind = validation::kind(&data, dir, name)?;
+        let (clean, topo, truth) = validation::load(&data, dir, name)?;
+        for (ni, spec) in noises.split(',').enumerate() {
+            let noisy = validation::noisy(&clean, spec)?;
+            let pf = cpu::PassFeatures::new(&noisy, &topo, cfg.mean_iters);
+            let src = pf.source(&noisy, &topo);
+            let centers: Vec<u32> = (0..noisy.num_faces() as u32).collect();
+            let base = patch::build(&src, &centers, cfg.r, cfg.n);
+            let mut row = Vec::new();
+
+            // Turns, and the ensemble over them.
+            let mut mean = vec![0.0f32; base.len() * base.n];
+            let mut plain = None;
+            for t in 0..TURNS {
+                let mut b = base.clone();
+                b.feat = turned(&base.feat, t as f32 * std::f32::consts::TAU / TURNS as f32);
+                let out = cpu::forward(&model, &b);
+                let filtered = cpu::filter_normals(&b, &out.coeff, &pf.normals);
+                row.push(metrics::angle_error_normals(&filtered, &truth).0);
+                for (m, c) in mean.iter_mut().zip(&out.coeff) {
+                    *m += c / TURNS as f32;
+                }
+                if t == 0 {
+                    plain = Some((out, filtered));
+                }
+            }
+            let ensemble = cpu::filter_normals(&base, &mean, &pf.normals);
+            row.push(metrics::angle_error_normals(&ensemble, &truth).0);
+
+            // W^n of the centre slots as a per-face noise angle.
+            let (out, filtered) = plain.expect("at least one turn");
+            let true_angle: Vec<f32> = (0..base.len())
+                .map(|f| angle(pf.normals[f], truth[f]))
+                .collect();
+            let wn_angle: Vec<f32> = (0..base.len())
+                .map(|p| (1.0 - out.wn[p * base.n]) * std::f32::consts::PI)
+                .collect();
+            let deg = |v: &[f32]| {
+                v.iter()
+                    .map(|x| x.to_degrees() as f64)
+                    .collect::<Vec<f64>>()
+            };
+            let mean_deg = |v: &[f32]| deg(v).iter().sum::<f64>() / v.len() as f64;
+            let filter_turn: Vec<f32> = (0..base.len())
+                .map(|f| angle(pf.normals[f], filtered[f]))
+                .collect();
+            row.push(mean_deg(&true_angle));
+            row.push(mean_deg(&wn_angle));
+            row.push(correlation(&deg(&true_angle), &deg(&wn_angle)));
+            row.push(mean_deg(&filter_turn));
+
+            // Caps on the turn.
+            let level = true_angle.iter().sum::<f32>() / true_angle.len() as f32;
+            let dihedral = median_dihedral(&pf.normals, &topo);
+            let caps: [&dyn Fn(usize) -> f32; 5] = [
+                &|_| f32::INFINITY,
+                &|f| 2.0 * wn_angle[f],
+                &|f| true_angle[f],
+                &|_| 1.5 * level,
+                &|_| 2.0 * dihedral,
+            ];
+            for cap in caps {
+                let capped: Vec<Vec3> = (0..base.len())
+                    .map(|f| turn_towards(pf.normals[f], filtered[f], cap(f)))
+                    .collect();
+                row.extend(both_errors(&noisy, &topo, &capped, &clean, &truth));
+            }
+
+            let cells: Vec<String> = row.iter().map(|e| format!("{e:.3}")).collect();
+            println!("{name},{kind},{spec},{}", cells.join(","));
+            for g in ["all 9".to_string(), kind.clone()] {
+                let e = sums.entry((ni, g)).or_insert((0, vec![0.0; row.len()]));
+                e.0 += 1;
+                for (s, x) in e.1.iter_mut().zip(&row) {
+                    *s += x;
+                }
+            }
+        }
+    }
+    println!("\nnoise,group,{COLUMNS}");
+    let names: Vec<&str> = noises.split(',').collect();
+    for ((ni, g), (n, s)) in &sums {
+        let cells: Vec<String> = s.iter().map(|x| format!("{:.3}", x / *n as f64)).collect();
+        println!("{},{g},{}", names[*ni], cells.join(","));
+    }
+    Ok(())
+}
