@@ -1,4 +1,4 @@
-//! What limits the filtered normals of one pass (built-in model, CPU, seed 0, the nine
+//! What limits the filtered normals of one pass (built-in model or `--model`, CPU, seed 0, the nine
 //! validation meshes), three questions at once:
 //!
 //! - **Turns.** The spec's patch frame turns the mean normal onto +z by the minimal rotation,
@@ -17,7 +17,7 @@
 //! One CSV row per mesh and noise on stdout, then the group means (all nine, CAD, organic).
 //!
 //! ```sh
-//! cargo run --release --example filter_study -- [--noise normal:0.1,...] [--data ../shared/data]
+//! cargo run --release --example filter_study -- [--noise normal:0.1,...] [--data ../shared/data] [--model M]
 //! ```
 
 use fcl_gpu::filter::update_vertices;
@@ -117,7 +117,10 @@ fn main() -> fcl_gpu::Result<()> {
     let arg = |name: &str| validation::arg(&args, name);
     let noises = arg("--noise").unwrap_or_else(|| "normal:0.1,normal:0.3,iso:0.3,view:0.3".into());
     let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));
-    let model = Model::builtin();
+    let model = match arg("--model") {
+        Some(path) => Model::load(std::path::Path::new(&path))?,
+        None => Model::builtin(),
+    };
     let cfg = &model.config;
     let mut sums: BTreeMap<(usize, String), (usize, Vec<f64>)> = BTreeMap::new();
     println!("mesh,kind,noise,{COLUMNS}");
