@@ -21,8 +21,9 @@
 //! ```
 
 use fcl_gpu::filter::update_vertices;
+use fcl_gpu::net::{normal_shift_deg, normal_shift_sum, shift_angle, Model, DEFAULT_VERTEX_ITERS};
 use fcl_gpu::patch::{self, FEAT};
-use fcl_gpu::{cpu, metrics, net::Model, Mesh, Topology};
+use fcl_gpu::{cpu, metrics, Mesh, Topology};
 use glam::Vec3;
 use std::collections::BTreeMap;
 
@@ -54,16 +55,12 @@ fn turned(feat: &[f32], a: f32) -> Vec<f32> {
 
 /// `from` turned towards `to` by at most `limit` radians.
 fn turn_towards(from: Vec3, to: Vec3, limit: f32) -> Vec3 {
-    let phi = angle(from, to);
+    let phi = shift_angle(from, to);
     let axis = from.cross(to);
     if phi <= limit || axis.length() < 1e-9 {
         return to;
     }
     glam::Quat::from_axis_angle(axis.normalize(), limit) * from
-}
-
-fn angle(a: Vec3, b: Vec3) -> f32 {
-    a.dot(b).clamp(-1.0, 1.0).acos()
 }
 
 /// The median angle between the normals of edge-adjacent faces (each pair once).
@@ -72,7 +69,7 @@ fn median_dihedral(normals: &[Vec3], topo: &Topology) -> f32 {
     for (f, n) in normals.iter().enumerate() {
         for &g in topo.face_edge_neighbors.row(f) {
             if g as usize > f {
-                d.push(angle(*n, normals[g as usize]));
+                d.push(shift_angle(*n, normals[g as usize]));
             }
         }
     }
@@ -83,7 +80,7 @@ fn median_dihedral(normals: &[Vec3], topo: &Topology) -> f32 {
     *d.select_nth_unstable_by(k, |a, b| a.total_cmp(b)).1
 }
 
-/// E_a of `normals` and of `noisy` moved onto them by K = 10 vertex iterations.
+/// E_a of `normals` and of `noisy` moved onto them by the shipped K vertex iterations.
 fn both_errors(
     noisy: &Mesh,
     topo: &Topology,
@@ -92,7 +89,15 @@ fn both_errors(
     truth: &[Vec3],
 ) -> [f64; 2] {
     let mut m = noisy.clone();
-    update_vertices(&mut m.positions, &m.faces, topo, normals, 10, None, 0.0);
+    update_vertices(
+        &mut m.positions,
+        &m.faces,
+        topo,
+        normals,
+        DEFAULT_VERTEX_ITERS,
+        None,
+        0.0,
+    );
     [
         metrics::angle_error_normals(normals, truth).0,
         metrics::angle_error(&m, clean).0,
@@ -157,7 +162,7 @@ fn main() -> fcl_gpu::Result<()> {
             // W^n of the centre slots as a per-face noise angle.
             let (out, filtered) = plain.expect("at least one turn");
             let true_angle: Vec<f32> = (0..base.len())
-                .map(|f| angle(pf.normals[f], truth[f]))
+                .map(|f| shift_angle(pf.normals[f], truth[f]))
                 .collect();
             let wn_angle: Vec<f32> = (0..base.len())
                 .map(|p| (1.0 - out.wn[p * base.n]) * std::f32::consts::PI)
@@ -168,13 +173,13 @@ fn main() -> fcl_gpu::Result<()> {
                     .collect::<Vec<f64>>()
             };
             let mean_deg = |v: &[f32]| deg(v).iter().sum::<f64>() / v.len() as f64;
-            let filter_turn: Vec<f32> = (0..base.len())
-                .map(|f| angle(pf.normals[f], filtered[f]))
-                .collect();
             row.push(mean_deg(&true_angle));
             row.push(mean_deg(&wn_angle));
             row.push(correlation(&deg(&true_angle), &deg(&wn_angle)));
-            row.push(mean_deg(&filter_turn));
+            row.push(normal_shift_deg(
+                normal_shift_sum(&filtered, &pf.normals),
+                base.len(),
+            ));
 
             // Caps on the turn.
             let level = true_angle.iter().sum::<f32>() / true_angle.len() as f32;
