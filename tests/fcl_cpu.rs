@@ -109,6 +109,35 @@ fn sub_batches_do_not_change_the_result() {
 }
 
 #[test]
+fn mn_centre_features_end_in_the_forwards_wn() {
+    // M_n's last layer on the hidden part of each centre row must give the forward's W^n
+    // there; F_0 and g are the other parts (37 patches: several sub-batches).
+    use fcl_gpu::net::{Act, Architecture, Param};
+    let cfg = Config::tiny();
+    let a = Architecture::new(&cfg);
+    let m = procedural::sphere(2);
+    let centers: Vec<u32> = (0..37).map(|i| i * 3).collect();
+    let model = Model::init(cfg.clone(), 4).unwrap();
+    let b = batch_for(&m, &cfg, &centers);
+    let out = cpu::forward(&model, &b);
+    let feats = cpu::forward::mn_centre_features(&model, &b);
+    let width = cpu::forward::mn_centre_width(&a);
+    assert_eq!(feats.len(), centers.len() * width);
+    let last = a.mn_mlp.layers.last().unwrap();
+    let (w, bias) = (
+        model.get(&last.id.tensor(Param::W)),
+        model.get(&last.id.tensor(Param::B)),
+    );
+    for p in 0..centers.len() {
+        let h = &feats[p * width..p * width + last.input];
+        let z: f32 = h.iter().zip(w).map(|(x, w)| x * w).sum::<f32>() + bias[0];
+        let wn = Act::Sigmoid.apply(z, cfg.slope);
+        let got = out.wn[p * b.n];
+        assert!((wn - got).abs() <= 1e-5, "patch {p}: {wn} vs W^n {got}");
+    }
+}
+
+#[test]
 fn sub_batches_hold_the_widest_row_matrix_within_budget() {
     use fcl_gpu::net::Architecture;
     let (small, paper) = (

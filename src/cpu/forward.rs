@@ -219,3 +219,41 @@ fn forward_with(model: &Model, batch: &PatchBatch, scratch: &mut Scratch) -> Out
         logits,
     }
 }
+
+/// Width of [`mn_centre_features`]' rows for `a`: M_n's last hidden layer, then F_0, then g.
+pub fn mn_centre_width(a: &Architecture) -> usize {
+    let hidden = a.mn_mlp.layers[a.mn_mlp.layers.len() - 2].out;
+    hidden + a.mn_gc.face_width() + a.mn_gc.last_width() * 2
+}
+
+/// What M_n knows about each patch's centre face, one row per patch: its last hidden layer
+/// (the input of the Linear → 1 that gives W^n), the centre's face-wise F_0 and the pooled g.
+pub fn mn_centre_features(model: &Model, batch: &PatchBatch) -> Vec<f32> {
+    let a = Architecture::new(&model.config);
+    let sb = sub_batch(&a);
+    let parts: Vec<Vec<f32>> = (0..batch.len().div_ceil(sb))
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, i| {
+            let sub = batch.slice(i * sb, ((i + 1) * sb).min(batch.len()));
+            let rows = Rows::new(&sub);
+            let feat = gather_features(&sub, &rows, FEAT);
+            let f = gc_stack(model, &a.mn_gc, &feat, &rows, scratch).to_vec();
+            let (fw, off) = (a.mn_gc.face_width(), a.mn_gc.offsets());
+            let lw = a.mn_gc.last_width();
+            let g = pool(&f[off[2]..], lw, fw, &rows.off);
+            let mut hidden_chain = a.mn_mlp.clone();
+            hidden_chain.layers.pop();
+            let h = row_chain(model, &hidden_chain, &f, &g, &rows);
+            let hw = hidden_chain.layers.last().map_or(0, |l| l.out);
+            let mut out = Vec::new();
+            for p in 0..sub.len() {
+                let r = rows.off[p];
+                out.extend_from_slice(&h[r * hw..(r + 1) * hw]);
+                out.extend_from_slice(&f[r * fw..(r + 1) * fw]);
+                out.extend_from_slice(&g[p * 2 * lw..(p + 1) * 2 * lw]);
+            }
+            out
+        })
+        .collect();
+    parts.concat()
+}

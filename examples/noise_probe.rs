@@ -1,0 +1,266 @@
+//! Does the shipped network know each face's noise? A linear probe, fitted by least squares on
+//! the training meshes, from what M_n computes for a patch's centre face (its last hidden
+//! layer, F_0 and the pooled g, with a^M) to the true angle between the face's noisy and
+//! clean normal; then read on the nine validation meshes (one pass, seed 0): its correlation
+//! with the truth, and E_a of the mesh after the K = 10 vertex update when each filtered
+//! normal may turn at most κ × the probe's angle from the noisy one.
+//!
+//! ```sh
+//! cargo run --release --example noise_probe -- [--data ../shared/data] [--model M] \
+//!     [--train-noise normal:0.1,...] [--noise normal:0.1,...] [--per-mesh 1500]
+//! ```
+
+use fcl_gpu::filter::update_vertices;
+use fcl_gpu::net::{shift_angle, Architecture, Model, DEFAULT_VERTEX_ITERS};
+use fcl_gpu::patch::{self, FEAT};
+use fcl_gpu::{cpu, metrics, Mesh, Topology};
+use glam::Vec3;
+use std::collections::BTreeMap;
+
+#[path = "common/validation.rs"]
+mod validation;
+use validation::MESHES;
+
+const KAPPAS: [f32; 4] = [1.0, 1.5, 2.0, 3.0];
+
+/// `from` turned towards `to` by at most `limit` radians.
+fn turn_towards(from: Vec3, to: Vec3, limit: f32) -> Vec3 {
+    let phi = shift_angle(from, to);
+    let axis = from.cross(to);
+    if phi <= limit || axis.length() < 1e-9 {
+        return to;
+    }
+    glam::Quat::from_axis_angle(axis.normalize(), limit) * from
+}
+
+/// Pearson correlation of two equally long series.
+fn correlation(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    sxy / (sxx * syy).sqrt().max(1e-300)
+}
+
+/// The probe's inputs for every patch of `batch`: M_n's centre features, a^M, then 1.
+fn probe_rows(model: &Model, batch: &patch::PatchBatch) -> (Vec<f64>, usize) {
+    let a = Architecture::new(&model.config);
+    let w = cpu::forward::mn_centre_width(&a);
+    let f = cpu::forward::mn_centre_features(model, batch);
+    let d = w + 2;
+    let mut x = Vec::with_capacity(batch.len() * d);
+    for p in 0..batch.len() {
+        x.extend(f[p * w..(p + 1) * w].iter().map(|&v| v as f64));
+        x.push(batch.feat[p * batch.n * FEAT + 6] as f64);
+        x.push(1.0);
+    }
+    (x, d)
+}
+
+/// Solves `a x = b` for symmetric positive definite `a` (d × d) by Cholesky.
+fn solve_spd(mut a: Vec<f64>, mut b: Vec<f64>, d: usize) -> Vec<f64> {
+    for j in 0..d {
+        let mut s = a[j * d + j];
+        for k in 0..j {
+            s -= a[j * d + k] * a[j * d + k];
+        }
+        let l = s.max(1e-300).sqrt();
+        a[j * d + j] = l;
+        for i in j + 1..d {
+            let mut s = a[i * d + j];
+            for k in 0..j {
+                s -= a[i * d + k] * a[j * d + k];
+            }
+            a[i * d + j] = s / l;
+        }
+    }
+    for i in 0..d {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i * d + k] * b[k];
+        }
+        b[i] = s / a[i * d + i];
+    }
+    for i in (0..d).rev() {
+        let mut s = b[i];
+        for k in i + 1..d {
+            s -= a[k * d + i] * b[k];
+        }
+        b[i] = s / a[i * d + i];
+    }
+    b
+}
+
+/// E_a of `noisy` moved onto `normals` by the shipped K vertex iterations.
+fn updated_error(noisy: &Mesh, topo: &Topology, normals: &[Vec3], clean: &Mesh) -> f64 {
+    let mut m = noisy.clone();
+    update_vertices(
+        &mut m.positions,
+        &m.faces,
+        topo,
+        normals,
+        DEFAULT_VERTEX_ITERS,
+        None,
+        0.0,
+    );
+    metrics::angle_error(&m, clean).0
+}
+
+fn main() -> fcl_gpu::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let arg = |name: &str| validation::arg(&args, name);
+    let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));
+    let model = match arg("--model") {
+        Some(path) => Model::load(std::path::Path::new(&path))?,
+        None => Model::builtin(),
+    };
+    let train_noise = arg("--train-noise").unwrap_or_else(|| {
+        "normal:0.1,normal:0.2,normal:0.3,normal:0.5,normal:0.7,iso:0.2,iso:0.4,imp:0.2,imp:0.5,\
+normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
+            .into()
+    });
+    let noises = arg("--noise").unwrap_or_else(|| {
+        "normal:0.1,normal:0.3,iso:0.3,imp:0.2,view:0.3,corr:0.3,depth:0.4".into()
+    });
+    let per_mesh: usize = arg("--per-mesh").map_or(1500, |s| s.parse().expect("--per-mesh N"));
+    let cfg = &model.config;
+
+    // Fit on the training meshes (never a validation mesh), noise seeds 1, 2, ...
+    let held: Vec<&str> = MESHES.iter().map(|m| m.1).collect();
+    let mut train: Vec<String> = std::fs::read_dir(data.join("train"))
+        .map_err(|e| fcl_gpu::Error::Invalid(format!("{}: {e}", data.display())))?
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let p = e.path();
+            let stem = p.file_stem()?.to_str()?.to_string();
+            (p.extension()? == "obj" && !held.contains(&stem.as_str())).then_some(stem)
+        })
+        .collect();
+    train.sort();
+    let mut xtx: Vec<f64> = Vec::new();
+    let mut xty: Vec<f64> = Vec::new();
+    let mut d = 0;
+    let mut pairs_t = Vec::new();
+    let t0 = std::time::Instant::now();
+    for name in &train {
+        let (clean, topo, truth) = validation::load(&data, "train", name)?;
+        for (ni, spec) in train_noise.split(',').enumerate() {
+            let parsed: fcl_gpu::noise::NoiseSpec =
+                spec.parse().map_err(fcl_gpu::Error::Invalid)?;
+            let noisy = fcl_gpu::noise::add_noise(&clean, &parsed.with_seed(1 + ni as u64));
+            let pf = cpu::PassFeatures::new(&noisy, &topo, cfg.mean_iters);
+            let src = pf.source(&noisy, &topo);
+            let nf = noisy.num_faces();
+            let step = nf.div_ceil(per_mesh).max(1);
+            let centres: Vec<u32> = (0..nf as u32).step_by(step).collect();
+            let batch = patch::build(&src, &centres, cfg.r, cfg.n);
+            let (x, dd) = probe_rows(&model, &batch);
+            if d == 0 {
+                d = dd;
+                xtx = vec![0.0; d * d];
+                xty = vec![0.0; d];
+            }
+            for (p, &c) in centres.iter().enumerate() {
+                let row = &x[p * d..(p + 1) * d];
+                let y = shift_angle(pf.normals[c as usize], truth[c as usize]) as f64;
+                for i in 0..d {
+                    xty[i] += row[i] * y;
+                    let ri = row[i];
+                    for j in 0..=i {
+                        xtx[i * d + j] += ri * row[j];
+                    }
+                }
+                pairs_t.push(y);
+            }
+        }
+        eprintln!("fitted on {name} ({:.0} s)", t0.elapsed().as_secs_f64());
+    }
+    for i in 0..d {
+        for j in 0..i {
+            xtx[j * d + i] = xtx[i * d + j];
+        }
+    }
+    let lambda: f64 = arg("--ridge").map_or(1e-3, |s| s.parse().expect("--ridge X"));
+    for i in 0..d - 1 {
+        xtx[i * d + i] *= 1.0 + lambda;
+    }
+    let beta = solve_spd(xtx, xty, d);
+    eprintln!("{} training rows, {d} inputs", pairs_t.len());
+
+    let mut cols = vec![
+        "true_deg".to_string(),
+        "probe_deg".into(),
+        "probe_r".into(),
+        "wn_r".into(),
+        "plain_b".into(),
+    ];
+    cols.extend(KAPPAS.iter().map(|k| format!("cap_probe{k}_b")));
+    let cols = cols.join(",");
+    println!("mesh,kind,noise,{cols}");
+    let mut sums: BTreeMap<(usize, String), (usize, Vec<f64>)> = BTreeMap::new();
+    for (dir, name) in MESHES {
+        let kind = validation::kind(&data, dir, name)?;
+        let (clean, topo, truth) = validation::load(&data, dir, name)?;
+        for (ni, spec) in noises.split(',').enumerate() {
+            let noisy = validation::noisy(&clean, spec)?;
+            let pf = cpu::PassFeatures::new(&noisy, &topo, cfg.mean_iters);
+            let src = pf.source(&noisy, &topo);
+            let centres: Vec<u32> = (0..noisy.num_faces() as u32).collect();
+            let batch = patch::build(&src, &centres, cfg.r, cfg.n);
+            let out = cpu::forward(&model, &batch);
+            let filtered = cpu::filter_normals(&batch, &out.coeff, &pf.normals);
+            let (x, _) = probe_rows(&model, &batch);
+            let pred: Vec<f32> = (0..batch.len())
+                .map(|p| {
+                    let row = &x[p * d..(p + 1) * d];
+                    row.iter()
+                        .zip(&beta)
+                        .map(|(a, b)| a * b)
+                        .sum::<f64>()
+                        .max(0.0) as f32
+                })
+                .collect();
+            let truth_deg: Vec<f64> = (0..batch.len())
+                .map(|f| shift_angle(pf.normals[f], truth[f]).to_degrees() as f64)
+                .collect();
+            let pred_deg: Vec<f64> = pred.iter().map(|p| p.to_degrees() as f64).collect();
+            let wn_deg: Vec<f64> = (0..batch.len())
+                .map(|p| (1.0 - out.wn[p * batch.n] as f64) * 180.0)
+                .collect();
+            let n = batch.len() as f64;
+            let mut row = vec![
+                truth_deg.iter().sum::<f64>() / n,
+                pred_deg.iter().sum::<f64>() / n,
+                correlation(&truth_deg, &pred_deg),
+                correlation(&truth_deg, &wn_deg),
+                updated_error(&noisy, &topo, &filtered, &clean),
+            ];
+            for k in KAPPAS {
+                let capped: Vec<Vec3> = (0..batch.len())
+                    .map(|f| turn_towards(pf.normals[f], filtered[f], k * pred[f]))
+                    .collect();
+                row.push(updated_error(&noisy, &topo, &capped, &clean));
+            }
+            let cells: Vec<String> = row.iter().map(|e| format!("{e:.3}")).collect();
+            println!("{name},{kind},{spec},{}", cells.join(","));
+            for g in ["all 9".to_string(), kind.clone()] {
+                let e = sums.entry((ni, g)).or_insert((0, vec![0.0; row.len()]));
+                e.0 += 1;
+                for (s, v) in e.1.iter_mut().zip(&row) {
+                    *s += v;
+                }
+            }
+        }
+    }
+    println!("\nnoise,group,{cols}");
+    let names: Vec<&str> = noises.split(',').collect();
+    for ((ni, g), (n, s)) in &sums {
+        let cells: Vec<String> = s.iter().map(|x| format!("{:.3}", x / *n as f64)).collect();
+        println!("{},{g},{}", names[*ni], cells.join(","));
+    }
+    Ok(())
+}
