@@ -5,9 +5,12 @@
 //! with the truth, and E_a of the mesh after the K = 10 vertex update when each filtered
 //! normal may turn at most κ × the probe's angle from the noisy one.
 //!
+//! With `--estimator E` the estimate is instead E's own W^n at the centre, read as the angle
+//! its training target encodes, (1 − W^n) × π (E: a model trained on L_Mn alone, stage 1).
+//!
 //! ```sh
 //! cargo run --release --example noise_probe -- [--data ../shared/data] [--model M] \
-//!     [--train-noise normal:0.1,...] [--noise normal:0.1,...] [--per-mesh 1500]
+//!     [--train-noise normal:0.1,...] [--noise normal:0.1,...] [--per-mesh 1500] [--estimator E]
 //! ```
 
 use fcl_gpu::filter::update_vertices;
@@ -128,6 +131,10 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
     });
     let per_mesh: usize = arg("--per-mesh").map_or(1500, |s| s.parse().expect("--per-mesh N"));
     let cfg = &model.config;
+    let estimator = match arg("--estimator") {
+        Some(path) => Some(Model::load(std::path::Path::new(&path))?),
+        None => None,
+    };
 
     // Fit on the training meshes (never a validation mesh), noise seeds 1, 2, ...
     let held: Vec<&str> = MESHES.iter().map(|m| m.1).collect();
@@ -146,7 +153,7 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
     let mut d = 0;
     let mut pairs_t = Vec::new();
     let t0 = std::time::Instant::now();
-    for name in &train {
+    for name in train.iter().filter(|_| estimator.is_none()) {
         let (clean, topo, truth) = validation::load(&data, "train", name)?;
         for (ni, spec) in train_noise.split(',').enumerate() {
             let parsed: fcl_gpu::noise::NoiseSpec =
@@ -185,11 +192,17 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
         }
     }
     let lambda: f64 = arg("--ridge").map_or(1e-3, |s| s.parse().expect("--ridge X"));
-    for i in 0..d - 1 {
+    for i in 0..d.saturating_sub(1) {
         xtx[i * d + i] *= 1.0 + lambda;
     }
-    let beta = solve_spd(xtx, xty, d);
-    eprintln!("{} training rows, {d} inputs", pairs_t.len());
+    let beta = if estimator.is_none() {
+        solve_spd(xtx, xty, d)
+    } else {
+        Vec::new()
+    };
+    if estimator.is_none() {
+        eprintln!("{} training rows, {d} inputs", pairs_t.len());
+    }
 
     let mut cols = vec![
         "true_deg".to_string(),
@@ -213,17 +226,24 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
             let batch = patch::build(&src, &centres, cfg.r, cfg.n);
             let out = cpu::forward(&model, &batch);
             let filtered = cpu::filter_normals(&batch, &out.coeff, &pf.normals);
-            let (x, _) = probe_rows(&model, &batch);
-            let pred: Vec<f32> = (0..batch.len())
-                .map(|p| {
-                    let row = &x[p * d..(p + 1) * d];
-                    row.iter()
-                        .zip(&beta)
-                        .map(|(a, b)| a * b)
-                        .sum::<f64>()
-                        .max(0.0) as f32
-                })
-                .collect();
+            let pred: Vec<f32> = match &estimator {
+                Some(e) => {
+                    let wn = cpu::forward(e, &batch).wn;
+                    (0..batch.len())
+                        .map(|p| (1.0 - wn[p * batch.n]) * std::f32::consts::PI)
+                        .collect()
+                }
+                None => {
+                    let (x, _) = probe_rows(&model, &batch);
+                    (0..batch.len())
+                        .map(|p| {
+                            let row = &x[p * d..(p + 1) * d];
+                            let y: f64 = row.iter().zip(&beta).map(|(a, b)| a * b).sum();
+                            y.max(0.0) as f32
+                        })
+                        .collect()
+                }
+            };
             let truth_deg: Vec<f64> = (0..batch.len())
                 .map(|f| shift_angle(pf.normals[f], truth[f]).to_degrees() as f64)
                 .collect();
