@@ -203,6 +203,13 @@ pub const LR: Real = Real {
     open_min: true,
     max: 1.0,
 };
+/// Wall-clock budget of one training call in minutes (`--time-limit`): up to a year.
+pub const TIME_LIMIT: Real = Real {
+    name: "--time-limit",
+    min: 0.0,
+    open_min: true,
+    max: 525_600.0,
+};
 /// A fraction of the vertices hit by impulses (`--impulsive`).
 pub const IMPULSIVE: Real = Real {
     name: "--impulsive",

@@ -474,6 +474,66 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
 }
 
 #[test]
+fn train_time_limit_stops_between_epochs_and_the_checkpoint_finishes_the_run() {
+    let dir = common::tempdir();
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(&data).unwrap();
+    io::write_mesh(&procedural::cube(4), &data.join("box.obj")).unwrap();
+    io::write_mesh(&procedural::sphere(2), &data.join("ball.obj")).unwrap();
+    let out = dir.path().join("m.safetensors");
+    let ckpt = dir.path().join("m.ckpt.safetensors");
+    let o = out.to_str().unwrap();
+    let base = [
+        "train",
+        "--data",
+        data.to_str().unwrap(),
+        "--config",
+        "tiny",
+        "--epochs",
+        "1,1,2",
+        "--samples",
+        "16",
+        "--batch",
+        "8",
+        "--no-val",
+        "--out",
+        o,
+    ];
+    // A limit of under a millisecond: at most the first epoch runs (the next would end later).
+    let r = common::bin()
+        .args(base)
+        .args(["--time-limit", "0.00001"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("stopped at the time limit"), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    let rows = |p: &std::path::Path| std::fs::read_to_string(p).unwrap().lines().count() - 1;
+    let csv = dir.path().join("m.csv");
+    assert!(
+        rows(&csv) <= 1,
+        "{}",
+        std::fs::read_to_string(&csv).unwrap()
+    );
+    let state = fcl_gpu::train::trainer::load_checkpoint(&ckpt).unwrap();
+    assert!(!state.finished());
+    // The resume runs the rest, no more and no less.
+    let r = common::bin()
+        .args(["train", "--resume", ckpt.to_str().unwrap(), "--data"])
+        .args([data.to_str().unwrap(), "--no-val", "--out", o, "--force"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("done in"), "{err}");
+    assert_eq!(rows(&csv), 4, "{}", std::fs::read_to_string(&csv).unwrap());
+    assert!(fcl_gpu::train::trainer::load_checkpoint(&ckpt)
+        .unwrap()
+        .finished());
+}
+
+#[test]
 fn taubin_denoise_and_eval_with_noise_kinds() {
     let dir = common::tempdir();
     let clean = dir.path().join("ball.obj");

@@ -63,7 +63,7 @@ fn every_stage_lowers_its_loss(make: &MakeEngine) -> Vec<EpochLog> {
         &d,
         &[],
         None,
-        None,
+        trainer::Stop::NEVER,
         &|_, _, _, _| {},
         &mut |l| logs.push(l.clone()),
     )
@@ -104,6 +104,7 @@ fn run(
     ckpt: Option<&std::path::Path>,
     stop: Option<usize>,
 ) -> TrainState {
+    let stop = trainer::Stop::after(stop);
     trainer::train(engine, s, d, &[], ckpt, stop, &|_, _, _, _| {}, &mut |_| {}).unwrap()
 }
 

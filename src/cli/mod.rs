@@ -55,7 +55,8 @@ mod parse {
     }
     real!(lambda: LAMBDA -> f32, mu: MU -> f32, lr: LR -> f32, impulsive: IMPULSIVE -> f32,
         gaussian: GAUSSIAN -> f32, noise_impulsive: NOISE_IMPULSIVE -> f32,
-        max_deg: MAX_DEG -> f32, peak_gflops: PEAK_GFLOPS -> f64, tangential: TANGENTIAL -> f32);
+        max_deg: MAX_DEG -> f32, peak_gflops: PEAK_GFLOPS -> f64, tangential: TANGENTIAL -> f32,
+        time_limit: TIME_LIMIT -> f64);
 }
 
 use crate::eval::EvalMethod;
@@ -200,6 +201,10 @@ pub struct TrainArgs {
     /// Continue from a checkpoint (its settings win over the flags above).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Stop after about this many minutes: no epoch starts that would end later, judged by
+    /// the last one's time. The checkpoint beside --out then continues the run (--resume).
+    #[arg(long, value_name = "MINUTES", value_parser = parse::time_limit)]
+    pub time_limit: Option<f64>,
     /// Seed of noise, sampling and initialisation.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

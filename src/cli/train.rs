@@ -65,12 +65,35 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
         &inst,
         &val,
         Some(&ckpt),
-        None,
+        trainer::Stop {
+            epochs: None,
+            deadline: a
+                .time_limit
+                .map(|m| t0 + std::time::Duration::from_secs_f64(m * 60.0)),
+        },
         &on_batch,
         &mut on_epoch,
     )?;
     state.model.save(&a.out, Precision::F32)?;
     let secs = t0.elapsed().as_secs_f64();
+    if !state.finished() {
+        // Also when the limit came before this call's first epoch: the message names it.
+        trainer::save_checkpoint(&state, &ckpt)?;
+        say(
+            quiet,
+            &format!(
+                "stopped at the time limit after {secs:.0} s (stage {}, {} epochs of {} done): \
+                 the model so far -> {}; continue with `fcl-gpu train --resume {} --out {} --force`",
+                state.stage + 1,
+                state.epoch,
+                state.train.epochs[state.stage],
+                a.out.display(),
+                ckpt.display(),
+                a.out.display()
+            ),
+        );
+        return Ok(());
+    }
     match last {
         Some(l) => say(
             quiet,

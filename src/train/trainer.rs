@@ -78,6 +78,16 @@ pub struct TrainState {
     pub train: TrainConfig,
 }
 
+impl TrainState {
+    /// Whether every epoch of every stage has run.
+    pub fn finished(&self) -> bool {
+        (self.stage..3).all(|s| {
+            let done = if s == self.stage { self.epoch } else { 0 };
+            self.train.epochs[s] <= done
+        })
+    }
+}
+
 /// One epoch's record (a CSV row).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpochLog {
@@ -287,9 +297,50 @@ pub fn validate_on_gpu(
     Ok(s / val.len() as f64)
 }
 
+/// When a call of [`train`] may stop before every stage is done; the checkpoint it wrote
+/// after its last epoch resumes the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stop {
+    /// After this many epochs in this call (tests of resumption).
+    pub epochs: Option<usize>,
+    /// Before an epoch that would end after this instant, judged by the last epoch's wall
+    /// time (before the call's first epoch: once the instant has passed): a budget for a
+    /// machine lent for minutes.
+    pub deadline: Option<std::time::Instant>,
+}
+
+impl Stop {
+    /// Never stop early.
+    pub const NEVER: Stop = Stop {
+        epochs: None,
+        deadline: None,
+    };
+
+    /// Stop after `epochs` epochs in this call, if given.
+    pub fn after(epochs: Option<usize>) -> Self {
+        Stop {
+            epochs,
+            deadline: None,
+        }
+    }
+
+    /// Whether to stop before the next epoch: `ran` epochs in this call, the last taking
+    /// `last` of wall time.
+    fn now(&self, ran: usize, last: Option<std::time::Duration>) -> bool {
+        if self.epochs.is_some_and(|k| ran >= k) {
+            return true;
+        }
+        match (self.deadline, last) {
+            (Some(d), Some(l)) => std::time::Instant::now() + l > d,
+            (Some(d), None) => std::time::Instant::now() >= d,
+            (None, _) => false,
+        }
+    }
+}
+
 /// Runs (or continues) training from `state` on `engine` until every stage is done. After
-/// each epoch it calls `on_epoch` (logging), writes `checkpoint` atomically, and stops early
-/// if `stop_after` epochs have run in this call (for tests of resumption).
+/// each epoch it calls `on_epoch` (logging) and writes `checkpoint` atomically; it returns
+/// early where `stop` says so ([`TrainState::finished`] tells the two apart).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     engine: &mut Engine,
@@ -297,13 +348,14 @@ pub fn train(
     data: &[Instance],
     val: &[(Mesh, Mesh)],
     checkpoint: Option<&Path>,
-    stop_after: Option<usize>,
+    stop: Stop,
     on_batch: &dyn Fn(usize, usize, usize, &Losses),
     on_epoch: &mut dyn FnMut(&EpochLog),
 ) -> Result<TrainState> {
     let cfg: Config = state.model.config.clone();
     engine.load(&state)?;
     let mut ran = 0;
+    let mut last_epoch = None;
     while state.stage < 3 {
         let s = state.stage;
         if state.epoch >= state.train.epochs[s] {
@@ -313,7 +365,7 @@ pub fn train(
             engine.load(&state)?;
             continue;
         }
-        if stop_after.is_some_and(|k| ran >= k) {
+        if stop.now(ran, last_epoch) {
             break;
         }
         let stage = STAGES[s];
@@ -368,6 +420,8 @@ pub fn train(
         })?;
         engine.store(&mut state)?;
         let secs = t0.elapsed().as_secs_f64();
+        // Validation and the checkpoint belong to the epoch's cost too (measured below).
+        let epoch_start = t0;
         state.epoch += 1;
         ran += 1;
         let log = EpochLog {
@@ -382,6 +436,7 @@ pub fn train(
             save_checkpoint(&state, p)?;
         }
         on_epoch(&log);
+        last_epoch = Some(epoch_start.elapsed());
     }
     Ok(state)
 }
@@ -517,4 +572,33 @@ pub fn side_paths(out: &Path) -> (PathBuf, PathBuf) {
         out.with_file_name(format!("{stem}.ckpt.safetensors")),
         out.with_file_name(format!("{stem}.csv")),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Stop;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn stop_judges_the_next_epoch_by_the_last() {
+        let hour = Duration::from_secs(3600);
+        let soon = Stop {
+            epochs: None,
+            deadline: Some(Instant::now() + hour),
+        };
+        // An hour left: a one-second epoch fits, a two-hour one does not.
+        assert!(!soon.now(3, Some(Duration::from_secs(1))));
+        assert!(soon.now(3, Some(2 * hour)));
+        // Before the call's first epoch: only a passed deadline stops.
+        assert!(!soon.now(0, None));
+        let passed = Stop {
+            epochs: None,
+            deadline: Some(Instant::now() - Duration::from_millis(1)),
+        };
+        assert!(passed.now(0, None));
+        // The epoch count stops regardless of the clock; NEVER never does.
+        assert!(Stop::after(Some(2)).now(2, None));
+        assert!(!Stop::after(Some(2)).now(1, Some(hour)));
+        assert!(!Stop::NEVER.now(1_000_000, Some(100 * hour)));
+    }
 }
