@@ -20,16 +20,14 @@
 //! cargo run --release --example filter_study -- [--noise normal:0.1,...] [--data ../shared/data] [--model M]
 //! ```
 
-use fcl_gpu::filter::update_vertices;
-use fcl_gpu::net::{normal_shift_deg, normal_shift_sum, shift_angle, Model, DEFAULT_VERTEX_ITERS};
-use fcl_gpu::patch::{self, FEAT};
+use fcl_gpu::net::{normal_shift_deg, normal_shift_sum, shift_angle, Model};
+use fcl_gpu::patch::FEAT;
 use fcl_gpu::{cpu, metrics, Mesh, Topology};
 use glam::Vec3;
-use std::collections::BTreeMap;
 
 #[path = "common/validation.rs"]
 mod validation;
-use validation::MESHES;
+use validation::{correlation, turn_towards, updated_error, Table};
 
 /// Turns of the patch frame about z.
 const TURNS: usize = 4;
@@ -51,16 +49,6 @@ fn turned(feat: &[f32], a: f32) -> Vec<f32> {
         }
     }
     out
-}
-
-/// `from` turned towards `to` by at most `limit` radians.
-fn turn_towards(from: Vec3, to: Vec3, limit: f32) -> Vec3 {
-    let phi = shift_angle(from, to);
-    let axis = from.cross(to);
-    if phi <= limit || axis.length() < 1e-9 {
-        return to;
-    }
-    glam::Quat::from_axis_angle(axis.normalize(), limit) * from
 }
 
 /// The median angle between the normals of edge-adjacent faces (each pair once).
@@ -88,33 +76,10 @@ fn both_errors(
     clean: &Mesh,
     truth: &[Vec3],
 ) -> [f64; 2] {
-    let mut m = noisy.clone();
-    update_vertices(
-        &mut m.positions,
-        &m.faces,
-        topo,
-        normals,
-        DEFAULT_VERTEX_ITERS,
-        None,
-        0.0,
-    );
     [
         metrics::angle_error_normals(normals, truth).0,
-        metrics::angle_error(&m, clean).0,
+        updated_error(noisy, topo, normals, clean),
     ]
-}
-
-/// Pearson correlation of two equally long series.
-fn correlation(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx) * (a - mx);
-        syy += (b - my) * (b - my);
-    }
-    sxy / (sxx * syy).sqrt().max(1e-300)
 }
 
 fn main() -> fcl_gpu::Result<()> {
@@ -127,93 +92,74 @@ fn main() -> fcl_gpu::Result<()> {
         None => Model::builtin(),
     };
     let cfg = &model.config;
-    let mut sums: BTreeMap<(usize, String), (usize, Vec<f64>)> = BTreeMap::new();
-    println!("mesh,kind,noise,{COLUMNS}");
-    for (dir, name) in MESHES {
-        let kind = validation::kind(&data, dir, name)?;
-        let (clean, topo, truth) = validation::load(&data, dir, name)?;
-        for (ni, spec) in noises.split(',').enumerate() {
-            let noisy = validation::noisy(&clean, spec)?;
-            let pf = cpu::PassFeatures::new(&noisy, &topo, cfg.mean_iters);
-            let src = pf.source(&noisy, &topo);
-            let centers: Vec<u32> = (0..noisy.num_faces() as u32).collect();
-            let base = patch::build(&src, &centers, cfg.r, cfg.n);
-            let mut row = Vec::new();
+    Table::header(COLUMNS);
+    let mut table = Table::default();
+    validation::each_case(&data, &noises, cfg, |c| {
+        let (clean, topo, truth, noisy, pf) = (c.clean, c.topo, c.truth, &c.noisy, &c.pf);
+        let base = &c.batch;
+        let mut row = Vec::new();
 
-            // Turns, and the ensemble over them.
-            let mut mean = vec![0.0f32; base.len() * base.n];
-            let mut plain = None;
-            for t in 0..TURNS {
-                let mut b = base.clone();
-                b.feat = turned(&base.feat, t as f32 * std::f32::consts::TAU / TURNS as f32);
-                let out = cpu::forward(&model, &b);
-                let filtered = cpu::filter_normals(&b, &out.coeff, &pf.normals);
-                row.push(metrics::angle_error_normals(&filtered, &truth).0);
-                for (m, c) in mean.iter_mut().zip(&out.coeff) {
-                    *m += c / TURNS as f32;
-                }
-                if t == 0 {
-                    plain = Some((out, filtered));
-                }
+        // Turns, and the ensemble over them.
+        let mut mean = vec![0.0f32; base.len() * base.n];
+        let mut plain = None;
+        for t in 0..TURNS {
+            let mut b = base.clone();
+            b.feat = turned(&base.feat, t as f32 * std::f32::consts::TAU / TURNS as f32);
+            let out = cpu::forward(&model, &b);
+            let filtered = cpu::filter_normals(&b, &out.coeff, &pf.normals);
+            row.push(metrics::angle_error_normals(&filtered, truth).0);
+            for (m, c) in mean.iter_mut().zip(&out.coeff) {
+                *m += c / TURNS as f32;
             }
-            let ensemble = cpu::filter_normals(&base, &mean, &pf.normals);
-            row.push(metrics::angle_error_normals(&ensemble, &truth).0);
-
-            // W^n of the centre slots as a per-face noise angle.
-            let (out, filtered) = plain.expect("at least one turn");
-            let true_angle: Vec<f32> = (0..base.len())
-                .map(|f| shift_angle(pf.normals[f], truth[f]))
-                .collect();
-            let wn_angle: Vec<f32> = (0..base.len())
-                .map(|p| (1.0 - out.wn[p * base.n]) * std::f32::consts::PI)
-                .collect();
-            let deg = |v: &[f32]| {
-                v.iter()
-                    .map(|x| x.to_degrees() as f64)
-                    .collect::<Vec<f64>>()
-            };
-            let mean_deg = |v: &[f32]| deg(v).iter().sum::<f64>() / v.len() as f64;
-            row.push(mean_deg(&true_angle));
-            row.push(mean_deg(&wn_angle));
-            row.push(correlation(&deg(&true_angle), &deg(&wn_angle)));
-            row.push(normal_shift_deg(
-                normal_shift_sum(&filtered, &pf.normals),
-                base.len(),
-            ));
-
-            // Caps on the turn.
-            let level = true_angle.iter().sum::<f32>() / true_angle.len() as f32;
-            let dihedral = median_dihedral(&pf.normals, &topo);
-            let caps: [&dyn Fn(usize) -> f32; 5] = [
-                &|_| f32::INFINITY,
-                &|f| 2.0 * wn_angle[f],
-                &|f| true_angle[f],
-                &|_| 1.5 * level,
-                &|_| 2.0 * dihedral,
-            ];
-            for cap in caps {
-                let capped: Vec<Vec3> = (0..base.len())
-                    .map(|f| turn_towards(pf.normals[f], filtered[f], cap(f)))
-                    .collect();
-                row.extend(both_errors(&noisy, &topo, &capped, &clean, &truth));
-            }
-
-            let cells: Vec<String> = row.iter().map(|e| format!("{e:.3}")).collect();
-            println!("{name},{kind},{spec},{}", cells.join(","));
-            for g in ["all 9".to_string(), kind.clone()] {
-                let e = sums.entry((ni, g)).or_insert((0, vec![0.0; row.len()]));
-                e.0 += 1;
-                for (s, x) in e.1.iter_mut().zip(&row) {
-                    *s += x;
-                }
+            if t == 0 {
+                plain = Some((out, filtered));
             }
         }
-    }
-    println!("\nnoise,group,{COLUMNS}");
-    let names: Vec<&str> = noises.split(',').collect();
-    for ((ni, g), (n, s)) in &sums {
-        let cells: Vec<String> = s.iter().map(|x| format!("{:.3}", x / *n as f64)).collect();
-        println!("{},{g},{}", names[*ni], cells.join(","));
-    }
+        let ensemble = cpu::filter_normals(base, &mean, &pf.normals);
+        row.push(metrics::angle_error_normals(&ensemble, truth).0);
+
+        // W^n of the centre slots as a per-face noise angle.
+        let (out, filtered) = plain.expect("at least one turn");
+        let true_angle: Vec<f32> = (0..base.len())
+            .map(|f| shift_angle(pf.normals[f], truth[f]))
+            .collect();
+        let wn_angle: Vec<f32> = (0..base.len())
+            .map(|p| (1.0 - out.wn[p * base.n]) * std::f32::consts::PI)
+            .collect();
+        let deg = |v: &[f32]| {
+            v.iter()
+                .map(|x| x.to_degrees() as f64)
+                .collect::<Vec<f64>>()
+        };
+        let mean_deg = |v: &[f32]| deg(v).iter().sum::<f64>() / v.len() as f64;
+        row.push(mean_deg(&true_angle));
+        row.push(mean_deg(&wn_angle));
+        row.push(correlation(&deg(&true_angle), &deg(&wn_angle)));
+        row.push(normal_shift_deg(
+            normal_shift_sum(&filtered, &pf.normals),
+            base.len(),
+        ));
+
+        // Caps on the turn.
+        let level = true_angle.iter().sum::<f32>() / true_angle.len() as f32;
+        let dihedral = median_dihedral(&pf.normals, topo);
+        let caps: [&dyn Fn(usize) -> f32; 5] = [
+            &|_| f32::INFINITY,
+            &|f| 2.0 * wn_angle[f],
+            &|f| true_angle[f],
+            &|_| 1.5 * level,
+            &|_| 2.0 * dihedral,
+        ];
+        for cap in caps {
+            let capped: Vec<Vec3> = (0..base.len())
+                .map(|f| turn_towards(pf.normals[f], filtered[f], cap(f)))
+                .collect();
+            row.extend(both_errors(noisy, topo, &capped, clean, truth));
+        }
+
+        table.row(c.name, c.kind, c.ni, c.spec, &row);
+        Ok(())
+    })?;
+    table.means(&noises, COLUMNS);
     Ok(())
 }

@@ -13,41 +13,16 @@
 //!     [--train-noise normal:0.1,...] [--noise normal:0.1,...] [--per-mesh 1500] [--estimator E]
 //! ```
 
-use fcl_gpu::filter::update_vertices;
-use fcl_gpu::net::{shift_angle, Architecture, Model, DEFAULT_VERTEX_ITERS};
+use fcl_gpu::cpu;
+use fcl_gpu::net::{shift_angle, Architecture, Model};
 use fcl_gpu::patch::{self, FEAT};
-use fcl_gpu::{cpu, metrics, Mesh, Topology};
 use glam::Vec3;
-use std::collections::BTreeMap;
 
 #[path = "common/validation.rs"]
 mod validation;
-use validation::MESHES;
+use validation::{correlation, turn_towards, updated_error, Table, MESHES};
 
 const KAPPAS: [f32; 4] = [1.0, 1.5, 2.0, 3.0];
-
-/// `from` turned towards `to` by at most `limit` radians.
-fn turn_towards(from: Vec3, to: Vec3, limit: f32) -> Vec3 {
-    let phi = shift_angle(from, to);
-    let axis = from.cross(to);
-    if phi <= limit || axis.length() < 1e-9 {
-        return to;
-    }
-    glam::Quat::from_axis_angle(axis.normalize(), limit) * from
-}
-
-/// Pearson correlation of two equally long series.
-fn correlation(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx) * (a - mx);
-        syy += (b - my) * (b - my);
-    }
-    sxy / (sxx * syy).sqrt().max(1e-300)
-}
 
 /// The probe's inputs for every patch of `batch`: M_n's centre features, a^M, then 1.
 fn probe_rows(model: &Model, batch: &patch::PatchBatch) -> (Vec<f64>, usize) {
@@ -96,21 +71,6 @@ fn solve_spd(mut a: Vec<f64>, mut b: Vec<f64>, d: usize) -> Vec<f64> {
         b[i] = s / a[i * d + i];
     }
     b
-}
-
-/// E_a of `noisy` moved onto `normals` by the shipped K vertex iterations.
-fn updated_error(noisy: &Mesh, topo: &Topology, normals: &[Vec3], clean: &Mesh) -> f64 {
-    let mut m = noisy.clone();
-    update_vertices(
-        &mut m.positions,
-        &m.faces,
-        topo,
-        normals,
-        DEFAULT_VERTEX_ITERS,
-        None,
-        0.0,
-    );
-    metrics::angle_error(&m, clean).0
 }
 
 fn main() -> fcl_gpu::Result<()> {
@@ -213,74 +173,55 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
     ];
     cols.extend(KAPPAS.iter().map(|k| format!("cap_probe{k}_b")));
     let cols = cols.join(",");
-    println!("mesh,kind,noise,{cols}");
-    let mut sums: BTreeMap<(usize, String), (usize, Vec<f64>)> = BTreeMap::new();
-    for (dir, name) in MESHES {
-        let kind = validation::kind(&data, dir, name)?;
-        let (clean, topo, truth) = validation::load(&data, dir, name)?;
-        for (ni, spec) in noises.split(',').enumerate() {
-            let noisy = validation::noisy(&clean, spec)?;
-            let pf = cpu::PassFeatures::new(&noisy, &topo, cfg.mean_iters);
-            let src = pf.source(&noisy, &topo);
-            let centres: Vec<u32> = (0..noisy.num_faces() as u32).collect();
-            let batch = patch::build(&src, &centres, cfg.r, cfg.n);
-            let out = cpu::forward(&model, &batch);
-            let filtered = cpu::filter_normals(&batch, &out.coeff, &pf.normals);
-            let pred: Vec<f32> = match &estimator {
-                Some(e) => {
-                    let wn = cpu::forward(e, &batch).wn;
-                    (0..batch.len())
-                        .map(|p| (1.0 - wn[p * batch.n]) * std::f32::consts::PI)
-                        .collect()
-                }
-                None => {
-                    let (x, _) = probe_rows(&model, &batch);
-                    (0..batch.len())
-                        .map(|p| {
-                            let row = &x[p * d..(p + 1) * d];
-                            let y: f64 = row.iter().zip(&beta).map(|(a, b)| a * b).sum();
-                            y.max(0.0) as f32
-                        })
-                        .collect()
-                }
-            };
-            let truth_deg: Vec<f64> = (0..batch.len())
-                .map(|f| shift_angle(pf.normals[f], truth[f]).to_degrees() as f64)
-                .collect();
-            let pred_deg: Vec<f64> = pred.iter().map(|p| p.to_degrees() as f64).collect();
-            let wn_deg: Vec<f64> = (0..batch.len())
-                .map(|p| (1.0 - out.wn[p * batch.n] as f64) * 180.0)
-                .collect();
-            let n = batch.len() as f64;
-            let mut row = vec![
-                truth_deg.iter().sum::<f64>() / n,
-                pred_deg.iter().sum::<f64>() / n,
-                correlation(&truth_deg, &pred_deg),
-                correlation(&truth_deg, &wn_deg),
-                updated_error(&noisy, &topo, &filtered, &clean),
-            ];
-            for k in KAPPAS {
-                let capped: Vec<Vec3> = (0..batch.len())
-                    .map(|f| turn_towards(pf.normals[f], filtered[f], k * pred[f]))
-                    .collect();
-                row.push(updated_error(&noisy, &topo, &capped, &clean));
+    Table::header(&cols);
+    let mut table = Table::default();
+    validation::each_case(&data, &noises, cfg, |c| {
+        let (clean, topo, truth, noisy, pf) = (c.clean, c.topo, c.truth, &c.noisy, &c.pf);
+        let batch = &c.batch;
+        let out = cpu::forward(&model, batch);
+        let filtered = cpu::filter_normals(batch, &out.coeff, &pf.normals);
+        let pred: Vec<f32> = match &estimator {
+            Some(e) => {
+                let wn = cpu::forward(e, batch).wn;
+                (0..batch.len())
+                    .map(|p| (1.0 - wn[p * batch.n]) * std::f32::consts::PI)
+                    .collect()
             }
-            let cells: Vec<String> = row.iter().map(|e| format!("{e:.3}")).collect();
-            println!("{name},{kind},{spec},{}", cells.join(","));
-            for g in ["all 9".to_string(), kind.clone()] {
-                let e = sums.entry((ni, g)).or_insert((0, vec![0.0; row.len()]));
-                e.0 += 1;
-                for (s, v) in e.1.iter_mut().zip(&row) {
-                    *s += v;
-                }
+            None => {
+                let (x, _) = probe_rows(&model, batch);
+                (0..batch.len())
+                    .map(|p| {
+                        let row = &x[p * d..(p + 1) * d];
+                        let y: f64 = row.iter().zip(&beta).map(|(a, b)| a * b).sum();
+                        y.max(0.0) as f32
+                    })
+                    .collect()
             }
+        };
+        let truth_deg: Vec<f64> = (0..batch.len())
+            .map(|f| shift_angle(pf.normals[f], truth[f]).to_degrees() as f64)
+            .collect();
+        let pred_deg: Vec<f64> = pred.iter().map(|p| p.to_degrees() as f64).collect();
+        let wn_deg: Vec<f64> = (0..batch.len())
+            .map(|p| (1.0 - out.wn[p * batch.n] as f64) * 180.0)
+            .collect();
+        let n = batch.len() as f64;
+        let mut row = vec![
+            truth_deg.iter().sum::<f64>() / n,
+            pred_deg.iter().sum::<f64>() / n,
+            correlation(&truth_deg, &pred_deg),
+            correlation(&truth_deg, &wn_deg),
+            updated_error(noisy, topo, &filtered, clean),
+        ];
+        for k in KAPPAS {
+            let capped: Vec<Vec3> = (0..batch.len())
+                .map(|f| turn_towards(pf.normals[f], filtered[f], k * pred[f]))
+                .collect();
+            row.push(updated_error(noisy, topo, &capped, clean));
         }
-    }
-    println!("\nnoise,group,{cols}");
-    let names: Vec<&str> = noises.split(',').collect();
-    for ((ni, g), (n, s)) in &sums {
-        let cells: Vec<String> = s.iter().map(|x| format!("{:.3}", x / *n as f64)).collect();
-        println!("{},{g},{}", names[*ni], cells.join(","));
-    }
+        table.row(c.name, c.kind, c.ni, c.spec, &row);
+        Ok(())
+    })?;
+    table.means(&noises, &cols);
     Ok(())
 }

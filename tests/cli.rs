@@ -390,37 +390,37 @@ fn every_bad_input_exits_non_zero_with_one_line_and_no_output() {
     assert!(leftovers.is_empty());
 }
 
-#[test]
-fn train_writes_model_checkpoint_and_csv_and_resumes() {
-    let dir = common::tempdir();
-    let data = dir.path().join("data");
+/// `train` of `tiny` on `data` into `out`, 16 samples per mesh in batches of 8.
+fn tiny_train_args(data: &std::path::Path, out: &std::path::Path, epochs: &str) -> Vec<String> {
+    let (d, o) = (data.to_str().unwrap(), out.to_str().unwrap());
+    let a = ["train", "--data", d, "--config", "tiny", "--epochs", epochs];
+    let b = ["--samples", "16", "--batch", "8", "--out", o];
+    a.iter().chain(&b).map(|s| s.to_string()).collect()
+}
+
+/// A folder `data` in `dir` with two small training meshes (a box and a ball).
+fn train_data(dir: &std::path::Path) -> std::path::PathBuf {
+    let data = dir.join("data");
     std::fs::create_dir_all(&data).unwrap();
     io::write_mesh(&procedural::cube(4), &data.join("box.obj")).unwrap();
     io::write_mesh(&procedural::sphere(2), &data.join("ball.obj")).unwrap();
+    data
+}
+
+#[test]
+fn train_writes_model_checkpoint_and_csv_and_resumes() {
+    let dir = common::tempdir();
+    let data = train_data(dir.path());
     io::write_mesh(&procedural::octahedron(2, true), &data.join("held.obj")).unwrap();
     let out = dir.path().join("m.safetensors");
     let args = |extra: &[&str]| {
-        let mut v: Vec<String> = [
-            "train",
-            "--data",
-            data.to_str().unwrap(),
-            "--config",
-            "tiny",
-            "--epochs",
-            "1,1,1",
-            "--samples",
-            "16",
-            "--batch",
-            "8",
-            "--holdout",
-            "held",
-            "--out",
-            out.to_str().unwrap(),
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        v.extend(extra.iter().map(|s| s.to_string()));
+        let mut v = tiny_train_args(&data, &out, "1,1,1");
+        v.extend(
+            ["--holdout", "held"]
+                .iter()
+                .chain(extra)
+                .map(|s| s.to_string()),
+        );
         v
     };
     let r = common::bin().args(args(&[])).output().unwrap();
@@ -476,29 +476,12 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
 #[test]
 fn train_time_limit_stops_between_epochs_and_the_checkpoint_finishes_the_run() {
     let dir = common::tempdir();
-    let data = dir.path().join("data");
-    std::fs::create_dir_all(&data).unwrap();
-    io::write_mesh(&procedural::cube(4), &data.join("box.obj")).unwrap();
-    io::write_mesh(&procedural::sphere(2), &data.join("ball.obj")).unwrap();
+    let data = train_data(dir.path());
     let out = dir.path().join("m.safetensors");
     let ckpt = dir.path().join("m.ckpt.safetensors");
     let o = out.to_str().unwrap();
-    let base = [
-        "train",
-        "--data",
-        data.to_str().unwrap(),
-        "--config",
-        "tiny",
-        "--epochs",
-        "1,1,2",
-        "--samples",
-        "16",
-        "--batch",
-        "8",
-        "--no-val",
-        "--out",
-        o,
-    ];
+    let mut base = tiny_train_args(&data, &out, "1,1,2");
+    base.push("--no-val".into());
     // A limit of under a millisecond: at most the first epoch runs (the next would end later).
     let r = common::bin()
         .args(base)
