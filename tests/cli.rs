@@ -491,7 +491,9 @@ fn train_time_limit_stops_between_epochs_and_the_checkpoint_finishes_the_run() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(r.status.success(), "{err}");
     assert!(err.contains("stopped at the time limit"), "{err}");
-    assert!(err.contains("--resume"), "{err}");
+    // The line to continue names what the checkpoint does not hold.
+    let again = format!("--data {} --no-val", data.display());
+    assert!(err.contains("--resume") && err.contains(&again), "{err}");
     let rows = |p: &std::path::Path| std::fs::read_to_string(p).unwrap().lines().count() - 1;
     let csv = dir.path().join("m.csv");
     assert!(

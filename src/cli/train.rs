@@ -79,16 +79,24 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     if !state.finished() {
         // Also when the limit came before this call's first epoch: the message names it.
         trainer::save_checkpoint(&state, &ckpt)?;
+        // What the checkpoint does not hold (the data folder, validation) goes on the line.
+        let val = if a.no_val {
+            " --no-val".to_string()
+        } else {
+            format!(" --val-max-faces {}", a.val_max_faces)
+        };
         say(
             quiet,
             &format!(
                 "stopped at the time limit after {secs:.0} s (stage {}, {} epochs of {} done): \
-                 the model so far -> {}; continue with `fcl-gpu train --resume {} --out {} --force`",
+                 the model so far -> {}; continue with `fcl-gpu train --resume {} --data {}{val} \
+                 --out {} --force`",
                 state.stage + 1,
                 state.epoch,
                 state.train.epochs[state.stage],
                 a.out.display(),
                 ckpt.display(),
+                a.data.display(),
                 a.out.display()
             ),
         );
