@@ -24,19 +24,23 @@ use validation::{correlation, turn_towards, updated_error, Table, MESHES};
 
 const KAPPAS: [f32; 4] = [1.0, 1.5, 2.0, 3.0];
 
-/// The probe's inputs for every patch of `batch`: M_n's centre features, a^M, then 1.
-fn probe_rows(model: &Model, batch: &patch::PatchBatch) -> (Vec<f64>, usize) {
-    let a = Architecture::new(&model.config);
-    let w = cpu::forward::mn_centre_width(&a);
+/// How many inputs the probe has: M_n's centre features, a^M, then 1.
+fn probe_width(model: &Model) -> usize {
+    cpu::forward::mn_centre_width(&Architecture::new(&model.config)) + 2
+}
+
+/// The probe's inputs for every patch of `batch`, [`probe_width`] per patch.
+fn probe_rows(model: &Model, batch: &patch::PatchBatch) -> Vec<f64> {
+    let d = probe_width(model);
+    let w = d - 2;
     let f = cpu::forward::mn_centre_features(model, batch);
-    let d = w + 2;
     let mut x = Vec::with_capacity(batch.len() * d);
     for p in 0..batch.len() {
         x.extend(f[p * w..(p + 1) * w].iter().map(|&v| v as f64));
         x.push(batch.feat[p * batch.n * FEAT + 6] as f64);
         x.push(1.0);
     }
-    (x, d)
+    x
 }
 
 /// Solves `a x = b` for symmetric positive definite `a` (d × d) by Cholesky.
@@ -108,29 +112,21 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
         })
         .collect();
     train.sort();
-    let mut xtx: Vec<f64> = Vec::new();
-    let mut xty: Vec<f64> = Vec::new();
-    let mut d = 0;
-    let mut pairs_t = Vec::new();
+    let d = probe_width(&model);
+    let (mut xtx, mut xty) = (vec![0.0f64; d * d], vec![0.0f64; d]);
+    let mut fitted_rows = 0;
     let t0 = std::time::Instant::now();
     for name in train.iter().filter(|_| estimator.is_none()) {
         let (clean, topo, truth) = validation::load(&data, "train", name)?;
         for (ni, spec) in train_noise.split(',').enumerate() {
-            let parsed: fcl_gpu::noise::NoiseSpec =
-                spec.parse().map_err(fcl_gpu::Error::Invalid)?;
-            let noisy = fcl_gpu::noise::add_noise(&clean, &parsed.with_seed(1 + ni as u64));
+            let noisy = validation::noisy_seeded(&clean, spec, 1 + ni as u64)?;
             let pf = cpu::PassFeatures::new(&noisy, &topo, cfg.mean_iters);
             let src = pf.source(&noisy, &topo);
             let nf = noisy.num_faces();
             let step = nf.div_ceil(per_mesh).max(1);
             let centres: Vec<u32> = (0..nf as u32).step_by(step).collect();
             let batch = patch::build(&src, &centres, cfg.r, cfg.n);
-            let (x, dd) = probe_rows(&model, &batch);
-            if d == 0 {
-                d = dd;
-                xtx = vec![0.0; d * d];
-                xty = vec![0.0; d];
-            }
+            let x = probe_rows(&model, &batch);
             for (p, &c) in centres.iter().enumerate() {
                 let row = &x[p * d..(p + 1) * d];
                 let y = shift_angle(pf.normals[c as usize], truth[c as usize]) as f64;
@@ -141,7 +137,7 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
                         xtx[i * d + j] += ri * row[j];
                     }
                 }
-                pairs_t.push(y);
+                fitted_rows += 1;
             }
         }
         eprintln!("fitted on {name} ({:.0} s)", t0.elapsed().as_secs_f64());
@@ -152,17 +148,15 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
         }
     }
     let lambda: f64 = arg("--ridge").map_or(1e-3, |s| s.parse().expect("--ridge X"));
-    for i in 0..d.saturating_sub(1) {
+    for i in 0..d - 1 {
         xtx[i * d + i] *= 1.0 + lambda;
     }
     let beta = if estimator.is_none() {
+        eprintln!("{fitted_rows} training rows, {d} inputs");
         solve_spd(xtx, xty, d)
     } else {
         Vec::new()
     };
-    if estimator.is_none() {
-        eprintln!("{} training rows, {d} inputs", pairs_t.len());
-    }
 
     let mut cols = vec![
         "true_deg".to_string(),
@@ -188,7 +182,7 @@ normal:0.2+imp:0.2,corr:0.3,corr:0.6,view:0.3,view:0.6,depth:0.2,depth:0.4"
                     .collect()
             }
             None => {
-                let (x, _) = probe_rows(&model, batch);
+                let x = probe_rows(&model, batch);
                 (0..batch.len())
                     .map(|p| {
                         let row = &x[p * d..(p + 1) * d];

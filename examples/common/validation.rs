@@ -48,10 +48,19 @@ pub fn load(
     Ok((clean, topo, truth))
 }
 
-/// `clean` with the noise of `spec` (seed 0).
+/// `clean` with the noise of `spec` (seed 0, what the evaluation uses).
 pub fn noisy(clean: &fcl_gpu::Mesh, spec: &str) -> fcl_gpu::Result<fcl_gpu::Mesh> {
+    noisy_seeded(clean, spec, 0)
+}
+
+/// `clean` with the noise of `spec` drawn from `seed`.
+pub fn noisy_seeded(
+    clean: &fcl_gpu::Mesh,
+    spec: &str,
+    seed: u64,
+) -> fcl_gpu::Result<fcl_gpu::Mesh> {
     let parsed: fcl_gpu::noise::NoiseSpec = spec.parse().map_err(fcl_gpu::Error::Invalid)?;
-    Ok(fcl_gpu::noise::add_noise(clean, &parsed.with_seed(0)))
+    Ok(fcl_gpu::noise::add_noise(clean, &parsed.with_seed(seed)))
 }
 
 /// `from` turned towards `to` by at most `limit` radians (the turn cap the studies try).

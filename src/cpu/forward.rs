@@ -222,8 +222,12 @@ fn forward_with(model: &Model, batch: &PatchBatch, scratch: &mut Scratch) -> Out
 
 /// Width of [`mn_centre_features`]' rows for `a`: M_n's last hidden layer, then F_0, then g.
 pub fn mn_centre_width(a: &Architecture) -> usize {
-    let hidden = a.mn_mlp.layers[a.mn_mlp.layers.len() - 2].out;
-    hidden + a.mn_gc.face_width() + a.mn_gc.last_width() * 2
+    mn_hidden_width(a) + a.mn_gc.face_width() + a.mn_gc.last_width() * 2
+}
+
+/// Width of M_n's last hidden layer: the input of its final Linear → 1.
+fn mn_hidden_width(a: &Architecture) -> usize {
+    a.mn_mlp.layers.last().expect("M_n's MLP has layers").input
 }
 
 /// What M_n knows about each patch's centre face, one row per patch: its last hidden layer
@@ -244,7 +248,7 @@ pub fn mn_centre_features(model: &Model, batch: &PatchBatch) -> Vec<f32> {
             let mut hidden_chain = a.mn_mlp.clone();
             hidden_chain.layers.pop();
             let h = row_chain(model, &hidden_chain, &f, &g, &rows);
-            let hw = hidden_chain.layers.last().map_or(0, |l| l.out);
+            let hw = mn_hidden_width(&a);
             let mut out = Vec::new();
             for p in 0..sub.len() {
                 let r = rows.off[p];

@@ -420,8 +420,6 @@ pub fn train(
         })?;
         engine.store(&mut state)?;
         let secs = t0.elapsed().as_secs_f64();
-        // Validation and the checkpoint belong to the epoch's cost too (measured below).
-        let epoch_start = t0;
         state.epoch += 1;
         ran += 1;
         let log = EpochLog {
@@ -436,7 +434,8 @@ pub fn train(
             save_checkpoint(&state, p)?;
         }
         on_epoch(&log);
-        last_epoch = Some(epoch_start.elapsed());
+        // Validation and the checkpoint belong to the epoch's cost too.
+        last_epoch = Some(t0.elapsed());
     }
     Ok(state)
 }
