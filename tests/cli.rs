@@ -519,6 +519,63 @@ fn train_time_limit_stops_between_epochs_and_the_checkpoint_finishes_the_run() {
 }
 
 #[test]
+fn train_init_fine_tunes_a_given_model() {
+    use fcl_gpu::net::Model;
+    let dir = common::tempdir();
+    let data = train_data(dir.path());
+    let init = dir.path().join("init.safetensors");
+    let r = common::bin()
+        .args(["model", "init", "--config", "tiny", "--seed", "9", "-o"])
+        .arg(&init)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = dir.path().join("m.safetensors");
+    let train = |epochs: &str, init_arg: &str| {
+        let mut a = tiny_train_args(&data, &out, epochs);
+        // --config paper is ignored: the size is the given model's.
+        a.retain(|s| s != "--config" && s != "tiny");
+        a.extend(
+            [
+                "--init", init_arg, "--config", "paper", "--no-val", "--seed", "1", "--force",
+            ]
+            .map(String::from),
+        );
+        common::bin().args(a).output().unwrap()
+    };
+    // No epochs: the output is the given model itself, not seed 1's random start.
+    let i = init.to_str().unwrap();
+    let r = train("0,0,0", i);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let given = Model::load(&init).unwrap();
+    assert_eq!(Model::load(&out).unwrap(), given);
+    // One joint epoch moves it, and the checkpoint resumes as any other.
+    let r = train("0,0,1", i);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success() && err.contains("starting from"), "{err}");
+    let tuned = Model::load(&out).unwrap();
+    assert_eq!(tuned.config.name, "tiny");
+    assert_ne!(tuned, given);
+    assert!(
+        fcl_gpu::train::trainer::load_checkpoint(&dir.path().join("m.ckpt.safetensors"))
+            .unwrap()
+            .finished()
+    );
+    // The model to start from is an input: it may not be the output.
+    let mut a = tiny_train_args(&data, &init, "0,0,1");
+    a.extend(["--init", i, "--no-val", "--force"].map(String::from));
+    let r = common::bin().args(a).output().unwrap();
+    assert!(!r.status.success());
+    // --init and --resume exclude each other.
+    let r = common::bin()
+        .args(["train", "--init", i, "--resume", i])
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("cannot be used with"));
+}
+
+#[test]
 fn taubin_denoise_and_eval_with_noise_kinds() {
     let dir = common::tempdir();
     let clean = dir.path().join("ball.obj");

@@ -201,6 +201,11 @@ pub struct TrainArgs {
     /// Continue from a checkpoint (its settings win over the flags above).
     #[arg(long)]
     pub resume: Option<PathBuf>,
+    /// Start from a trained model's weights instead of random ones (fine-tuning): a model
+    /// file, or `builtin` for the built-in model. Its size wins over --config; usually with
+    /// --epochs 0,0,N and a lower --lr.
+    #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
+    pub init: Option<String>,
     /// Stop after about this many minutes: no epoch starts that would end later, judged by
     /// the last one's time. The checkpoint beside --out then continues the run (--resume).
     #[arg(long, value_name = "MINUTES", value_parser = parse::time_limit)]

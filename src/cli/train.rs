@@ -2,7 +2,7 @@
 
 use super::common::*;
 use super::{TrainArgs, TrainBackend};
-use crate::net::{Config, Precision};
+use crate::net::{Config, Model, Precision};
 use crate::noise::NoiseSpec;
 use crate::train::{data, trainer};
 use crate::{io, Error, Result};
@@ -142,6 +142,9 @@ fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
     if config.is_file() {
         reads.push(config.to_path_buf());
     }
+    if let Some(i) = a.init.as_deref().filter(|&i| i != "builtin") {
+        reads.push(i.into());
+    }
     if let Some(r) = &a.resume {
         if io::real_path(r) != io::real_path(ckpt) {
             reads.push(r.clone());
@@ -202,7 +205,24 @@ fn start_or_resume(
                 seed: a.seed,
                 levels: Vec::new(),
             };
-            trainer::start(Config::from_name_or_file(&a.config)?, tc)?
+            match a.init.as_deref() {
+                None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,
+                Some(init) => {
+                    let model = if init == "builtin" {
+                        Model::builtin()
+                    } else {
+                        Model::load(Path::new(init))?
+                    };
+                    say(
+                        quiet,
+                        &format!(
+                            "starting from {init} ('{}'; --config is not used)",
+                            model.config.name
+                        ),
+                    );
+                    trainer::start_from(model, tc)?
+                }
+            }
         }
     })
 }

@@ -534,7 +534,14 @@ pub fn load_checkpoint(path: &Path) -> Result<TrainState> {
 
 /// A fresh run.
 pub fn start(config: Config, train: TrainConfig) -> Result<TrainState> {
-    let model = Model::init(config, train.seed)?;
+    start_from(Model::init(config, train.seed)?, train)
+}
+
+/// A fresh training state that starts from `model`'s weights instead of a random
+/// initialisation (fine-tuning a trained model on other data). The model's noise calibration
+/// is dropped: training moves the scale it was fitted on.
+pub fn start_from(mut model: Model, train: TrainConfig) -> Result<TrainState> {
+    model.config.noise_calibration = None;
     Ok(TrainState {
         adam: AdamState::new(&model),
         model,
@@ -575,8 +582,36 @@ pub fn side_paths(out: &Path) -> (PathBuf, PathBuf) {
 
 #[cfg(test)]
 mod tests {
-    use super::Stop;
+    use super::{start_from, Stop, TrainConfig};
+    use crate::net::{Config, Model, NoiseCalibration};
     use std::time::{Duration, Instant};
+
+    #[test]
+    fn a_fine_tune_starts_from_the_weights_at_stage_one_without_the_calibration() {
+        let mut m = Model::init(Config::tiny(), 9).unwrap();
+        m.config.noise_calibration = Some(NoiseCalibration {
+            scale: 2.0,
+            offset: 1.0,
+        });
+        let train = TrainConfig {
+            epochs: [0, 0, 3],
+            batch: 8,
+            lr: 1e-4,
+            halve_at: vec![],
+            warmup: 0,
+            samples_per_mesh: 4,
+            seed: 1,
+            levels: vec![],
+        };
+        let s = start_from(m.clone(), train).unwrap();
+        assert_eq!(s.model.config.noise_calibration, None);
+        m.config.noise_calibration = None;
+        assert_eq!(s.model, m, "the weights as given");
+        // Another seed's random start differs, so equality above is not by chance.
+        assert_ne!(s.model, Model::init(m.config.clone(), 1).unwrap());
+        assert_eq!((s.stage, s.epoch), (0, 0));
+        assert!(!s.finished());
+    }
 
     #[test]
     fn stop_judges_the_next_epoch_by_the_last() {

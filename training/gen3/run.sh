@@ -10,18 +10,18 @@ CONFIG=${2:-medium}
 case "$CONFIG" in small | medium | paper) ;; *) echo "config: small, medium or paper" >&2; exit 2 ;; esac
 OUT=training/gen3/fcl-$CONFIG-gen3.safetensors
 CKPT=training/gen3/fcl-$CONFIG-gen3.ckpt.safetensors
+# shellcheck source=schedule.sh
+. training/gen3/schedule.sh
 case "${1:-resume}" in
   new)
     exec nice -n 19 "$BIN" train --data ../shared/data/train --config "$CONFIG" \
-      --epochs 6,4,60 --samples 160 --batch 64 --lr 0.001 --halve-at 4,30,45,55 \
-      --val-max-faces 20000 --seed 3 --out "$OUT" \
-      --levels normal:0.1,normal:0.2,normal:0.3,normal:0.5,normal:0.7,iso:0.2,iso:0.3,iso:0.4,imp:0.1,imp:0.3,imp:0.6,normal:0.2+imp:0.2,iso:0.2+imp:0.1,corr:0.3,corr:0.5@5,view:0.4,depth:0.2,depth:0.4,depth:0.3+normal:0.1
+      --epochs "$GEN3_EPOCHS" --samples "$GEN3_SAMPLES" --batch "$GEN3_BATCH" --lr "$GEN3_LR" \
+      --halve-at "$GEN3_HALVE_AT" --val-max-faces "$GEN3_VAL_MAX_FACES" --seed "$GEN3_SEED" \
+      --out "$OUT" --levels "$GEN3_LEVELS"
     ;;
   resume)
-    # --val-max-faces is not in the checkpoint (validation does not change the weights):
-    # give the run's value again so the CSV's validation column stays comparable.
     exec nice -n 19 "$BIN" train --resume "$CKPT" --data ../shared/data/train --out "$OUT" \
-      --val-max-faces 20000 --force
+      --val-max-faces "$GEN3_VAL_MAX_FACES" --force
     ;;
   *) echo "usage: run.sh new|resume [small|medium|paper]" >&2; exit 2 ;;
 esac
