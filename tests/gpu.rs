@@ -828,3 +828,39 @@ fn the_sampled_relax_probe_matches_the_cpu() {
     assert!(c.probe.is_some(), "{c:?}");
     same_probe(d.probe, c.probe, "cube(30), iso:0.3");
 }
+
+/// The GPU report emits its table as it goes: the head before the first measurement, every
+/// row before the next measurement starts, and all of it is the finished table.
+#[test]
+fn gpu_report_emits_each_row_when_measured() {
+    use fcl_gpu::gpu::report::{run, ReportOptions};
+    use std::cell::RefCell;
+    let emitted = RefCell::new(String::new());
+    // (what started, emitted lines at that moment)
+    let seen = RefCell::new(Vec::<(String, usize)>::new());
+    let opts = ReportOptions {
+        quick: true,
+        peak_gflops: None,
+    };
+    let progress = |what: &str| {
+        let lines = emitted.borrow().lines().count();
+        seen.borrow_mut().push((what.to_string(), lines));
+    };
+    let emit = |text: &str| emitted.borrow_mut().push_str(text);
+    let Some(report) = common::gpu_or_skip(run(&opts, &progress, &emit)) else {
+        return;
+    };
+    let emitted = emitted.into_inner();
+    assert_eq!(emitted, report.table());
+    let head = report.table().lines().count() - report.rows.len();
+    let seen = seen.into_inner();
+    assert!(seen.first().is_some_and(|(_, n)| *n == head), "{seen:?}");
+    // Each measurement but the first starts after at least one more row came out, and the
+    // last (training, one row) after all the others.
+    assert!(seen.windows(2).all(|w| w[1].1 > w[0].1), "{seen:?}");
+    assert_eq!(
+        seen.last().unwrap().1,
+        head + report.rows.len() - 1,
+        "{seen:?}"
+    );
+}

@@ -101,9 +101,16 @@ pub fn gpu_report(a: super::GpuReportArgs, quiet: bool) -> Result<()> {
         peak_gflops: a.peak_gflops,
     };
     let pb = spinner(quiet, "GPU report");
-    let report = gpu::report::run(&opts, &|what| pb.set_message(what.to_string()))?;
+    // Each row as it is measured, flushed: a report stopped part-way keeps what it measured.
+    let emit = |text: &str| {
+        use std::io::Write;
+        pb.suspend(|| {
+            let mut out = std::io::stdout().lock();
+            let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
+        })
+    };
+    gpu::report::run(&opts, &|what| pb.set_message(what.to_string()), &emit)?;
     pb.finish_and_clear();
-    print!("{}", report.table());
     Ok(())
 }
 

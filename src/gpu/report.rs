@@ -68,14 +68,28 @@ pub struct Report {
 impl Report {
     /// The report as a Markdown table headed by the adapter.
     pub fn table(&self) -> String {
-        let peak = self
-            .peak_gflops
-            .map_or("unknown (pass --peak-gflops)".into(), |p| {
-                format!("{p:.0} GFLOP/s")
-            });
-        let mut s = format!("adapter: {}\nfp32 peak: {peak}\n\n", self.adapter);
-        s += &format!("| {} |\n", COLUMNS.join(" | "));
-        s += &format!("|{}\n", "---|".repeat(COLUMNS.len()));
+        let mut s = header(&self.adapter, self.peak_gflops);
+        for r in &self.rows {
+            s += &r.line();
+        }
+        s
+    }
+}
+
+/// The adapter, the peak and the table's head: what [`run`] emits before its first row.
+fn header(adapter: &str, peak_gflops: Option<f64>) -> String {
+    let peak = peak_gflops.map_or("unknown (pass --peak-gflops)".into(), |p| {
+        format!("{p:.0} GFLOP/s")
+    });
+    let mut s = format!("adapter: {adapter}\nfp32 peak: {peak}\n\n");
+    s += &format!("| {} |\n", COLUMNS.join(" | "));
+    s += &format!("|{}\n", "---|".repeat(COLUMNS.len()));
+    s
+}
+
+impl Row {
+    /// The row as one Markdown table line.
+    pub fn line(&self) -> String {
         let secs = |t: f64| {
             if t < 1.0 {
                 format!("{:.1} ms", t * 1e3)
@@ -83,20 +97,17 @@ impl Report {
                 format!("{t:.2} s")
             }
         };
-        for r in &self.rows {
-            let cells = [
-                r.what.clone(),
-                r.kernels.clone(),
-                r.size.clone(),
-                r.gpu_s.map_or("—".into(), secs),
-                secs(r.wall_s),
-                r.rate.clone(),
-                r.peak_share
-                    .map_or("—".into(), |p| format!("{:.1}%", 100.0 * p)),
-            ];
-            s += &format!("| {} |\n", cells.join(" | "));
-        }
-        s
+        let cells = [
+            self.what.clone(),
+            self.kernels.clone(),
+            self.size.clone(),
+            self.gpu_s.map_or("—".into(), secs),
+            secs(self.wall_s),
+            self.rate.clone(),
+            self.peak_share
+                .map_or("—".into(), |p| format!("{:.1}%", 100.0 * p)),
+        ];
+        format!("| {} |\n", cells.join(" | "))
     }
 }
 
@@ -116,12 +127,18 @@ fn known_peak(name: &str) -> Option<f64> {
     table.iter().find(|(k, _)| n.contains(k)).map(|&(_, p)| p)
 }
 
-/// Runs every measurement on the adapter `GpuContext::new` picks; `progress` hears what runs.
-pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
+/// Runs every measurement on the adapter `GpuContext::new` picks; `progress` hears what runs
+/// and `emit` gets the table as it grows (the head, then each row when measured), so a run
+/// stopped part-way still leaves the rows it finished.
+pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str), emit: &dyn Fn(&str)) -> Result<Report> {
     let ctx = GpuContext::new()?;
     let peak = opts.peak_gflops.or_else(|| known_peak(&ctx.info.name));
     let share = |flops: f64, s: f64| peak.map(|p| flops / s / 1e9 / p);
-    let mut rows = Vec::new();
+    emit(&header(&ctx.describe(), peak));
+    let mut rows = Rows {
+        rows: Vec::new(),
+        emit,
+    };
     let features = ctx.device.features();
     let auto = Variant::for_adapter(&ctx.info, features);
     // Each variant the device runs, compiled once for every row that uses it.
@@ -187,8 +204,21 @@ pub fn run(opts: &ReportOptions, progress: &dyn Fn(&str)) -> Result<Report> {
     Ok(Report {
         adapter: ctx.describe(),
         peak_gflops: peak,
-        rows,
+        rows: rows.rows,
     })
+}
+
+/// The rows so far; each one pushed is emitted at once.
+struct Rows<'a> {
+    rows: Vec<Row>,
+    emit: &'a dyn Fn(&str),
+}
+
+impl Rows<'_> {
+    fn push(&mut self, r: Row) {
+        (self.emit)(&r.line());
+        self.rows.push(r);
+    }
 }
 
 fn noisy(clean: &Mesh) -> Mesh {
