@@ -207,7 +207,8 @@ pub struct TrainArgs {
     #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
     pub init: Option<String>,
     /// Stop after about this many minutes: no epoch starts that would end later, judged by
-    /// the last one's time. The checkpoint beside --out then continues the run (--resume).
+    /// the last one's time (and the next stage's work per sample). The checkpoint beside
+    /// --out then continues the run (--resume).
     #[arg(long, value_name = "MINUTES", value_parser = parse::time_limit)]
     pub time_limit: Option<f64>,
     /// Seed of noise, sampling and initialisation.

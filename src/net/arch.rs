@@ -4,6 +4,7 @@
 //! are made here and nowhere else.
 
 use super::config::{Config, CATEGORIES, GEO_IN, MN_IN};
+use super::stage::Stage;
 use std::fmt;
 
 /// The three sub-networks of spec §3.
@@ -15,6 +16,14 @@ pub enum Module {
     Cls,
     /// M_g: geometry-aware weights W^g from feature similarity.
     Mg,
+}
+
+/// Nominal FLOPs of `l` on a patch with `valid` faces (see [`Architecture::flops_per_patch`]).
+fn layer_flops(l: &AnyLayer, valid: usize) -> f64 {
+    let (input, out) = l.dims();
+    let rows = if l.per_patch() { 1 } else { valid };
+    let products = l.id().weight_params().len();
+    2.0 * (rows * products * input * out) as f64
 }
 
 impl Module {
@@ -446,13 +455,28 @@ impl Architecture {
     /// Nominal FLOPs per patch with `valid` faces (spec §8): 2 × Σ rows × in × out, GraphConv
     /// counting both products; per-patch layers count one row.
     pub fn flops_per_patch(&self, valid: usize) -> f64 {
+        self.layers().iter().map(|l| layer_flops(l, valid)).sum()
+    }
+
+    /// Nominal FLOPs of one training sample of `stage` with `valid` faces: the forward of
+    /// every module the stage runs, and twice that again (the two backward products) for
+    /// the modules it trains. What an epoch of one stage costs against another's.
+    pub fn training_flops_per_patch(&self, stage: Stage, valid: usize) -> f64 {
         self.layers()
             .iter()
             .map(|l| {
-                let (input, out) = l.dims();
-                let rows = if l.per_patch() { 1 } else { valid };
-                let products = l.id().weight_params().len();
-                2.0 * (rows * products * input * out) as f64
+                let m = l.id().module;
+                let runs = match m {
+                    Module::Mn => stage.runs_mn(),
+                    Module::Cls => stage.runs_cls(),
+                    Module::Mg => stage.runs_mg(),
+                };
+                let passes = match (runs, stage.trains(m)) {
+                    (false, _) => 0.0,
+                    (true, false) => 1.0,
+                    (true, true) => 3.0,
+                };
+                passes * layer_flops(l, valid)
             })
             .sum()
     }

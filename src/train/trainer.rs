@@ -304,8 +304,8 @@ pub struct Stop {
     /// After this many epochs in this call (tests of resumption).
     pub epochs: Option<usize>,
     /// Before an epoch that would end after this instant, judged by the last epoch's wall
-    /// time (before the call's first epoch: once the instant has passed): a budget for a
-    /// machine lent for minutes.
+    /// time (scaled by [`next_epoch_estimate`] at a stage change; before the call's first
+    /// epoch: once the instant has passed): a budget for a machine lent for minutes.
     pub deadline: Option<std::time::Instant>,
 }
 
@@ -338,6 +338,22 @@ impl Stop {
     }
 }
 
+/// How long an epoch of `next` should take when the last one, of `last`, took `took`: scaled
+/// by the two stages' nominal training FLOPs per sample (epochs of one run have equal samples).
+pub fn next_epoch_estimate(
+    cfg: &Config,
+    took: std::time::Duration,
+    last: Stage,
+    next: Stage,
+) -> std::time::Duration {
+    if last == next {
+        return took;
+    }
+    let arch = cfg.arch();
+    let cost = |s| arch.training_flops_per_patch(s, cfg.n);
+    took.mul_f64(cost(next) / cost(last))
+}
+
 /// Runs (or continues) training from `state` on `engine` until every stage is done. After
 /// each epoch it calls `on_epoch` (logging) and writes `checkpoint` atomically; it returns
 /// early where `stop` says so ([`TrainState::finished`] tells the two apart).
@@ -365,7 +381,10 @@ pub fn train(
             engine.load(&state)?;
             continue;
         }
-        if stop.now(ran, last_epoch) {
+        // The next epoch judged by the last, scaled by the two stages' work per sample (a
+        // joint epoch costs several of stage 1's).
+        let next = last_epoch.map(|(d, was)| next_epoch_estimate(&cfg, d, was, STAGES[s]));
+        if stop.now(ran, next) {
             break;
         }
         let stage = STAGES[s];
@@ -435,7 +454,7 @@ pub fn train(
         }
         on_epoch(&log);
         // Validation and the checkpoint belong to the epoch's cost too.
-        last_epoch = Some(t0.elapsed());
+        last_epoch = Some((t0.elapsed(), stage));
     }
     Ok(state)
 }
@@ -611,6 +630,28 @@ mod tests {
         assert_ne!(s.model, Model::init(m.config.clone(), 1).unwrap());
         assert_eq!((s.stage, s.epoch), (0, 0));
         assert!(!s.finished());
+    }
+
+    #[test]
+    fn a_joint_epoch_is_judged_costlier_than_the_stage_before() {
+        use super::next_epoch_estimate;
+        use crate::net::Stage;
+        let cfg = Config::small();
+        let s = Duration::from_secs(10);
+        assert_eq!(next_epoch_estimate(&cfg, s, Stage::Joint, Stage::Joint), s);
+        let from_mn = next_epoch_estimate(&cfg, s, Stage::Mn, Stage::Joint);
+        let from_cls = next_epoch_estimate(&cfg, s, Stage::Cls, Stage::Joint);
+        // The joint stage runs and trains every module: more than either stage alone, and
+        // M_n (with its per-face layers) costs more than the classifier. (For `small` 1.91×
+        // stage 1's; generation 3 measured 1 900–2 150 samples/s in stage 3 against
+        // 3 455–4 055 in stage 1, docs/training.md.)
+        assert!(
+            from_mn > s.mul_f64(1.5) && from_cls > from_mn,
+            "{from_mn:?} {from_cls:?}"
+        );
+        // Back again: the inverse.
+        let back = next_epoch_estimate(&cfg, from_mn, Stage::Joint, Stage::Mn);
+        assert!((back.as_secs_f64() - 10.0).abs() < 1e-6);
     }
 
     #[test]
