@@ -46,13 +46,7 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
     if batch.len() <= sb {
         return forward_serial(model, batch);
     }
-    let parts: Vec<Outputs> = (0..batch.len().div_ceil(sb))
-        .into_par_iter()
-        .map_init(Scratch::default, |scratch, i| {
-            let sub = batch.slice(i * sb, ((i + 1) * sb).min(batch.len()));
-            forward_with(model, &sub, scratch)
-        })
-        .collect();
+    let parts = per_sub_batch(batch, sb, |sub, scratch| forward_with(model, sub, scratch));
     let mut out = Outputs {
         wn: Vec::new(),
         wg: Vec::new(),
@@ -66,6 +60,24 @@ pub fn forward(model: &Model, batch: &PatchBatch) -> Outputs {
         out.logits.extend(p.logits);
     }
     out
+}
+
+/// `f` on each sub-batch of `sb` patches, in parallel, each thread reusing its scratch; the
+/// results in batch order.
+fn per_sub_batch<T: Send>(
+    batch: &PatchBatch,
+    sb: usize,
+    f: impl Fn(&PatchBatch, &mut Scratch) -> T + Sync + Send,
+) -> Vec<T> {
+    (0..batch.len().div_ceil(sb))
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, i| {
+            f(
+                &batch.slice(i * sb, ((i + 1) * sb).min(batch.len())),
+                scratch,
+            )
+        })
+        .collect()
 }
 
 /// A Linear layer with its activation.
@@ -235,29 +247,25 @@ fn mn_hidden_width(a: &Architecture) -> usize {
 pub fn mn_centre_features(model: &Model, batch: &PatchBatch) -> Vec<f32> {
     let a = Architecture::new(&model.config);
     let sb = sub_batch(&a);
-    let parts: Vec<Vec<f32>> = (0..batch.len().div_ceil(sb))
-        .into_par_iter()
-        .map_init(Scratch::default, |scratch, i| {
-            let sub = batch.slice(i * sb, ((i + 1) * sb).min(batch.len()));
-            let rows = Rows::new(&sub);
-            let feat = gather_features(&sub, &rows, FEAT);
-            let f = gc_stack(model, &a.mn_gc, &feat, &rows, scratch).to_vec();
-            let (fw, off) = (a.mn_gc.face_width(), a.mn_gc.offsets());
-            let lw = a.mn_gc.last_width();
-            let g = pool(&f[off[2]..], lw, fw, &rows.off);
-            let mut hidden_chain = a.mn_mlp.clone();
-            hidden_chain.layers.pop();
-            let h = row_chain(model, &hidden_chain, &f, &g, &rows);
-            let hw = mn_hidden_width(&a);
-            let mut out = Vec::new();
-            for p in 0..sub.len() {
-                let r = rows.off[p];
-                out.extend_from_slice(&h[r * hw..(r + 1) * hw]);
-                out.extend_from_slice(&f[r * fw..(r + 1) * fw]);
-                out.extend_from_slice(&g[p * 2 * lw..(p + 1) * 2 * lw]);
-            }
-            out
-        })
-        .collect();
-    parts.concat()
+    per_sub_batch(batch, sb, |sub, scratch| {
+        let rows = Rows::new(sub);
+        let feat = gather_features(sub, &rows, FEAT);
+        let f = gc_stack(model, &a.mn_gc, &feat, &rows, scratch).to_vec();
+        let (fw, off) = (a.mn_gc.face_width(), a.mn_gc.offsets());
+        let lw = a.mn_gc.last_width();
+        let g = pool(&f[off[2]..], lw, fw, &rows.off);
+        let mut hidden_chain = a.mn_mlp.clone();
+        hidden_chain.layers.pop();
+        let h = row_chain(model, &hidden_chain, &f, &g, &rows);
+        let hw = mn_hidden_width(&a);
+        let mut out = Vec::new();
+        for p in 0..sub.len() {
+            let r = rows.off[p];
+            out.extend_from_slice(&h[r * hw..(r + 1) * hw]);
+            out.extend_from_slice(&f[r * fw..(r + 1) * fw]);
+            out.extend_from_slice(&g[p * 2 * lw..(p + 1) * 2 * lw]);
+        }
+        out
+    })
+    .concat()
 }
