@@ -142,8 +142,8 @@ fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
     if config.is_file() {
         reads.push(config.to_path_buf());
     }
-    if let Some(i) = a.init.as_deref().filter(|&i| i != "builtin") {
-        reads.push(i.into());
+    if let Some(i) = init_file(a) {
+        reads.push(i.to_path_buf());
     }
     if let Some(r) = &a.resume {
         if io::real_path(r) != io::real_path(ckpt) {
@@ -156,6 +156,11 @@ fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
         check_output(out, &reads, true)?;
     }
     Ok(())
+}
+
+/// The model file `--init` names (`None` for none or for `builtin`, the built-in model).
+fn init_file(a: &TrainArgs) -> Option<&Path> {
+    a.init.as_deref().filter(|&i| i != "builtin").map(Path::new)
 }
 
 /// A fresh training state from the flags, or the checkpoint `--resume` names.
@@ -208,10 +213,9 @@ fn start_or_resume(
             match a.init.as_deref() {
                 None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,
                 Some(init) => {
-                    let model = if init == "builtin" {
-                        Model::builtin()
-                    } else {
-                        Model::load(Path::new(init))?
+                    let model = match init_file(a) {
+                        Some(file) => Model::load(file)?,
+                        None => Model::builtin(),
                     };
                     say(
                         quiet,

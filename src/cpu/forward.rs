@@ -247,17 +247,17 @@ fn mn_hidden_width(a: &Architecture) -> usize {
 pub fn mn_centre_features(model: &Model, batch: &PatchBatch) -> Vec<f32> {
     let a = Architecture::new(&model.config);
     let sb = sub_batch(&a);
+    // The same for every sub-batch: M_n's MLP without its final layer, and the widths.
+    let mut hidden_chain = a.mn_mlp.clone();
+    hidden_chain.layers.pop();
+    let (fw, off) = (a.mn_gc.face_width(), a.mn_gc.offsets());
+    let (lw, hw) = (a.mn_gc.last_width(), mn_hidden_width(&a));
     per_sub_batch(batch, sb, |sub, scratch| {
         let rows = Rows::new(sub);
         let feat = gather_features(sub, &rows, FEAT);
         let f = gc_stack(model, &a.mn_gc, &feat, &rows, scratch).to_vec();
-        let (fw, off) = (a.mn_gc.face_width(), a.mn_gc.offsets());
-        let lw = a.mn_gc.last_width();
         let g = pool(&f[off[2]..], lw, fw, &rows.off);
-        let mut hidden_chain = a.mn_mlp.clone();
-        hidden_chain.layers.pop();
         let h = row_chain(model, &hidden_chain, &f, &g, &rows);
-        let hw = mn_hidden_width(&a);
         let mut out = Vec::new();
         for p in 0..sub.len() {
             let r = rows.off[p];

@@ -466,12 +466,7 @@ impl Architecture {
             .iter()
             .map(|l| {
                 let m = l.id().module;
-                let runs = match m {
-                    Module::Mn => stage.runs_mn(),
-                    Module::Cls => stage.runs_cls(),
-                    Module::Mg => stage.runs_mg(),
-                };
-                let passes = match (runs, stage.trains(m)) {
+                let passes = match (stage.runs(m), stage.trains(m)) {
                     (false, _) => 0.0,
                     (true, false) => 1.0,
                     (true, true) => 3.0,

@@ -40,6 +40,15 @@ impl Stage {
         }
     }
 
+    /// Whether the stage runs `module` at all (forward, and backward where it [`Self::trains`]).
+    pub fn runs(self, module: Module) -> bool {
+        match module {
+            Module::Mn => self.runs_mn(),
+            Module::Cls => self.runs_cls(),
+            Module::Mg => self.runs_mg(),
+        }
+    }
+
     /// Whether the stage updates the layers of `module` (stages 1 and 2 train only their own).
     pub fn trains(self, module: Module) -> bool {
         match self {
