@@ -459,6 +459,18 @@ fn no_command_replaces_a_file_it_reads() {
         vec!["model", "convert", s(&model), "-o", s(&model), "--force"],
         vec![
             "model",
+            "graft",
+            s(&mesh),
+            "--from",
+            s(&model),
+            "--module",
+            "noise",
+            "-o",
+            s(&model),
+            "--force",
+        ],
+        vec![
+            "model",
             "init",
             "--config",
             s(&csv),

@@ -833,3 +833,61 @@ fn gpu_report_quick_prints_its_table() {
     );
     assert!(out.starts_with("adapter: "), "{out}");
 }
+
+/// `model graft`: the noise estimator from one model, the rest from another; a model of
+/// another size is refused with a message, and nothing is written.
+#[test]
+fn model_graft_takes_the_noise_estimator_from_the_other_model() {
+    use fcl_gpu::net::{Model, Module};
+    let d = common::tempdir();
+    let p = |n: &str| d.path().join(n);
+    for (name, seed) in [("a.safetensors", "1"), ("b.safetensors", "2")] {
+        let r = common::bin()
+            .args([
+                "model", "init", "--config", "tiny", "--seed", seed, "-q", "-o",
+            ])
+            .arg(p(name))
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let r = common::bin()
+        .args(["model", "graft"])
+        .arg(p("a.safetensors"))
+        .arg("--from")
+        .arg(p("b.safetensors"))
+        .args(["--module", "noise", "-q", "-o"])
+        .arg(p("g.safetensors"))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (a, b) = (
+        Model::load(&p("a.safetensors")).unwrap(),
+        Model::load(&p("b.safetensors")).unwrap(),
+    );
+    let g = Model::load(&p("g.safetensors")).unwrap();
+    for (name, data) in g.tensors() {
+        let from = if Module::of_name(name) == Some(Module::Mn) {
+            &b
+        } else {
+            &a
+        };
+        assert_eq!(data, from.get(name), "{name}");
+    }
+    assert_ne!(g, a);
+    // The built-in model is `small`: a tiny model cannot take its noise estimator.
+    let r = common::bin()
+        .args(["model", "graft"])
+        .arg(p("a.safetensors"))
+        .args(["--from", "builtin", "--module", "noise", "-o"])
+        .arg(p("h.safetensors"))
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("same size"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(!p("h.safetensors").exists());
+}

@@ -139,11 +139,65 @@ pub enum ModelCommand {
         #[arg(long)]
         force: bool,
     },
+    /// Write a model with one sub-network's weights taken from another model of the same
+    /// size, e.g. a fine-tuned model with the built-in noise estimator (`--module noise
+    /// --from builtin`), so that `--passes auto` and `--relax auto` read noise as they were
+    /// tuned to.
+    Graft {
+        /// Model or checkpoint file whose other sub-networks are kept.
+        input: PathBuf,
+        /// The model the sub-network comes from: a file, or `builtin`.
+        #[arg(long)]
+        from: String,
+        /// Which sub-network to take.
+        #[arg(long, value_enum)]
+        module: SubNetwork,
+        /// Output model file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Store the weights as f16.
+        #[arg(long)]
+        f16: bool,
+        /// Overwrite an existing file.
+        #[arg(long)]
+        force: bool,
+    },
     /// Print a model's config, parameter count and FLOPs per patch.
     Info {
         /// Model file.
         file: PathBuf,
     },
+}
+
+/// One of the network's three sub-networks, in users' words.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SubNetwork {
+    /// The noise estimator (M_n): how noisy each face looks.
+    Noise,
+    /// The classifier: what kind of surface a patch is.
+    Classifier,
+    /// The geometry weights (M_g): which neighbours' normals to trust.
+    Geometry,
+}
+
+impl SubNetwork {
+    /// Its name on the command line.
+    pub fn label(self) -> &'static str {
+        match self {
+            SubNetwork::Noise => "noise",
+            SubNetwork::Classifier => "classifier",
+            SubNetwork::Geometry => "geometry",
+        }
+    }
+
+    /// The library's name for it.
+    pub fn module(self) -> crate::net::Module {
+        match self {
+            SubNetwork::Noise => crate::net::Module::Mn,
+            SubNetwork::Classifier => crate::net::Module::Cls,
+            SubNetwork::Geometry => crate::net::Module::Mg,
+        }
+    }
 }
 
 /// `fcl-gpu train` options.

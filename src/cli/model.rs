@@ -1,4 +1,4 @@
-//! `fcl-gpu model` (init, convert, info), `fcl-gpu plot` and `fcl-gpu info`.
+//! `fcl-gpu model` (init, convert, graft, info), `fcl-gpu plot` and `fcl-gpu info`.
 
 use super::common::*;
 use super::{ModelCommand, PlotArgs};
@@ -45,6 +45,35 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
                     "wrote {} ({})",
                     output.display(),
                     if f16 { "f16" } else { "f32" }
+                ),
+            );
+            Ok(())
+        }
+        ModelCommand::Graft {
+            input,
+            from,
+            module,
+            output,
+            f16,
+            force,
+        } => {
+            let base_file = (from != "builtin").then(|| Path::new(&from));
+            let mut reads = vec![input.as_path()];
+            reads.extend(base_file);
+            check_output(&output, &reads, force)?;
+            let base = match base_file {
+                Some(f) => Model::load(f)?,
+                None => Model::builtin(),
+            };
+            let m = Model::load(&input)?.graft(&base, module.module())?;
+            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            say(
+                quiet,
+                &format!(
+                    "wrote {} ({} from {from}, the rest from {})",
+                    output.display(),
+                    module.label(),
+                    input.display()
                 ),
             );
             Ok(())

@@ -1,6 +1,7 @@
 //! A model: a [`Config`] and its weights, safetensors files in f32 or f16, seeded
 //! initialisation and the built-in default model.
 
+use super::arch::Module;
 use super::config::Config;
 use crate::rng::Rng;
 use crate::{Error, Result};
@@ -202,6 +203,31 @@ impl Model {
     pub fn save(&self, path: &Path, precision: Precision) -> Result<()> {
         crate::io::write_atomic(path, &self.to_safetensors(precision)?)
     }
+
+    /// This model with the layers of `module` taken from `base`, which must have the same
+    /// tensors (names and shapes). Taking M_n also takes `base`'s noise calibration: the
+    /// noise estimate is then `base`'s, and so is the scale `--passes auto` and
+    /// `--relax auto` read it on. What that is for: a fine-tune that keeps the built-in
+    /// model's noise estimator keeps the scale those rules were tuned on.
+    pub fn graft(&self, base: &Model, module: Module) -> Result<Self> {
+        if self.config.tensor_specs() != base.config.tensor_specs() {
+            return Err(Error::Invalid(format!(
+                "the two models differ in size ('{}' and '{}'): a sub-network can only come \
+                 from a model of the same size",
+                self.config.name, base.config.name
+            )));
+        }
+        let mut out = self.clone();
+        for (name, data) in &base.tensors {
+            if Module::of_name(name) == Some(module) {
+                out.tensors.insert(name.clone(), data.clone());
+            }
+        }
+        if module == Module::Mn {
+            out.config.noise_calibration = base.config.noise_calibration;
+        }
+        Ok(out)
+    }
 }
 
 /// The default model shipped in the binary (`assets/models/fcl-small.safetensors`, f16; how it
@@ -253,6 +279,44 @@ mod tests {
             });
             assert!(m.config.validate().is_err(), "scale {bad}");
         }
+    }
+
+    #[test]
+    fn a_graft_takes_one_sub_network_and_its_calibration() {
+        let mut base = Model::init(Config::tiny(), 1).unwrap();
+        base.config.noise_calibration = Some(NoiseCalibration {
+            scale: 0.5,
+            offset: 2.0,
+        });
+        let mut tuned = Model::init(Config::tiny(), 2).unwrap();
+        tuned.config.noise_calibration = Some(NoiseCalibration {
+            scale: 2.0,
+            offset: -1.0,
+        });
+        let g = tuned.graft(&base, Module::Mn).unwrap();
+        let mut taken = 0;
+        for (name, data) in g.tensors() {
+            let from = if Module::of_name(name) == Some(Module::Mn) {
+                taken += 1;
+                &base
+            } else {
+                &tuned
+            };
+            assert_eq!(data, from.get(name), "{name}");
+        }
+        assert!(taken > 0);
+        assert_eq!(g.config.noise_calibration, base.config.noise_calibration);
+        // Another sub-network keeps the tuned model's calibration (its M_n stays).
+        let c = tuned.graft(&base, Module::Mg).unwrap();
+        assert_eq!(c.config.noise_calibration, tuned.config.noise_calibration);
+        assert_eq!(c.get("mn.gc0.b"), tuned.get("mn.gc0.b"));
+        assert_ne!(c.get("mg.gc0.w_self"), tuned.get("mg.gc0.w_self"));
+        // Models of another size are refused, not mixed.
+        let small = Model::init(Config::small(), 1).unwrap();
+        assert!(matches!(
+            tuned.graft(&small, Module::Mn),
+            Err(Error::Invalid(_))
+        ));
     }
 
     #[test]
