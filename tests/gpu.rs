@@ -757,7 +757,7 @@ fn auto_passes_decide_alike_on_both_backends() {
         .expect("some noise level gets a second pass");
     let cube = noisy_cube(6, 21);
     let mut passes = Vec::new();
-    for m in [&light, &heavy, &cube] {
+    for (case, m) in [&light, &heavy, &cube].into_iter().enumerate() {
         let topo = Topology::new(m);
         let (want, stats) = cpu::denoise(m, &topo, &model, &opts, &|_, _| {});
         let got = g.denoise(m, &opts).unwrap();
@@ -768,9 +768,13 @@ fn auto_passes_decide_alike_on_both_backends() {
             "{est:?} vs {:?}",
             stats.pass_signals
         );
-        for (a, b) in est.iter().zip(&stats.pass_signals) {
+        for (pass, (a, b)) in est.iter().zip(&stats.pass_signals).enumerate() {
             // Σ(1 − W^n) in f32 per chunk on the GPU against f64 on the CPU, W^n within 2e-5.
-            assert!((a.noise_deg - b.noise_deg).abs() < 0.01, "{a:?} vs {b:?}");
+            // Past the heavy case's first pass the two backends' inputs already differ (its
+            // few flipped frames, below: the first pass moved a few vertices apart), and the
+            // mean of 1 − W^n with them: measured 0.06° of 65° with the shipped model.
+            let tol = if case == 1 && pass > 0 { 0.2 } else { 0.01 };
+            assert!((a.noise_deg - b.noise_deg).abs() < tol, "{a:?} vs {b:?}");
             // Filtered normals agree to ~1e-6 rad: only pairs within that of the 2° bound
             // may count differently.
             assert!(
