@@ -104,6 +104,31 @@ pub enum Backend {
     Cpu,
 }
 
+/// Where `fcl-gpu model init|convert|graft` writes its model, and how.
+#[derive(clap::Args, Debug)]
+pub struct ModelOutput {
+    /// Output model file (.safetensors).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Store the weights as f16.
+    #[arg(long)]
+    pub f16: bool,
+    /// Overwrite an existing file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl ModelOutput {
+    /// The precision `--f16` asks for.
+    pub fn precision(&self) -> crate::net::Precision {
+        if self.f16 {
+            crate::net::Precision::F16
+        } else {
+            crate::net::Precision::F32
+        }
+    }
+}
+
 /// `fcl-gpu model ...`
 #[derive(Subcommand, Debug)]
 pub enum ModelCommand {
@@ -112,32 +137,20 @@ pub enum ModelCommand {
         /// Preset (paper, medium, small, tiny) or a JSON config file.
         #[arg(long, default_value = "small")]
         config: String,
-        /// Output model file (.safetensors).
-        #[arg(short, long)]
-        output: PathBuf,
         /// Random seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Store the weights as f16.
-        #[arg(long)]
-        f16: bool,
-        /// Overwrite an existing file.
-        #[arg(long)]
-        force: bool,
+        /// Where the model goes.
+        #[command(flatten)]
+        out: ModelOutput,
     },
     /// Rewrite a model (or the model inside a training checkpoint) as f32 or f16.
     Convert {
         /// Model or checkpoint file.
         input: PathBuf,
-        /// Output model file.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Store the weights as f16.
-        #[arg(long)]
-        f16: bool,
-        /// Overwrite an existing file.
-        #[arg(long)]
-        force: bool,
+        /// Where the model goes.
+        #[command(flatten)]
+        out: ModelOutput,
     },
     /// Write a model with one sub-network's weights taken from another model of the same
     /// size, e.g. a fine-tuned model with the built-in noise estimator (`--module noise
@@ -152,15 +165,9 @@ pub enum ModelCommand {
         /// Which sub-network to take.
         #[arg(long, value_enum)]
         module: SubNetwork,
-        /// Output model file.
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Store the weights as f16.
-        #[arg(long)]
-        f16: bool,
-        /// Overwrite an existing file.
-        #[arg(long)]
-        force: bool,
+        /// Where the model goes.
+        #[command(flatten)]
+        out: ModelOutput,
     },
     /// Print a model's config, parameter count and FLOPs per patch.
     Info {

@@ -2,49 +2,38 @@
 
 use super::common::*;
 use super::{ModelCommand, PlotArgs};
-use crate::net::{Config, Model, Precision};
+use crate::net::{Config, Model};
 use crate::{gpu, io, Result};
 use std::path::Path;
 
 /// Runs `fcl-gpu model ...`.
 pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
     match cmd {
-        ModelCommand::Init {
-            config,
-            output,
-            seed,
-            f16,
-            force,
-        } => {
-            check_output(&output, &[Path::new(&config)], force)?;
+        ModelCommand::Init { config, seed, out } => {
+            check_output(&out.output, &[Path::new(&config)], out.force)?;
             let m = Model::init(Config::from_name_or_file(&config)?, seed)?;
-            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            m.save(&out.output, out.precision())?;
             say(
                 quiet,
                 &format!(
                     "wrote {} ({} config, {} parameters, seed {seed})",
-                    output.display(),
+                    out.output.display(),
                     m.config.name,
                     m.config.parameter_count()
                 ),
             );
             Ok(())
         }
-        ModelCommand::Convert {
-            input,
-            output,
-            f16,
-            force,
-        } => {
-            check_output(&output, &[&input], force)?;
+        ModelCommand::Convert { input, out } => {
+            check_output(&out.output, &[&input], out.force)?;
             let m = Model::load(&input)?;
-            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            m.save(&out.output, out.precision())?;
             say(
                 quiet,
                 &format!(
                     "wrote {} ({})",
-                    output.display(),
-                    if f16 { "f16" } else { "f32" }
+                    out.output.display(),
+                    if out.f16 { "f16" } else { "f32" }
                 ),
             );
             Ok(())
@@ -53,25 +42,23 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
             input,
             from,
             module,
-            output,
-            f16,
-            force,
+            out,
         } => {
             let base_file = (from != "builtin").then(|| Path::new(&from));
             let mut reads = vec![input.as_path()];
             reads.extend(base_file);
-            check_output(&output, &reads, force)?;
+            check_output(&out.output, &reads, out.force)?;
             let base = match base_file {
                 Some(f) => Model::load(f)?,
                 None => Model::builtin(),
             };
             let m = Model::load(&input)?.graft(&base, module.module())?;
-            m.save(&output, if f16 { Precision::F16 } else { Precision::F32 })?;
+            m.save(&out.output, out.precision())?;
             say(
                 quiet,
                 &format!(
                     "wrote {} ({} from {from}, the rest from {})",
-                    output.display(),
+                    out.output.display(),
                     module.label(),
                     input.display()
                 ),
