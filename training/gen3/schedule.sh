@@ -13,3 +13,10 @@ GEN3_LEVELS=normal:0.1,normal:0.2,normal:0.3,normal:0.5,normal:0.7,iso:0.2,iso:0
 # generation 1 with them (the shipped model, with generation 1's noise estimator) lowered its
 # error on nearly clean meshes by a quarter and under view:0.3 by 17% (docs/evaluation.md).
 NEXT_LEVELS=$GEN3_LEVELS,normal:0.01,normal:0.05,view:0.15,corr:0.15
+# A fine-tune of the built-in model (how the shipped model was made: its joint stage at a
+# lower rate, then generation 1's noise estimator grafted back; docs/training.md), the
+# schedule scripts/device-run's MODE=finetune uses; a time limit stops it sooner.
+FT_EPOCHS=0,0,12
+FT_LR=0.0003
+FT_HALVE_AT=8
+FT_SEED=5
