@@ -2,10 +2,24 @@
 //! with warnings, and the checks that nothing is overwritten unasked.
 
 use crate::io::{self, LoadedMesh};
+use crate::net::Model;
 use crate::{Error, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// The file a model argument names: `None` for `builtin`, the built-in model.
+pub(super) fn model_file(name: &str) -> Option<&Path> {
+    (name != "builtin").then(|| Path::new(name))
+}
+
+/// The model in `file`, or the built-in model without one.
+pub(super) fn load_model(file: Option<&Path>) -> Result<Model> {
+    match file {
+        Some(f) => Model::load(f),
+        None => Ok(Model::builtin()),
+    }
+}
 
 pub(super) fn spinner(quiet: bool, msg: impl Into<String>) -> ProgressBar {
     if quiet {

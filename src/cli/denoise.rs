@@ -49,10 +49,7 @@ pub fn run(a: DenoiseArgs, quiet: bool, verbose: bool) -> Result<()> {
                 ..DenoiseOptions::from_counts(passes, relax, vertex_iters)
             };
             Job::Fcl {
-                model: Box::new(match &model {
-                    Some(p) => Model::load(p)?,
-                    None => Model::builtin(),
-                }),
+                model: Box::new(load_model(model.as_deref())?),
                 opts,
                 backend,
                 verbose,

@@ -50,10 +50,7 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
     let fcl = if no_fcl {
         None
     } else {
-        let model = match model {
-            Some(p) => Model::load(&p)?,
-            None => Model::builtin(),
-        };
+        let model = load_model(model.as_deref())?;
         // What `denoise` runs with the same flags.
         let opts = DenoiseOptions {
             tangential,

@@ -188,13 +188,12 @@ pub enum SubNetwork {
 }
 
 impl SubNetwork {
-    /// Its name on the command line.
-    pub fn label(self) -> &'static str {
-        match self {
-            SubNetwork::Noise => "noise",
-            SubNetwork::Classifier => "classifier",
-            SubNetwork::Geometry => "geometry",
-        }
+    /// Its name on the command line (clap's, from the variant).
+    pub fn label(self) -> String {
+        clap::ValueEnum::to_possible_value(&self)
+            .expect("no variant is skipped")
+            .get_name()
+            .to_string()
     }
 
     /// The library's name for it.

@@ -44,14 +44,11 @@ pub fn run(cmd: ModelCommand, quiet: bool) -> Result<()> {
             module,
             out,
         } => {
-            let base_file = (from != "builtin").then(|| Path::new(&from));
+            let base_file = model_file(&from);
             let mut reads = vec![input.as_path()];
             reads.extend(base_file);
             check_output(&out.output, &reads, out.force)?;
-            let base = match base_file {
-                Some(f) => Model::load(f)?,
-                None => Model::builtin(),
-            };
+            let base = load_model(base_file)?;
             let m = Model::load(&input)?.graft(&base, module.module())?;
             m.save(&out.output, out.precision())?;
             say(

@@ -2,7 +2,7 @@
 
 use super::common::*;
 use super::{TrainArgs, TrainBackend};
-use crate::net::{Config, Model, Precision};
+use crate::net::{Config, Precision};
 use crate::noise::NoiseSpec;
 use crate::train::{data, trainer};
 use crate::{io, Error, Result};
@@ -160,7 +160,7 @@ fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
 
 /// The model file `--init` names (`None` for none or for `builtin`, the built-in model).
 fn init_file(a: &TrainArgs) -> Option<&Path> {
-    a.init.as_deref().filter(|&i| i != "builtin").map(Path::new)
+    a.init.as_deref().and_then(model_file)
 }
 
 /// A fresh training state from the flags, or the checkpoint `--resume` names.
@@ -213,10 +213,7 @@ fn start_or_resume(
             match a.init.as_deref() {
                 None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,
                 Some(init) => {
-                    let model = match init_file(a) {
-                        Some(file) => Model::load(file)?,
-                        None => Model::builtin(),
-                    };
+                    let model = load_model(init_file(a))?;
                     say(
                         quiet,
                         &format!(
