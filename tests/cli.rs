@@ -105,7 +105,24 @@ fn fcl_without_a_model_uses_the_built_in_one() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(r.status.success(), "{err}");
     assert!(err.contains("FCL (CPU, 'small' model)"), "{err}");
-    assert!(dir.path().join("box-denoised.off").exists());
+    let default_out = std::fs::read(dir.path().join("box-denoised.off")).unwrap();
+
+    // `--model builtin` names the same model, as `train --init` and `model graft --from` read it.
+    let named = dir.path().join("named.off");
+    let r = common::bin()
+        .args([
+            "denoise",
+            input.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--model",
+            "builtin",
+        ])
+        .args(["-o", named.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(std::fs::read(&named).unwrap(), default_out);
 }
 
 #[test]

@@ -8,14 +8,17 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// What a model argument says to name the built-in model.
+const BUILTIN: &str = "builtin";
+
 /// The file a model argument names: `None` for `builtin`, the built-in model.
 pub(super) fn model_file(name: &str) -> Option<&Path> {
-    (name != "builtin").then(|| Path::new(name))
+    (name != BUILTIN).then(|| Path::new(name))
 }
 
-/// The model in `file`, or the built-in model without one.
+/// The model in `file`, or the built-in model without one or for `builtin`.
 pub(super) fn load_model(file: Option<&Path>) -> Result<Model> {
-    match file {
+    match file.filter(|f| *f != Path::new(BUILTIN)) {
         Some(f) => Model::load(f),
         None => Ok(Model::builtin()),
     }

@@ -351,7 +351,7 @@ pub struct DenoiseArgs {
     /// Where FCL runs.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     pub backend: Backend,
-    /// FCL model file (.safetensors) [default: the built-in model].
+    /// FCL model: a .safetensors file, or `builtin` [default: the built-in model].
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// FCL passes P: a count, or `auto` (another pass after heavy predicted noise or on a
@@ -446,7 +446,8 @@ pub struct EvalArgs {
     /// Seed of the synthetic noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// FCL model for the FCL rows (synthesis mode; CPU reference) [default: the built-in model].
+    /// FCL model for the FCL rows (synthesis mode; CPU reference): a .safetensors file, or
+    /// `builtin` [default: the built-in model].
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Leave out the FCL column (the same as leaving fcl out of --methods).
