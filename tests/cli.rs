@@ -98,30 +98,23 @@ fn noise_then_eval_pairs() {
 fn fcl_without_a_model_uses_the_built_in_one() {
     let dir = common::tempdir();
     let input = write_sample(dir.path(), "box.off");
-    let r = common::bin()
-        .args(["denoise", input.to_str().unwrap(), "--backend", "cpu"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert!(r.status.success(), "{err}");
+    let denoise = |extra: &[&str]| {
+        let r = common::bin()
+            .args(["denoise", input.to_str().unwrap(), "--backend", "cpu"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr).into_owned();
+        assert!(r.status.success(), "{err}");
+        err
+    };
+    let err = denoise(&[]);
     assert!(err.contains("FCL (CPU, 'small' model)"), "{err}");
     let default_out = std::fs::read(dir.path().join("box-denoised.off")).unwrap();
 
     // `--model builtin` names the same model, as `train --init` and `model graft --from` read it.
     let named = dir.path().join("named.off");
-    let r = common::bin()
-        .args([
-            "denoise",
-            input.to_str().unwrap(),
-            "--backend",
-            "cpu",
-            "--model",
-            "builtin",
-        ])
-        .args(["-o", named.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    denoise(&["--model", "builtin", "-o", named.to_str().unwrap()]);
     assert_eq!(std::fs::read(&named).unwrap(), default_out);
 }
 
