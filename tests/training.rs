@@ -4,7 +4,7 @@
 
 mod common;
 
-use fcl_gpu::net::Config;
+use fcl_gpu::net::{Config, Module};
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::procedural;
 use fcl_gpu::train::data::{instances, Instance};
@@ -184,5 +184,70 @@ fn a_cpu_checkpoint_resumes_on_the_gpu() {
     eprintln!("CPU run vs CPU-then-GPU run: largest weight difference {diff:e}");
     // Same data and steps; only f32 summation order differs (measured 2.7e-7 on lavapipe; the
     // bound leaves room for Adam's ±lr steps on rounding-noise gradients, see tests/cli.rs).
+    assert!(diff < 1e-3, "{diff}");
+}
+
+/// A joint-stage run of `tiny` with M_n and the classifier frozen: those weights stay
+/// bit-identical, M_g's move; the freeze survives a checkpoint.
+fn frozen_run(make: &MakeEngine) -> Option<(TrainState, TrainState)> {
+    let cfg = Config::tiny();
+    let d = data(&cfg);
+    let tc = TrainConfig {
+        epochs: [0, 0, 2],
+        batch: 16,
+        lr: 0.01,
+        halve_at: vec![],
+        samples_per_mesh: 32,
+        seed: 4,
+        warmup: 0,
+        freeze: vec![Module::Mn, Module::Cls],
+        ..Default::default()
+    };
+    let start = trainer::start(cfg, tc).unwrap();
+    let mut engine = make(&start)?;
+    let dir = common::tempdir();
+    let ckpt = dir.path().join("frozen.ckpt.safetensors");
+    let end = run(&mut engine, &d, start.clone(), Some(&ckpt), None);
+    let saved = trainer::load_checkpoint(&ckpt).unwrap();
+    assert_eq!(
+        saved.train.freeze,
+        [Module::Mn, Module::Cls],
+        "freeze kept in the checkpoint"
+    );
+    assert!(
+        saved.model == end.model,
+        "the checkpoint holds the last epoch's weights"
+    );
+    let (mut kept, mut moved) = (0, 0);
+    for (name, before) in start.model.tensors() {
+        let after = &end.model.tensors()[name];
+        match Module::of_name(name) {
+            Some(Module::Mg) => moved += usize::from(after != before),
+            _ => {
+                assert_eq!(after, before, "{name} is frozen");
+                kept += 1;
+            }
+        }
+    }
+    assert!(
+        kept > 0 && moved > 0,
+        "{kept} frozen tensors kept, {moved} of M_g's moved"
+    );
+    Some((start, end))
+}
+
+#[test]
+fn cpu_training_keeps_frozen_sub_networks() {
+    assert!(frozen_run(&cpu).is_some());
+}
+
+#[test]
+fn gpu_training_keeps_frozen_sub_networks_and_follows_the_cpu() {
+    let Some((_, g)) = frozen_run(&gpu) else {
+        return;
+    };
+    let (_, c) = frozen_run(&cpu).unwrap();
+    let diff = common::max_weight_diff(&g.model, &c.model);
+    // Same steps; f32 summation order differs (bound as in a_cpu_checkpoint_resumes_on_the_gpu).
     assert!(diff < 1e-3, "{diff}");
 }

@@ -266,6 +266,11 @@ pub struct TrainArgs {
     /// --epochs 0,0,N and a lower --lr.
     #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
     pub init: Option<String>,
+    /// Sub-networks to keep as they are, e.g. `--freeze noise,classifier` with --init
+    /// builtin: only the part that filters the normals learns, beside the noise estimator
+    /// that `--passes auto` and `--relax auto` were tuned on (its noise calibration kept).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "SUB-NETWORK")]
+    pub freeze: Vec<SubNetwork>,
     /// Stop after about this many minutes: no epoch starts that would end later, judged by
     /// the last one's time (and the next stage's work per sample). The checkpoint beside
     /// --out then continues the run (--resume).

@@ -173,6 +173,16 @@ fn start_or_resume(
     Ok(match &a.resume {
         Some(p) => {
             let s = trainer::load_checkpoint(p)?;
+            let asked: Vec<_> = a.freeze.iter().map(|m| m.module()).collect();
+            if !asked.is_empty() && asked != s.train.freeze {
+                say(
+                    quiet,
+                    &format!(
+                        "note: --freeze is ignored on a resume: the run keeps what it froze ({:?})",
+                        s.train.freeze
+                    ),
+                );
+            }
             say(
                 quiet,
                 &format!(
@@ -209,6 +219,7 @@ fn start_or_resume(
                 samples_per_mesh: a.samples.max(1),
                 seed: a.seed,
                 levels: Vec::new(),
+                freeze: a.freeze.iter().map(|s| s.module()).collect(),
             };
             match a.init.as_deref() {
                 None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,

@@ -7,8 +7,11 @@ use super::config::{Config, CATEGORIES, GEO_IN, MN_IN};
 use super::stage::Stage;
 use std::fmt;
 
-/// The three sub-networks of spec §3.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+/// The three sub-networks of spec §3 (in files by their tensor-name prefixes).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Module {
     /// M_n: noise-aware weights W^n per face.
     Mn,

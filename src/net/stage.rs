@@ -62,6 +62,12 @@ impl Stage {
     pub fn trains_name(self, name: &str) -> bool {
         Module::of_name(name).is_some_and(|m| self.trains(m))
     }
+
+    /// Whether a step of this stage changes tensor or layer `name` when the modules in
+    /// `frozen` are kept as they are (a fine-tune around a given noise estimator).
+    pub fn updates_name(self, name: &str, frozen: &[Module]) -> bool {
+        Module::of_name(name).is_some_and(|m| self.trains(m) && !frozen.contains(&m))
+    }
 }
 
 /// The per-batch training inputs besides the patches.

@@ -9,7 +9,7 @@ use crate::cpu::grad_ops::Grads;
 use crate::cpu::training::{losses_and_grads, zero_grads};
 use crate::metrics;
 use crate::net::DenoiseOptions;
-use crate::net::{Config, Model};
+use crate::net::{Config, Model, Module};
 use crate::net::{Losses, Stage, Targets};
 use crate::patch::PatchBatch;
 use crate::{Error, Mesh, Result, Topology};
@@ -42,6 +42,10 @@ pub struct TrainConfig {
     /// was recorded.
     #[serde(default)]
     pub levels: Vec<String>,
+    /// Sub-networks kept as they are: no step changes them (fine-tuning M_g beside a given
+    /// noise estimator and classifier); empty in checkpoints written before it existed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub freeze: Vec<Module>,
 }
 
 impl Default for TrainConfig {
@@ -55,7 +59,31 @@ impl Default for TrainConfig {
             seed: 0,
             warmup: DEFAULT_WARMUP,
             levels: Vec::new(),
+            freeze: Vec::new(),
         }
+    }
+}
+
+impl TrainConfig {
+    /// Refuses a run in which a stage with epochs has nothing left to train, and one that
+    /// freezes everything.
+    fn check(&self) -> Result<()> {
+        for (i, stage) in STAGES.iter().enumerate() {
+            let free = [Module::Mn, Module::Cls, Module::Mg]
+                .into_iter()
+                .any(|m| stage.trains(m) && !self.freeze.contains(&m));
+            if self.epochs[i] > 0 && !free {
+                return Err(Error::Usage(format!(
+                    "stage {} trains only what is frozen: give it 0 epochs (e.g. --epochs {})",
+                    i + 1,
+                    (0..3)
+                        .map(|s| if s == i { 0 } else { self.epochs[s] }.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -152,9 +180,9 @@ pub fn batch_grads(
     (total, grads)
 }
 
-/// Keeps only the gradients `stage` trains.
-fn stage_grads(mut g: Grads, stage: Stage) -> Grads {
-    g.retain(|k, _| stage.trains_name(k));
+/// Keeps only the gradients of what `stage` trains and `frozen` leaves free.
+fn stage_grads(mut g: Grads, stage: Stage, frozen: &[Module]) -> Grads {
+    g.retain(|k, _| stage.updates_name(k, frozen));
     g
 }
 
@@ -170,13 +198,14 @@ pub enum Engine {
 impl Engine {
     /// A GPU engine for `state` on `ctx`.
     pub fn gpu(ctx: crate::gpu::GpuContext, state: &TrainState) -> Result<Self> {
-        let t = crate::gpu::trainer::GpuTrainer::new(
+        let mut t = crate::gpu::trainer::GpuTrainer::new(
             ctx,
             &state.model,
             &state.adam,
             adam_config(&state.train),
             state.train.batch.max(1),
         )?;
+        t.freeze(&state.train.freeze);
         Ok(Self::Gpu(Box::new(t)))
     }
 
@@ -229,9 +258,12 @@ impl Engine {
             Self::Cpu => {
                 let (l, g) = batch_grads(&state.model, batch, t, stage);
                 let cfg = adam_config(&state.train);
-                state
-                    .adam
-                    .update(&mut state.model, &stage_grads(g, stage), &cfg, lr);
+                state.adam.update(
+                    &mut state.model,
+                    &stage_grads(g, stage, &state.train.freeze),
+                    &cfg,
+                    lr,
+                );
                 Ok(Some((l, 1)))
             }
             Self::Gpu(g) => {
@@ -558,9 +590,12 @@ pub fn start(config: Config, train: TrainConfig) -> Result<TrainState> {
 
 /// A fresh training state that starts from `model`'s weights instead of a random
 /// initialisation (fine-tuning a trained model on other data). The model's noise calibration
-/// is dropped: training moves the scale it was fitted on.
+/// is dropped, since training moves the scale it was fitted on, unless `train` freezes M_n.
 pub fn start_from(mut model: Model, train: TrainConfig) -> Result<TrainState> {
-    model.config.noise_calibration = None;
+    train.check()?;
+    if !train.freeze.contains(&Module::Mn) {
+        model.config.noise_calibration = None;
+    }
     Ok(TrainState {
         adam: AdamState::new(&model),
         model,
@@ -602,11 +637,12 @@ pub fn side_paths(out: &Path) -> (PathBuf, PathBuf) {
 #[cfg(test)]
 mod tests {
     use super::{start_from, Stop, TrainConfig};
-    use crate::net::{Config, Model, NoiseCalibration};
+    use crate::net::{Config, Model, Module, NoiseCalibration};
     use std::time::{Duration, Instant};
 
     #[test]
-    fn a_fine_tune_starts_from_the_weights_at_stage_one_without_the_calibration() {
+    fn a_fine_tune_starts_from_the_weights_at_stage_one_without_the_calibration_unless_mn_is_frozen(
+    ) {
         let mut m = Model::init(Config::tiny(), 9).unwrap();
         m.config.noise_calibration = Some(NoiseCalibration {
             scale: 2.0,
@@ -621,9 +657,31 @@ mod tests {
             samples_per_mesh: 4,
             seed: 1,
             levels: vec![],
+            freeze: vec![],
         };
-        let s = start_from(m.clone(), train).unwrap();
+        let s = start_from(m.clone(), train.clone()).unwrap();
         assert_eq!(s.model.config.noise_calibration, None);
+        // With M_n frozen the scale it was fitted on stays, and so does the calibration.
+        let frozen = TrainConfig {
+            freeze: vec![Module::Mn],
+            ..train.clone()
+        };
+        let kept = start_from(m.clone(), frozen).unwrap();
+        assert_eq!(
+            kept.model.config.noise_calibration,
+            m.config.noise_calibration
+        );
+        // A stage left with nothing to train is refused, not run as a no-op.
+        let idle = TrainConfig {
+            epochs: [2, 0, 3],
+            freeze: vec![Module::Mn],
+            ..train
+        };
+        let err = start_from(m.clone(), idle).unwrap_err().to_string();
+        assert!(
+            err.contains("stage 1 trains only what is frozen") && err.contains("0,0,3"),
+            "{err}"
+        );
         m.config.noise_calibration = None;
         assert_eq!(s.model, m, "the weights as given");
         // Another seed's random start differs, so equality above is not by chance.

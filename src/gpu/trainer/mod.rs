@@ -121,6 +121,8 @@ pub struct GpuTrainer {
     cap_patches: usize,
     adam_cfg: AdamConfig,
     step: u64,
+    /// Sub-networks no step changes ([`Self::freeze`]).
+    frozen: Vec<crate::net::Module>,
     /// Built step programs by (stage, with Adam): later steps only rewrite their parameters.
     programs: HashMap<(Stage, bool), Program>,
     /// Steps whose losses sit in `loss_acc`, and their stage.
@@ -186,6 +188,7 @@ impl GpuTrainer {
             cap_patches,
             adam_cfg,
             step: 0,
+            frozen: Vec::new(),
             programs: HashMap::new(),
             pending: None,
         };
@@ -206,6 +209,15 @@ impl GpuTrainer {
             .max()
             .unwrap();
         (r * wide).max(rp * (wide.div_ceil(4) * 4))
+    }
+
+    /// Keeps the modules in `frozen` as they are in every later step (as
+    /// `TrainConfig::freeze` does on the CPU); their gradients are still computed.
+    pub fn freeze(&mut self, frozen: &[crate::net::Module]) {
+        if self.frozen != frozen {
+            self.frozen = frozen.to_vec();
+            self.programs.clear();
+        }
     }
 
     /// Adam steps taken (since the last [`Self::load`]ed state's count).
@@ -484,7 +496,7 @@ impl GpuTrainer {
         s.record(prog, stage);
         if let Update::Adam(lr) = update {
             for l in self.layers.values() {
-                if !stage.trains_name(&l.spec.name) {
+                if !stage.updates_name(&l.spec.name, &self.frozen) {
                     continue;
                 }
                 let (nw, nb) = (l.spec.rows() * l.spec.kp, l.spec.rows());
