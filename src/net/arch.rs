@@ -30,6 +30,9 @@ fn layer_flops(l: &AnyLayer, valid: usize) -> f64 {
 }
 
 impl Module {
+    /// Every sub-network, in the order the stages train them.
+    pub const ALL: [Module; 3] = [Module::Mn, Module::Cls, Module::Mg];
+
     /// The prefix of the module's tensor names.
     pub fn prefix(self) -> &'static str {
         match self {
@@ -41,7 +44,7 @@ impl Module {
 
     /// The module a tensor or layer name belongs to.
     pub fn of_name(name: &str) -> Option<Self> {
-        [Module::Mn, Module::Cls, Module::Mg].into_iter().find(|m| {
+        Module::ALL.into_iter().find(|m| {
             name.strip_prefix(m.prefix())
                 .is_some_and(|r| r.starts_with('.'))
         })

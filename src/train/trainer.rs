@@ -65,11 +65,11 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    /// Refuses a run in which a stage with epochs has nothing left to train, and one that
-    /// freezes everything.
+    /// Refuses a run in which a stage given epochs has nothing left to train (every module
+    /// it trains frozen).
     fn check(&self) -> Result<()> {
         for (i, stage) in STAGES.iter().enumerate() {
-            let free = [Module::Mn, Module::Cls, Module::Mg]
+            let free = Module::ALL
                 .into_iter()
                 .any(|m| stage.trains(m) && !self.freeze.contains(&m));
             if self.epochs[i] > 0 && !free {
