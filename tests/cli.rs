@@ -586,18 +586,7 @@ fn train_init_fine_tunes_a_given_model() {
     );
     let r = common::bin().args(a).output().unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let kept = Model::load(&out).unwrap();
-    let (mut same, mut moved) = (0, 0);
-    for (name, t) in given.tensors() {
-        match fcl_gpu::net::Module::of_name(name) {
-            Some(fcl_gpu::net::Module::Mg) => moved += usize::from(kept.tensors()[name] != *t),
-            _ => {
-                assert_eq!(kept.tensors()[name], *t, "{name} changed under --freeze");
-                same += 1;
-            }
-        }
-    }
-    assert!(same > 0 && moved > 0, "{same} kept, {moved} moved");
+    common::assert_only_mg_moved(&given, &Model::load(&out).unwrap());
     // A stage left with nothing to train is refused before any work.
     let mut a = tiny_train_args(&data, &out, "1,0,1");
     a.extend(["--init", i, "--freeze", "noise", "--no-val", "--force"].map(String::from));

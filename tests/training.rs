@@ -218,21 +218,7 @@ fn frozen_run(make: &MakeEngine) -> Option<(TrainState, TrainState)> {
         saved.model == end.model,
         "the checkpoint holds the last epoch's weights"
     );
-    let (mut kept, mut moved) = (0, 0);
-    for (name, before) in start.model.tensors() {
-        let after = &end.model.tensors()[name];
-        match Module::of_name(name) {
-            Some(Module::Mg) => moved += usize::from(after != before),
-            _ => {
-                assert_eq!(after, before, "{name} is frozen");
-                kept += 1;
-            }
-        }
-    }
-    assert!(
-        kept > 0 && moved > 0,
-        "{kept} frozen tensors kept, {moved} of M_g's moved"
-    );
+    common::assert_only_mg_moved(&start.model, &end.model);
     Some((start, end))
 }
 

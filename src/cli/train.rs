@@ -170,11 +170,11 @@ fn start_or_resume(
     csv: &Path,
     quiet: bool,
 ) -> Result<trainer::TrainState> {
+    let freeze: Vec<_> = a.freeze.iter().map(|m| m.module()).collect();
     Ok(match &a.resume {
         Some(p) => {
             let s = trainer::load_checkpoint(p)?;
-            let asked: Vec<_> = a.freeze.iter().map(|m| m.module()).collect();
-            if !asked.is_empty() && asked != s.train.freeze {
+            if !freeze.is_empty() && freeze != s.train.freeze {
                 say(
                     quiet,
                     &format!(
@@ -219,7 +219,7 @@ fn start_or_resume(
                 samples_per_mesh: a.samples.max(1),
                 seed: a.seed,
                 levels: Vec::new(),
-                freeze: a.freeze.iter().map(|s| s.module()).collect(),
+                freeze,
             };
             match a.init.as_deref() {
                 None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,

@@ -63,10 +63,15 @@ impl Stage {
         Module::of_name(name).is_some_and(|m| self.trains(m))
     }
 
-    /// Whether a step of this stage changes tensor or layer `name` when the modules in
-    /// `frozen` are kept as they are (a fine-tune around a given noise estimator).
+    /// Whether a step of this stage changes `module` when the modules in `frozen` are kept
+    /// as they are (a fine-tune around a given noise estimator).
+    pub fn updates(self, module: Module, frozen: &[Module]) -> bool {
+        self.trains(module) && !frozen.contains(&module)
+    }
+
+    /// [`Self::updates`] for the module of tensor or layer `name`.
     pub fn updates_name(self, name: &str, frozen: &[Module]) -> bool {
-        Module::of_name(name).is_some_and(|m| self.trains(m) && !frozen.contains(&m))
+        Module::of_name(name).is_some_and(|m| self.updates(m, frozen))
     }
 }
 

@@ -71,7 +71,7 @@ impl TrainConfig {
         for (i, stage) in STAGES.iter().enumerate() {
             let free = Module::ALL
                 .into_iter()
-                .any(|m| stage.trains(m) && !self.freeze.contains(&m));
+                .any(|m| stage.updates(m, &self.freeze));
             if self.epochs[i] > 0 && !free {
                 return Err(Error::Usage(format!(
                     "stage {} trains only what is frozen: give it 0 epochs (e.g. --epochs {})",

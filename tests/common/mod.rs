@@ -167,6 +167,27 @@ pub fn max_weight_diff(a: &fcl_gpu::net::Model, b: &fcl_gpu::net::Model) -> f32 
         .fold(0.0, f32::max)
 }
 
+/// Asserts that every tensor outside M_g is bit-identical in `before` and `after` (M_n and
+/// the classifier frozen) and that some of M_g's moved.
+pub fn assert_only_mg_moved(before: &fcl_gpu::net::Model, after: &fcl_gpu::net::Model) {
+    use fcl_gpu::net::Module;
+    let (mut kept, mut moved) = (0, 0);
+    for (name, b) in before.tensors() {
+        let a = &after.tensors()[name];
+        match Module::of_name(name) {
+            Some(Module::Mg) => moved += usize::from(a != b),
+            _ => {
+                assert_eq!(a, b, "{name} is frozen but changed");
+                kept += 1;
+            }
+        }
+    }
+    assert!(
+        kept > 0 && moved > 0,
+        "{kept} frozen tensors kept, {moved} of M_g's moved"
+    );
+}
+
 /// Largest distance between corresponding points (positions, normals).
 pub fn max_distance(a: &[glam::Vec3], b: &[glam::Vec3]) -> f32 {
     assert_eq!(a.len(), b.len());
