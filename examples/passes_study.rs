@@ -2,8 +2,11 @@
 //! every pass, E_a and E_v against the clean mesh beside the candidate signals the rule could
 //! read: the network's predicted noise angle of that pass's input, how piecewise-flat the
 //! filtered normals are (the share of edge-adjacent face pairs whose filtered normals lie
-//! within 1° and 2°), and the pass's normal shift (mean angle between filtered and input
-//! normals). One CSV row per mesh, noise and pass on stdout.
+//! within 1° and 2°), the pass's normal shift (mean angle between filtered and input
+//! normals), and how smooth the filtered normal field is at the scale of one face (the share
+//! of faces within 1° and 2° of the normalised mean of their edge neighbours' normals, and the
+//! mean of that angle, degrees: `smooth1`, `smooth2`, `resid_deg`; on curved surfaces as on
+//! flat ones). One CSV row per mesh, noise and pass on stdout.
 //!
 //! ```sh
 //! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4 [P] [plain|shipped]
@@ -30,6 +33,32 @@ fn flat_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> Vec<f64
         .collect()
 }
 
+/// Shares of faces whose normal lies within each angle (degrees) of the normalised mean of
+/// its edge neighbours' normals, and the mean of that angle (degrees): how smooth the normal
+/// field is at the scale of one face, on curved surfaces as on flat ones.
+fn smooth_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> (Vec<f64>, f64) {
+    let mut within = vec![0u64; within_deg.len()];
+    let (mut sum, mut faces) = (0.0f64, 0u64);
+    for (f, n) in normals.iter().enumerate() {
+        let row = topo.face_edge_neighbors.row(f);
+        if row.is_empty() {
+            continue;
+        }
+        let mean: Vec3 = row.iter().map(|&g| normals[g as usize]).sum();
+        let angle = f64::from(n.angle_between(mean.normalize_or_zero()).to_degrees());
+        faces += 1;
+        sum += angle;
+        for (w, d) in within.iter_mut().zip(within_deg) {
+            *w += u64::from(angle <= f64::from(*d));
+        }
+    }
+    let share = |c: u64| if faces == 0 { 0.0 } else { c as f64 / faces as f64 };
+    (
+        within.into_iter().map(share).collect(),
+        if faces == 0 { 0.0 } else { sum / faces as f64 },
+    )
+}
+
 fn main() -> fcl_gpu::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let dirs: Vec<std::path::PathBuf> = args
@@ -51,7 +80,7 @@ fn main() -> fcl_gpu::Result<()> {
     };
     let model = Model::builtin();
     println!(
-        "mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2,shift_deg"
+        "mesh,noise,pass,e_a,e_v,pred_input_deg,flat1,flat2,noisy_flat1,noisy_flat2,shift_deg,smooth1,smooth2,resid_deg"
     );
     for name in meshes.split(',') {
         let path = dirs
@@ -75,12 +104,13 @@ fn main() -> fcl_gpu::Result<()> {
                 &mut |pass, mesh, filtered| {
                     let scores = metrics::evaluate(mesh, &clean).expect("same topology");
                     let flat = flat_shares(filtered, &topo, &[1.0, 2.0]);
-                    rows.push((pass, scores.e_a, scores.e_v, flat));
+                    let smooth = smooth_shares(filtered, &topo, &[1.0, 2.0]);
+                    rows.push((pass, scores.e_a, scores.e_v, flat, smooth));
                 },
             );
-            for (pass, e_a, e_v, flat) in rows {
+            for (pass, e_a, e_v, flat, (smooth, resid)) in rows {
                 println!(
-                    "{name},{spec},{},{e_a:.3},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4},{:.3}",
+                    "{name},{spec},{},{e_a:.3},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4},{:.3},{:.4},{:.4},{resid:.3}",
                     pass + 1,
                     e_v * 1e3,
                     stats.pass_signals[pass].noise_deg,
@@ -88,7 +118,9 @@ fn main() -> fcl_gpu::Result<()> {
                     flat[1],
                     noisy_flat[0],
                     noisy_flat[1],
-                    stats.pass_signals[pass].shift_deg
+                    stats.pass_signals[pass].shift_deg,
+                    smooth[0],
+                    smooth[1],
                 );
             }
         }
