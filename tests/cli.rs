@@ -806,9 +806,11 @@ fn denoise_a_folder_in_place_ignores_its_own_outputs() {
 /// check and a training row.
 #[test]
 fn gpu_report_quick_prints_its_table() {
-    if common::gpu_ctx().is_none() {
+    let Some(ctx) = common::gpu_ctx() else {
         return;
-    }
+    };
+    // The variants this adapter runs (lavapipe all three; GL llvmpipe has no subgroups).
+    let variants = common::variants(&ctx.device);
     let r = common::bin()
         .args(["gpu-report", "--quick", "-q"])
         .output()
@@ -831,8 +833,8 @@ fn gpu_report_quick_prints_its_table() {
             .all(|r| r.len() == fcl_gpu::gpu::report::COLUMNS.len()),
         "{out}"
     );
-    // One GEMM row per GEMM form; a GPU = CPU check per variant (lavapipe runs all three).
-    for v in fcl_gpu::gpu::kernels::Variant::ALL {
+    // One GEMM row per GEMM form; a GPU = CPU check per variant the adapter runs.
+    for v in &variants {
         assert_eq!(
             rows.iter()
                 .any(|r| r[0] == "GEMM" && r[1] == v.name() && r[5].ends_with("GFLOP/s")),
@@ -853,8 +855,17 @@ fn gpu_report_quick_prints_its_table() {
             "{out}"
         );
     }
-    // lavapipe offers SHADER_F16, so CI sees both checks.
-    for check in ["GPU f32 = CPU", "GPU f16 = CPU"] {
+    // The f16 check where the adapter has f16 shaders (lavapipe: CI sees both checks).
+    let f16 = ctx.device.features().contains(wgpu::Features::SHADER_F16);
+    if !f16 {
+        common::skip("the GPU f16 = CPU row: the adapter has no f16 shaders");
+    }
+    let checks: &[&str] = if f16 {
+        &["GPU f32 = CPU", "GPU f16 = CPU"]
+    } else {
+        &["GPU f32 = CPU"]
+    };
+    for check in checks {
         assert!(
             rows.iter()
                 .any(|r| r[0].starts_with(check) && r[5].starts_with("ok")),

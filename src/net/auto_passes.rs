@@ -26,24 +26,26 @@ pub const AUTO_FLAT_SHARE_PER_DEG: f64 = 0.003;
 /// `--passes auto`: the most passes.
 pub const AUTO_MAX_PASSES: usize = 4;
 
-/// After this many passes, another one runs only while the last moved the normals by less
-/// than [`AUTO_SHIFT_DEG`] on average, or after heavy noise ([`AUTO_SHIFT_HEAVY_DEG`]).
+/// After this many passes, another one runs only while the normals settle: the last pass
+/// moved them by less than [`AUTO_SHIFT_DEG`], or by less than [`AUTO_SHIFT_RATIO`] of what
+/// the first pass moved them.
 pub const AUTO_SHIFT_AFTER: usize = 3;
 
-/// Past the [`AUTO_SHIFT_AFTER`]th pass, another follows regardless of the shift when the
-/// first pass's input was predicted at least this noisy (degrees): after heavy noise the third
-/// pass still removes noise (its shift is 0.98–1.80° on the parts that reach it, where a
-/// fourth pass lowers E_a by 8–14%), so the shift does not tell settling from drifting there.
-pub const AUTO_SHIFT_HEAVY_DEG: f64 = 80.0;
-
 /// The normal shift (mean angle between each face's filtered normal and its normal at the
-/// pass's input, degrees) below which a pass past the [`AUTO_SHIFT_AFTER`]th still follows.
-/// Piecewise-flat parts converge (their filtered normals settle onto the faces they come
-/// from: 0.28–0.86° after three passes on the validation and training meshes that gain from
-/// a fourth at light noise), while the filter keeps bending curved CAD surfaces towards
-/// planes the mesh does not follow (0.93–1.35° on those a fourth pass makes worse, all but
-/// one: cad at σ 0.1 ē, 0.70°; docs/method.md).
+/// pass's input, degrees) below which a pass past the [`AUTO_SHIFT_AFTER`]th still follows:
+/// piecewise-flat parts converge (their filtered normals settle onto the faces they come
+/// from), while on curved surfaces the filter keeps bending the mesh towards planes it does
+/// not follow (docs/method.md).
 pub const AUTO_SHIFT_DEG: f64 = 0.9;
+
+/// A pass past the [`AUTO_SHIFT_AFTER`]th also follows when the last pass moved the normals
+/// by less than this share of the first pass's shift: the scale-free form of "the normals
+/// settle", for heavier noise, where the first pass moves the normals by 20–47° and a third
+/// pass that still moves them by 1–1.7° is converging: on the CAD meshes with a share of
+/// 0.025–0.081 a fourth pass lowers E_a by 1–15%, while on the curved or finely tessellated
+/// surfaces it makes worse the share is 0.090–0.17 (an exception each way; docs/method.md,
+/// "Re-fitted with the shipped model").
+pub const AUTO_SHIFT_RATIO: f64 = 0.085;
 
 /// The cosine the flatness test compares with (the GPU's `FLAT_PAIR_COS`).
 pub fn flat_pair_cos() -> f32 {
@@ -143,7 +145,7 @@ pub fn flat_share_bound(noise_deg: f64) -> f64 {
 
 /// Whether `--passes auto` runs another pass of at most `max` after the passes that measured
 /// `passes` (in order): on heavy noise, or on a piecewise-flat surface; past the
-/// [`AUTO_SHIFT_AFTER`]th pass only after heavy noise or while the normals still settle.
+/// [`AUTO_SHIFT_AFTER`]th pass only while the normals settle.
 pub fn auto_continue(max: usize, passes: &[PassSignals]) -> bool {
     let (Some(first), Some(last)) = (passes.first(), passes.last()) else {
         return max > 0;
@@ -153,8 +155,8 @@ pub fn auto_continue(max: usize, passes: &[PassSignals]) -> bool {
         && (last.noise_deg >= AUTO_THRESHOLD_DEG
             || last.flat_share >= flat_share_bound(last.noise_deg))
         && (done < AUTO_SHIFT_AFTER
-            || first.noise_deg >= AUTO_SHIFT_HEAVY_DEG
-            || last.shift_deg < AUTO_SHIFT_DEG)
+            || last.shift_deg < AUTO_SHIFT_DEG
+            || last.shift_deg < AUTO_SHIFT_RATIO * first.shift_deg)
 }
 
 #[cfg(test)]
@@ -195,25 +197,32 @@ mod tests {
         assert!(!auto_continue(3, &[s(30.0, bound - 1e-3)]));
         assert!(!auto_continue(3, &[s(180.0, 1.0); 3]));
         assert!(auto_continue(3, &[]));
-        // Past the AUTO_SHIFT_AFTERth pass the shift decides too (before it, it does not),
-        // unless the first pass saw heavy noise.
+        // Past the AUTO_SHIFT_AFTERth pass the shift decides too (before it, it does not):
+        // its absolute value, or its share of the first pass's shift.
         let flat = s(1.0, 1.0);
         let settled = PassSignals {
             shift_deg: AUTO_SHIFT_DEG - 0.01,
             ..flat
         };
-        let light = s(AUTO_SHIFT_HEAVY_DEG - 1.0, 0.0);
-        let heavy = s(AUTO_SHIFT_HEAVY_DEG, 0.0);
+        let moving = PassSignals {
+            shift_deg: 1.5,
+            ..flat
+        };
+        let first = |shift_deg| PassSignals { shift_deg, ..flat };
+        // The first pass moved the normals just enough (or just not enough) for the last
+        // one's 1.5° to be under AUTO_SHIFT_RATIO of it.
+        let heavy = first(1.5 / AUTO_SHIFT_RATIO + 0.1);
+        let light = first(1.5 / AUTO_SHIFT_RATIO - 0.1);
         let run = |first: PassSignals, then: PassSignals, n: usize| {
             let mut v = vec![first];
             v.resize(n, then);
             auto_continue(AUTO_MAX_PASSES, &v)
         };
         let n = AUTO_SHIFT_AFTER;
-        assert!(run(light, flat, n - 1));
-        assert!(!run(light, flat, n));
+        assert!(run(light, moving, n - 1));
+        assert!(!run(light, moving, n));
         assert!(run(light, settled, n));
-        assert!(run(heavy, flat, n));
+        assert!(run(heavy, moving, n));
         assert!(!run(heavy, settled, AUTO_MAX_PASSES));
     }
 
