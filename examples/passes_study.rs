@@ -52,15 +52,8 @@ fn smooth_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> (Vec<
             *w += u64::from(angle <= f64::from(*d));
         }
     }
-    let share = |c: u64| {
-        if faces == 0 {
-            0.0
-        } else {
-            c as f64 / faces as f64
-        }
-    };
     (
-        within.into_iter().map(share).collect(),
+        within.into_iter().map(|c| flat_share(c, faces)).collect(),
         if faces == 0 { 0.0 } else { sum / faces as f64 },
     )
 }
