@@ -2,7 +2,7 @@
 
 use clap::Parser;
 
-/// The exit-code rule of every command (README "Errors"): 0 done, 1 the work failed, 2 the
+/// The exit-code rule of every command (docs/cli.md, "Errors"): 0 done, 1 the work failed, 2 the
 /// command line was refused before any work; each error is one `error:` line.
 fn main() {
     quiet_mesa_runtime_dir();

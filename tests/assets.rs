@@ -3,7 +3,7 @@
 use fcl_gpu::{io, noise, procedural, Mesh};
 use std::path::PathBuf;
 
-/// The README's quick-start input: a 2400-face cube (sharp edges and corners, flat sides)
+/// The README's quick-start input: a 4800-face cube (sharp edges and corners, flat sides)
 /// with Gaussian noise of σ = 0.3 ē along the vertex normals.
 fn sample() -> Mesh {
     noise::add_noise(

@@ -360,18 +360,18 @@ pub struct DenoiseArgs {
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// FCL passes P: a count, or `auto` (another pass after heavy predicted noise or on a
-    /// piecewise-flat surface, up to 4, the fourth only where the normals settle; README
+    /// piecewise-flat surface, up to 4, the fourth only where the normals settle; docs/cli.md,
     /// "Passes").
     #[arg(long, default_value = "auto")]
     pub passes: PassCount,
     /// FCL tangential relaxation rounds per pass (0: off), or `auto` (one round when the
-    /// input shows noise along the surface; README "Relaxation").
+    /// input shows noise along the surface; docs/cli.md, "Relaxation").
     #[arg(long, default_value = "auto")]
     pub relax: RelaxCount,
     /// FCL: how far each vertex iteration also slides vertices along the surface (and along
     /// creases) towards an even spacing, as a share of the way. 0 (the default): vertices
     /// move along the surface's normals only; 0.1 gives heavy noise a cleaner surface but
-    /// moves vertices away from where they were, and texture coordinates with them (README
+    /// moves vertices away from where they were, and texture coordinates with them (docs/cli.md,
     /// "Vertex update").
     #[arg(long, default_value_t = crate::net::DEFAULT_TANGENTIAL, value_parser = parse::tangential)]
     pub tangential: f32,
