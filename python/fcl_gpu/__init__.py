@@ -241,11 +241,13 @@ def read(path: Any) -> MeshFile:
 
 
 def denoise_trimesh(mesh: Any, **options: Any) -> Any:
-    """A denoised copy of a `trimesh.Trimesh` (options as for `denoise`)."""
-    import trimesh
-
+    """A denoised copy of a `trimesh.Trimesh` (options as for `denoise`): only the vertex
+    positions are new; faces, colours, texture coordinates and metadata are the input's."""
     v = denoise(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces), **options)
-    return trimesh.Trimesh(vertices=v, faces=np.array(mesh.faces), process=False)
+    # A copy keeps the visuals and metadata a fresh Trimesh would drop.
+    out = mesh.copy()
+    out.vertices = v
+    return out
 
 
 def denoise_open3d(mesh: Any, **options: Any) -> Any:

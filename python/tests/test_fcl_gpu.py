@@ -271,10 +271,18 @@ def test_the_trimesh_adapter_round_trips():
         skip_loudly("trimesh is not installed (pip install trimesh)")
     v, f = grid(12)
     mesh = trimesh.Trimesh(vertices=v.astype(np.float64), faces=f, process=False)
+    colours = np.tile(np.array([200, 30, 10, 255], dtype=np.uint8), (len(v), 1))
+    colours[::7] = [0, 90, 250, 255]
+    mesh.visual.vertex_colors = colours
+    mesh.metadata["name"] = "grid"
     out = fcl_gpu.denoise_trimesh(mesh)
     assert isinstance(out, trimesh.Trimesh)
     assert np.array_equal(out.faces, mesh.faces)
     assert np.array_equal(out.vertices, fcl_gpu.denoise(v.astype(np.float64), f))
+    # Everything but the positions is the input's, and the input is left as it was.
+    assert np.array_equal(out.visual.vertex_colors, colours)
+    assert out.metadata.get("name") == "grid"
+    assert np.array_equal(mesh.vertices, v.astype(np.float64))
 
 
 def test_the_open3d_adapter_round_trips():
