@@ -27,7 +27,7 @@ pub fn open(model: &Model, backend: Backend) -> Result<(Option<GpuDenoiser>, Opt
             Ok(g) if g.is_software() => (
                 None,
                 Some(format!(
-                    "note: only a software GPU ({}) is available; the CPU reference is faster (the gpu backend forces it: --backend gpu, backend=\"gpu\")",
+                    "note: only a software GPU ({}) is available, so the CPU runs it (faster here); to use that GPU anyway: --backend gpu (Python: backend=\"gpu\")",
                     g.adapter().unwrap_or_default()
                 )),
             ),
