@@ -856,13 +856,10 @@ fn gpu_report_quick_prints_its_table() {
         );
     }
     // The f16 check where the adapter has f16 shaders (lavapipe: CI sees both checks).
-    let f16 = ctx.device.features().contains(wgpu::Features::SHADER_F16);
-    if !f16 {
-        common::skip("the GPU f16 = CPU row: the adapter has no f16 shaders");
-    }
-    let checks: &[&str] = if f16 {
+    let checks: &[&str] = if ctx.device.features().contains(wgpu::Features::SHADER_F16) {
         &["GPU f32 = CPU", "GPU f16 = CPU"]
     } else {
+        common::skip("the GPU f16 = CPU row: the adapter has no f16 shaders");
         &["GPU f32 = CPU"]
     };
     for check in checks {
