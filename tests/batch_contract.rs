@@ -415,7 +415,7 @@ fn no_command_replaces_a_file_it_reads() {
         &csv,
         format!(
             "{}\n1,1,0.001,0.1,0,0,0.1,5.0,100.0\n",
-            fcl_gpu::train::trainer::CSV_HEADER
+            fcl_gpu::train::checkpoint::CSV_HEADER
         ),
     )
     .unwrap();

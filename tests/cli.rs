@@ -443,7 +443,7 @@ fn train_writes_model_checkpoint_and_csv_and_resumes() {
     let ckpt = dir.path().join("m.ckpt.safetensors");
     assert!(ckpt.exists());
     // The checkpoint records the noise it trained on, so a resume keeps it whatever the flags.
-    let state = fcl_gpu::train::trainer::load_checkpoint(&ckpt).unwrap();
+    let state = fcl_gpu::train::checkpoint::load_checkpoint(&ckpt).unwrap();
     assert_eq!(
         state.train.levels,
         ["normal:0.1", "normal:0.2", "normal:0.3"]
@@ -511,7 +511,7 @@ fn train_time_limit_stops_between_epochs_and_the_checkpoint_finishes_the_run() {
         "{}",
         std::fs::read_to_string(&csv).unwrap()
     );
-    let state = fcl_gpu::train::trainer::load_checkpoint(&ckpt).unwrap();
+    let state = fcl_gpu::train::checkpoint::load_checkpoint(&ckpt).unwrap();
     assert!(!state.finished());
     // The resume runs the rest, no more and no less.
     let r = common::bin()
@@ -523,7 +523,7 @@ fn train_time_limit_stops_between_epochs_and_the_checkpoint_finishes_the_run() {
     assert!(r.status.success(), "{err}");
     assert!(err.contains("done in"), "{err}");
     assert_eq!(rows(&csv), 4, "{}", std::fs::read_to_string(&csv).unwrap());
-    assert!(fcl_gpu::train::trainer::load_checkpoint(&ckpt)
+    assert!(fcl_gpu::train::checkpoint::load_checkpoint(&ckpt)
         .unwrap()
         .finished());
 }
@@ -567,7 +567,7 @@ fn train_init_fine_tunes_a_given_model() {
     assert_eq!(tuned.config.name, "tiny");
     assert_ne!(tuned, given);
     assert!(
-        fcl_gpu::train::trainer::load_checkpoint(&dir.path().join("m.ckpt.safetensors"))
+        fcl_gpu::train::checkpoint::load_checkpoint(&dir.path().join("m.ckpt.safetensors"))
             .unwrap()
             .finished()
     );

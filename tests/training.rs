@@ -7,6 +7,7 @@ mod common;
 use fcl_gpu::net::{Config, Module};
 use fcl_gpu::noise::NoiseSpec;
 use fcl_gpu::procedural;
+use fcl_gpu::train::checkpoint;
 use fcl_gpu::train::data::{instances, Instance};
 use fcl_gpu::train::trainer::{self, Engine, EpochLog, TrainConfig, TrainState};
 
@@ -119,7 +120,7 @@ fn resumed_run_equals_uninterrupted_run(make: &MakeEngine) {
     let ckpt = dir.path().join("run.ckpt.safetensors");
     let part = run(&mut engine, &d, start, Some(&ckpt), Some(1));
     assert_eq!((part.stage, part.epoch), (0, 1), "stopped after one epoch");
-    let loaded = trainer::load_checkpoint(&ckpt).unwrap();
+    let loaded = checkpoint::load_checkpoint(&ckpt).unwrap();
     assert_eq!(loaded, part, "checkpoint round trip is exact");
     // A fresh engine, as after a restart.
     let mut engine = make(&loaded).unwrap();
@@ -177,7 +178,7 @@ fn a_cpu_checkpoint_resumes_on_the_gpu() {
     let dir = common::tempdir();
     let ckpt = dir.path().join("run.ckpt.safetensors");
     run(&mut Engine::Cpu, &d, start, Some(&ckpt), Some(1));
-    let loaded = trainer::load_checkpoint(&ckpt).unwrap();
+    let loaded = checkpoint::load_checkpoint(&ckpt).unwrap();
     let resumed = run(&mut gpu(&loaded).unwrap(), &d, loaded, None, None);
     assert_eq!((resumed.stage, resumed.epoch), (full.stage, full.epoch));
     let diff = common::max_weight_diff(&full.model, &resumed.model);
@@ -208,7 +209,7 @@ fn frozen_run(make: &MakeEngine) -> Option<(TrainState, TrainState)> {
     let dir = common::tempdir();
     let ckpt = dir.path().join("frozen.ckpt.safetensors");
     let end = run(&mut engine, &d, start.clone(), Some(&ckpt), None);
-    let saved = trainer::load_checkpoint(&ckpt).unwrap();
+    let saved = checkpoint::load_checkpoint(&ckpt).unwrap();
     assert_eq!(
         saved.train.freeze,
         [Module::Mn, Module::Cls],

@@ -305,3 +305,26 @@ def test_help_says_what_the_command_line_says():
     for words in ["another pass after heavy predicted noise", "noise along the surface"]:
         assert words in doc, words
         assert words in help_text, words
+
+
+def test_the_folder_example_denoises_each_file_as_denoise_does(tmp_path):
+    scans = tmp_path / "scans"
+    scans.mkdir()
+    v, f = grid(16, seed=5)
+    write_ply(scans / "a.ply", v, f)
+    (scans / "b.obj").write_bytes((REPO / "assets" / "cube-noisy.obj").read_bytes())
+    (scans / "notes.txt").write_text("not a mesh")
+    example = REPO / "examples" / "denoise_folder.py"
+    run = subprocess.run([sys.executable, str(example), str(scans)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    for name in ["a.ply", "b.obj"]:
+        m = fcl_gpu.read(scans / name)
+        out = fcl_gpu.read(scans / "denoised" / name)
+        assert np.array_equal(out.vertices, fcl_gpu.denoise(m.vertices, m.faces).astype(np.float32))
+        assert np.array_equal(out.faces, m.faces)
+    assert not (scans / "denoised" / "notes.txt").exists()
+    # A second run overwrites nothing.
+    before = (scans / "denoised" / "a.ply").read_bytes()
+    again = subprocess.run([sys.executable, str(example), str(scans)], capture_output=True, text=True)
+    assert again.returncode == 0 and "exists, skipped" in again.stdout
+    assert (scans / "denoised" / "a.ply").read_bytes() == before

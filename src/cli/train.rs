@@ -4,7 +4,7 @@ use super::common::*;
 use super::{TrainArgs, TrainBackend};
 use crate::net::{Config, Precision};
 use crate::noise::NoiseSpec;
-use crate::train::{data, trainer};
+use crate::train::{checkpoint, data, trainer};
 use crate::{io, Error, Result};
 use indicatif::ProgressBar;
 use std::path::Path;
@@ -12,7 +12,7 @@ use std::time::Instant;
 
 /// Runs `fcl-gpu train`.
 pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
-    let (ckpt, csv) = trainer::side_paths(&a.out);
+    let (ckpt, csv) = checkpoint::side_paths(&a.out);
     check_train_outputs(&a, &ckpt, &csv)?;
     let mut state = start_or_resume(&a, &ckpt, &csv, quiet)?;
     let levels = noise_levels(&a, &mut state, quiet)?;
@@ -21,7 +21,7 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     let mut engine = engine(&a, &state, quiet)?;
     say(quiet, &format!("training '{}' on {} noisy meshes ({} levels), validating on {} meshes; checkpoint {}, log {}", cfg.name, inst.len(), levels.len(), val.len(), ckpt.display(), csv.display()));
     if a.resume.is_none() || !csv.exists() {
-        io::write_atomic(&csv, format!("{}\n", trainer::CSV_HEADER).as_bytes())?;
+        io::write_atomic(&csv, format!("{}\n", checkpoint::CSV_HEADER).as_bytes())?;
     }
     let t0 = Instant::now();
     let pb = std::cell::RefCell::new(ProgressBar::hidden());
@@ -54,7 +54,7 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
             String::new()
         };
         say(quiet, &format!("stage {} epoch {}: loss {:.5} (mn {:.5}, cls {:.5}, normal {:.5}){val}, {:.0} samples/s", l.stage, l.epoch, l.losses.total, l.losses.mn, l.losses.cls, l.losses.normal, l.samples_per_s));
-        rows.push_str(&trainer::csv_row(l));
+        rows.push_str(&checkpoint::csv_row(l));
         rows.push('\n');
         let _ = io::write_atomic(&csv, rows.as_bytes());
         last = Some(l.clone());
@@ -78,7 +78,7 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     let secs = t0.elapsed().as_secs_f64();
     if !state.finished() {
         // Also when the limit came before this call's first epoch: the message names it.
-        trainer::save_checkpoint(&state, &ckpt)?;
+        checkpoint::save_checkpoint(&state, &ckpt)?;
         // What the checkpoint does not hold (the data folder, validation) goes on the line.
         let val = if a.no_val {
             " --no-val".to_string()
@@ -173,7 +173,7 @@ fn start_or_resume(
     let freeze: Vec<_> = a.freeze.iter().map(|m| m.module()).collect();
     Ok(match &a.resume {
         Some(p) => {
-            let s = trainer::load_checkpoint(p)?;
+            let s = checkpoint::load_checkpoint(p)?;
             if !freeze.is_empty() && freeze != s.train.freeze {
                 say(
                     quiet,

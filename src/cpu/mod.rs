@@ -3,6 +3,7 @@
 //! denoise pipeline ([`denoise`]). Every WGSL kernel is tested against the functions here.
 
 pub mod forward;
+pub mod gemm;
 pub mod grad_ops;
 pub mod ops;
 mod simd;
@@ -276,7 +277,7 @@ fn network_chunk(
 /// `--relax auto`'s probe: the network on the [`probe_sample`]'s patches of the input, in
 /// chunks of `chunk`, and the signals a plain first pass would show, estimated from them
 /// ([`probe_signals`]; the GPU runs the same sample). Its work counts in `stats`. Public for
-/// studies that compare it with a whole pass (`examples/relax_probe_study.rs`).
+/// studies that compare it with a whole pass (`studies/src/relax_probe_study.rs`).
 pub fn probe(
     mesh: &Mesh,
     topo: &Topology,

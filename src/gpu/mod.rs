@@ -12,6 +12,7 @@ pub mod kernels;
 pub mod layout;
 pub mod network;
 pub mod ops;
+mod prepare;
 mod probes;
 mod program;
 mod relax_probe;

@@ -1,6 +1,6 @@
 //! `--passes auto`: what each pass measures ([`PassSignals`]) and the one rule both backends
 //! apply to it ([`auto_continue`]). The thresholds were chosen on the validation split and
-//! training meshes (`examples/passes_study.rs`, docs/method.md).
+//! training meshes (`studies/src/passes_study.rs`, docs/method.md).
 
 use crate::Topology;
 use glam::Vec3;

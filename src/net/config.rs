@@ -41,14 +41,14 @@ pub struct Config {
     pub sim_fc: Vec<usize>,
     /// How this model's noise estimate maps onto the scale `--passes auto` and `--relax auto`
     /// were fitted on (the built-in model's); absent: as it is. Written by
-    /// `examples/noise_calibration.rs`, read wherever a pass's predicted noise is formed.
+    /// `studies/src/noise_calibration.rs`, read wherever a pass's predicted noise is formed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_calibration: Option<NoiseCalibration>,
 }
 
 /// A linear map of a model's predicted mean noise angle onto the built-in model's scale:
 /// `scale × raw + offset`, degrees (fitted by least squares on the training meshes, never on
-/// the validation meshes: `examples/noise_calibration.rs`).
+/// the validation meshes: `studies/src/noise_calibration.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NoiseCalibration {
     /// Multiplies the raw estimate.

@@ -7,7 +7,7 @@
 //! `-- DIR 8 1000` never share a building (the prepared GPU run trains on the second).
 //!
 //! ```sh
-//! cargo run --release --example procedural_facade -- OUT_DIR [COUNT] [FIRST]
+//! cargo run --release -p fcl-studies -- procedural_facade OUT_DIR [COUNT] [FIRST]
 //! ```
 
 use fcl_gpu::rng::Rng;
@@ -107,8 +107,8 @@ fn building(w: usize, d: usize, h: usize, p: f64, seed: u64) -> Mesh {
     Mesh::new(b.positions, b.faces).expect("indices in range")
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
+/// Runs the study; `args[0]` is its name, the rest its arguments.
+pub fn run(args: Vec<String>) -> fcl_gpu::Result<()> {
     let Some(out) = args.get(1) else {
         eprintln!(
             "usage: procedural_facade OUT_DIR [COUNT] [FIRST]   (COUNT buildings, default 4, from number FIRST, default 0)"

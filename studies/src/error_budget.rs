@@ -8,11 +8,11 @@
 //!   input, at K = 10, 40 and 200 — what the update alone costs.
 //!
 //! (c) is what the vertex update costs with perfect normals; (a)→(b) what it costs with ours.
-//! One CSV row per mesh, noise and pass (to `--csv FILE`, default docs/error-budget.csv), then a
+//! One CSV row per mesh, noise and pass (to `--csv FILE`, default docs/studies/error-budget.csv), then a
 //! markdown table of group means (all nine, CAD, organic) per noise and pass on stdout.
 //!
 //! ```sh
-//! cargo run --release --example error_budget -- [--passes 4] [--noise normal:0.1,...] [--csv FILE]
+//! cargo run --release -p fcl-studies -- error_budget [--passes 4] [--noise normal:0.1,...] [--csv FILE]
 //! ```
 
 use fcl_gpu::filter::update_vertices;
@@ -21,9 +21,8 @@ use fcl_gpu::{cpu, metrics, net::Model, Mesh, Topology};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-#[path = "common/validation.rs"]
-mod validation;
-use validation::MESHES;
+use crate::validation;
+use crate::validation::MESHES;
 
 /// Vertex update iteration counts measured beside the shipped one (the first).
 const KS: [usize; 3] = [10, 40, 200];
@@ -49,13 +48,14 @@ fn updated_error(
     metrics::angle_error(&m, clean).0
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+/// Runs the study; `argv[0]` is its name, the rest its arguments.
+pub fn run(argv: Vec<String>) -> fcl_gpu::Result<()> {
+    let args: Vec<String> = argv.into_iter().skip(1).collect();
     let arg = |name: &str| validation::arg(&args, name);
     let passes: usize = arg("--passes").map_or(4, |s| s.parse().expect("a pass count"));
     let noises =
         arg("--noise").unwrap_or_else(|| "normal:0.1,normal:0.3,normal:0.5,iso:0.3".into());
-    let csv_path = arg("--csv").unwrap_or_else(|| "docs/error-budget.csv".into());
+    let csv_path = arg("--csv").unwrap_or_else(|| "docs/studies/error-budget.csv".into());
     let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));
     let model = Model::builtin();
     let mut csv = String::from(

@@ -6,7 +6,7 @@
 //! one CSV row per mesh and kind, then the fit, and writes the model with it (f32) to `--out`.
 //!
 //! ```sh
-//! cargo run --release --example noise_calibration -- --model training/gen3/fcl-small-gen3.safetensors \
+//! cargo run --release -p fcl-studies -- noise_calibration --model training/gen3/fcl-small-gen3.safetensors \
 //!     --out fcl-small-gen3-calibrated.safetensors [--data ../shared/data/train] [--noise normal:0.1,...]
 //! ```
 
@@ -15,8 +15,7 @@ use fcl_gpu::{cpu, io, Topology};
 
 // Only the mesh list, the argument reader and the noise are used here.
 #[allow(dead_code)]
-#[path = "common/validation.rs"]
-mod validation;
+use crate::validation;
 
 /// Both models' probe reading of `noisy` (raw for the candidate: its calibration removed).
 fn readings(
@@ -29,8 +28,9 @@ fn readings(
     (read(reference), read(candidate))
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+/// Runs the study; `argv[0]` is its name, the rest its arguments.
+pub fn run(argv: Vec<String>) -> fcl_gpu::Result<()> {
+    let args: Vec<String> = argv.into_iter().skip(1).collect();
     let arg = |name: &str| validation::arg(&args, name);
     let path = arg("--model").expect("--model FILE");
     let out = arg("--out").expect("--out FILE");

@@ -5,7 +5,7 @@
 //! mesh, noise and variant; seed 0, like `fcl-gpu eval`.
 //!
 //! ```sh
-//! cargo run --release --example tangential_study -- ../shared/data/train cow,star normal:0.3,iso:0.3
+//! cargo run --release -p fcl-studies -- tangential_study ../shared/data/train cow,star normal:0.3,iso:0.3
 //! ```
 
 use fcl_gpu::cpu;
@@ -16,7 +16,7 @@ use fcl_gpu::{io, metrics, net::Model, noise::NoiseSpec, Mesh, Topology};
 /// The variants, by name: `fcl` (no relaxation), `auto` (`--relax auto`), `relaxM` (M rounds
 /// per pass), `preN` (N Taubin steps, then
 /// FCL), `preNrM` (the same with M rounds), `taubin` (MeshLab's 10 steps).
-fn run(variant: &str, noisy: &Mesh, topo: &Topology, model: &Model) -> (Mesh, usize) {
+fn run_variant(variant: &str, noisy: &Mesh, topo: &Topology, model: &Model) -> (Mesh, usize) {
     let auto = PassCount::Auto.apply(DenoiseOptions::plain());
     let fcl = |m: &Mesh, relax: RelaxCount| {
         let opts = relax.apply(auto.clone());
@@ -48,8 +48,8 @@ fn run(variant: &str, noisy: &Mesh, topo: &Topology, model: &Model) -> (Mesh, us
     }
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
+/// Runs the study; `args[0]` is its name, the rest its arguments.
+pub fn run(args: Vec<String>) -> fcl_gpu::Result<()> {
     let arg = |i: usize, default: &str| args.get(i).map_or(default.to_string(), |s| s.clone());
     let dir = std::path::PathBuf::from(arg(1, "../shared/data/train"));
     let variants = arg(4, "fcl,auto,relax1,relax2,pre1r1,pre2,taubin");
@@ -64,7 +64,7 @@ fn main() -> fcl_gpu::Result<()> {
             let noisy = fcl_gpu::noise::add_noise(&clean, &spec.clone().with_seed(0));
             let ratio = tangential_ratio(&noisy, &topo);
             for v in variants.split(',') {
-                let (m, passes) = run(v, &noisy, &topo, &model);
+                let (m, passes) = run_variant(v, &noisy, &topo, &model);
                 let s = metrics::evaluate(&m, &clean)?;
                 println!(
                     "{name},{spec},{clean_ratio:.3},{ratio:.3},{v},{passes},{:.3},{:.4},{:.4}",

@@ -9,7 +9,7 @@
 //! flat ones). One CSV row per mesh, noise and pass on stdout.
 //!
 //! ```sh
-//! cargo run --release --example passes_study -- ../shared/data/train cow,star normal:0.1,iso:0.4 [P] [plain|shipped]
+//! cargo run --release -p fcl-studies -- passes_study ../shared/data/train cow,star normal:0.1,iso:0.4 [P] [plain|shipped]
 //! ```
 //!
 //! The first argument may name several folders, comma separated (each mesh is read from the
@@ -58,8 +58,8 @@ fn smooth_shares(normals: &[Vec3], topo: &Topology, within_deg: &[f32]) -> (Vec<
     )
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
+/// Runs the study; `args[0]` is its name, the rest its arguments.
+pub fn run(args: Vec<String>) -> fcl_gpu::Result<()> {
     let dirs: Vec<std::path::PathBuf> = args
         .get(1)
         .map_or("../shared/data/train", |s| s)

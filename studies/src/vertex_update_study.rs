@@ -9,7 +9,7 @@
 //! (docs/method.md, "The vertex update: what was tried").
 //!
 //! ```sh
-//! cargo run --release --example vertex_update_study -- [--noise normal:0.1,...] [--only cow,...] [--data ../shared/data]
+//! cargo run --release -p fcl-studies -- vertex_update_study [--noise normal:0.1,...] [--only cow,...] [--data ../shared/data]
 //! ```
 
 use fcl_gpu::filter::{relax_tangential, ring_offset, update_vertices};
@@ -19,9 +19,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 
-#[path = "common/validation.rs"]
-mod validation;
-use validation::MESHES;
+use crate::validation;
+use crate::validation::MESHES;
 
 /// How the tangential offset is projected.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,8 +127,9 @@ fn apply(input: &Mesh, topo: &Topology, normals: &[Vec3], var: Variant) -> Mesh 
     m
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+/// Runs the study; `argv[0]` is its name, the rest its arguments.
+pub fn run(argv: Vec<String>) -> fcl_gpu::Result<()> {
+    let args: Vec<String> = argv.into_iter().skip(1).collect();
     let arg = |name: &str| validation::arg(&args, name);
     let noises = arg("--noise")
         .unwrap_or_else(|| "normal:0.1,normal:0.3,normal:0.5,iso:0.3,depth:0.3,corr:0.3".into());

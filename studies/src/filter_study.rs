@@ -17,7 +17,7 @@
 //! One CSV row per mesh and noise on stdout, then the group means (all nine, CAD, organic).
 //!
 //! ```sh
-//! cargo run --release --example filter_study -- [--noise normal:0.1,...] [--data ../shared/data] [--model M]
+//! cargo run --release -p fcl-studies -- filter_study [--noise normal:0.1,...] [--data ../shared/data] [--model M]
 //! ```
 
 use fcl_gpu::net::{normal_shift_deg, normal_shift_sum, shift_angle, Model};
@@ -25,9 +25,8 @@ use fcl_gpu::patch::FEAT;
 use fcl_gpu::{cpu, metrics, Mesh, Topology};
 use glam::Vec3;
 
-#[path = "common/validation.rs"]
-mod validation;
-use validation::{correlation, turn_towards, updated_error, Table};
+use crate::validation;
+use crate::validation::{correlation, turn_towards, updated_error, Table};
 
 /// Turns of the patch frame about z.
 const TURNS: usize = 4;
@@ -82,8 +81,9 @@ fn both_errors(
     ]
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+/// Runs the study; `argv[0]` is its name, the rest its arguments.
+pub fn run(argv: Vec<String>) -> fcl_gpu::Result<()> {
+    let args: Vec<String> = argv.into_iter().skip(1).collect();
     let arg = |name: &str| validation::arg(&args, name);
     let noises = arg("--noise").unwrap_or_else(|| "normal:0.1,normal:0.3,iso:0.3,view:0.3".into());
     let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));

@@ -3,13 +3,13 @@
 //! noise writes it clean (`assets/cube.obj` is `-- 20 assets/cube.obj none`).
 //!
 //! ```sh
-//! cargo run --release --example procedural_mesh -- 289 /tmp/cube-1m.ply [normal:0.2|none]
+//! cargo run --release -p fcl-studies -- procedural_mesh 289 /tmp/cube-1m.ply [normal:0.2|none]
 //! ```
 
 use fcl_gpu::{io, noise, procedural};
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
+/// Runs the study; `args[0]` is its name, the rest its arguments.
+pub fn run(args: Vec<String>) -> fcl_gpu::Result<()> {
     let (Some(n), Some(out)) = (args.get(1), args.get(2)) else {
         eprintln!(
             "usage: procedural_mesh N OUT [NOISE-SPEC|none]   (12 N² faces; spec default normal:0.2)"

@@ -5,7 +5,7 @@
 //! cost. One CSV row per mesh and noise on stdout; seed 0, like `fcl-gpu eval`.
 //!
 //! ```sh
-//! cargo run --release --example relax_probe_study -- ../shared/data/train,../shared/data/validation-extra \
+//! cargo run --release -p fcl-studies -- relax_probe_study ../shared/data/train,../shared/data/validation-extra \
 //!     cow,star,girl normal:0.1,iso:0.2,iso:0.4 [MODEL|builtin] [probe-only]
 //! ```
 //!
@@ -19,8 +19,8 @@ use fcl_gpu::net::{
 use fcl_gpu::{io, net::Model, noise::NoiseSpec, Topology};
 use std::time::Instant;
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().collect();
+/// Runs the study; `args[0]` is its name, the rest its arguments.
+pub fn run(args: Vec<String>) -> fcl_gpu::Result<()> {
     let arg = |i: usize, default: &str| args.get(i).map_or(default.to_string(), |s| s.clone());
     let dirs: Vec<std::path::PathBuf> = arg(1, "../shared/data/train")
         .split(',')

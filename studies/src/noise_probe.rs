@@ -9,7 +9,7 @@
 //! its training target encodes, (1 − W^n) × π (E: a model trained on L_Mn alone, stage 1).
 //!
 //! ```sh
-//! cargo run --release --example noise_probe -- [--data ../shared/data] [--model M] \
+//! cargo run --release -p fcl-studies -- noise_probe [--data ../shared/data] [--model M] \
 //!     [--train-noise normal:0.1,...] [--noise normal:0.1,...] [--per-mesh 1500] [--estimator E]
 //! ```
 
@@ -18,9 +18,8 @@ use fcl_gpu::net::{shift_angle, Architecture, Model};
 use fcl_gpu::patch::{self, FEAT};
 use glam::Vec3;
 
-#[path = "common/validation.rs"]
-mod validation;
-use validation::{correlation, turn_towards, updated_error, Table, MESHES};
+use crate::validation;
+use crate::validation::{correlation, turn_towards, updated_error, Table, MESHES};
 
 const KAPPAS: [f32; 4] = [1.0, 1.5, 2.0, 3.0];
 
@@ -77,8 +76,9 @@ fn solve_spd(mut a: Vec<f64>, mut b: Vec<f64>, d: usize) -> Vec<f64> {
     b
 }
 
-fn main() -> fcl_gpu::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+/// Runs the study; `argv[0]` is its name, the rest its arguments.
+pub fn run(argv: Vec<String>) -> fcl_gpu::Result<()> {
+    let args: Vec<String> = argv.into_iter().skip(1).collect();
     let arg = |name: &str| validation::arg(&args, name);
     let data = std::path::PathBuf::from(arg("--data").unwrap_or_else(|| "../shared/data".into()));
     let model = match arg("--model") {
