@@ -47,12 +47,13 @@ pub fn collect(inputs: &[PathBuf], skip: Option<&Path>, tag: Option<&str>) -> Ve
                 });
             }
         } else {
-            // A file given by name is taken as it is (a missing one fails when it is read).
+            // A file given by name is taken as it is; one that cannot be looked at (missing,
+            // or behind a folder the user may not enter) is its row's error.
             let rel = PathBuf::from(input.file_name().unwrap_or(input.as_os_str()));
             items.push(Item {
                 input: input.clone(),
                 rel,
-                unreadable: None,
+                unreadable: Error::check_input(input).err().map(|e| e.to_string()),
             });
         }
     }

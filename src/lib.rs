@@ -56,6 +56,16 @@ pub enum Error {
         /// What the operating system said.
         source: std::io::Error,
     },
+    /// An input could not even be looked at: missing, or behind a folder the user may not
+    /// enter. Told apart from [`Error::Io`] so that it names the input, before any output
+    /// is worked out.
+    #[error("cannot read {}: {}", path.display(), io_reason(source))]
+    Unreadable {
+        /// The input as given.
+        path: std::path::PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
     /// A file is not a valid mesh of its format.
     #[error("{0}")]
     Format(String),
@@ -84,7 +94,27 @@ pub enum Error {
 /// Result with this crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+/// What an I/O error says, in a user's words (the OS's own text for the rarer kinds).
+fn io_reason(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
+        std::io::ErrorKind::NotFound => "no such file or folder".into(),
+        _ => e.to_string(),
+    }
+}
+
 impl Error {
+    /// [`Error::Unreadable`] unless `input` can be looked at (its metadata read): the first
+    /// check of an input named on a command line.
+    pub fn check_input(input: &std::path::Path) -> Result<()> {
+        std::fs::metadata(input)
+            .map(|_| ())
+            .map_err(|source| Error::Unreadable {
+                path: input.to_path_buf(),
+                source,
+            })
+    }
+
     pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> Self {
         Error::Io {
             path: path.to_path_buf(),

@@ -190,6 +190,34 @@ fn check_denoise_on(g: &mut GpuDenoiser, model: &Model, mesh: &Mesh, opts: &Deno
     );
 }
 
+/// The shapes whose adjacency the topology bound cuts (a fan wider than the vertex cap, a
+/// book of pages on one edge, a triangle repeated): both backends walk the one bounded
+/// adjacency, so they agree as on any mesh (same tolerances as the whole denoise).
+#[test]
+fn hostile_topologies_match_the_cpu() {
+    let n = 3 * fcl_gpu::topology::VERTEX_FAN_CAP;
+    let mut p = vec![Vec3::ZERO];
+    p.extend((0..n).map(|k| {
+        let a = std::f32::consts::TAU * k as f32 / n as f32;
+        Vec3::new(a.cos(), a.sin(), 0.05 * (7.0 * a).sin())
+    }));
+    let mut faces: Vec<[u32; 3]> = (0..n as u32)
+        .map(|k| [0, 1 + k, 1 + (k + 1) % n as u32])
+        .collect();
+    // Pages on the edge (0, 1), and the first face repeated.
+    for k in 0..12 {
+        let a = 0.3 + 0.2 * k as f32;
+        p.push(Vec3::new(0.5, 0.2 * a.cos(), 0.2 * a.sin()));
+        faces.push([0, 1, p.len() as u32 - 1]);
+    }
+    faces.extend(std::iter::repeat_n([0, 1, 2], 200));
+    let fan = Mesh::new(p, faces).unwrap();
+    let t = Topology::new(&fan);
+    assert!(t.capped_fans >= 2 && t.duplicate_faces == 200, "{t:?}");
+    check_denoise(&fan, &Config::tiny(), &DenoiseOptions::plain());
+    check_denoise_with(&Model::builtin(), &fan, &DenoiseOptions::default());
+}
+
 /// `--relax auto`'s probe signals on both backends: both probed or neither, and then within
 /// the f32/f16 rounding of the network (a tenth of a degree of predicted noise, half a point of
 /// flat share).

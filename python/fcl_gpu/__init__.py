@@ -95,6 +95,10 @@ class Denoiser:
     backend: "auto" (a hardware GPU when there is one, else the CPU reference: a software
     GPU such as lavapipe is slower than the CPU), "gpu" (any GPU; RuntimeError without
     one) or "cpu".
+
+    One Denoiser (and one Model) may be shared by many threads, a thread pool over scans
+    say: each call's result equals a lone call's. On the CPU the calls run in parallel; on
+    the GPU they take the device in turn. The GIL is released while a call works or waits.
     """
 
     def __init__(self, model: Optional[Model] = None, backend: str = "auto") -> None:

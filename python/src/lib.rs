@@ -13,8 +13,8 @@ use glam::Vec3;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{
-    PyFileExistsError, PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyRuntimeError,
-    PyValueError,
+    PyFileExistsError, PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyPermissionError,
+    PyRuntimeError, PyValueError,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -29,6 +29,15 @@ fn py_err(e: Error) -> PyErr {
             PyFileNotFoundError::new_err(msg)
         }
         Error::Io { .. } => PyOSError::new_err(msg),
+        Error::Unreadable { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(msg)
+        }
+        Error::Unreadable { source, .. }
+            if source.kind() == std::io::ErrorKind::PermissionDenied =>
+        {
+            PyPermissionError::new_err(msg)
+        }
+        Error::Unreadable { .. } => PyOSError::new_err(msg),
         Error::NoAdapter(_) | Error::Gpu(_) | Error::VertexBuffer(_) => {
             PyRuntimeError::new_err(msg)
         }
@@ -254,10 +263,17 @@ impl Interrupt {
 }
 
 /// A model, the device it runs on and its compiled kernels, kept for many meshes.
-#[pyclass(module = "fcl_gpu._native")]
+///
+/// Safe to share between threads: on the CPU concurrent calls run in parallel (each has its
+/// own scratch; the model is only read), on the GPU they take the device in turn (the mutex
+/// is waited on without the GIL, so waiting threads never hold up the running one's
+/// progress callback).
+#[pyclass(module = "fcl_gpu._native", frozen)]
 struct Denoiser {
     model: fcl_gpu::net::Model,
-    gpu: Option<GpuDenoiser>,
+    gpu: Option<Mutex<GpuDenoiser>>,
+    /// The adapter's name, read once: a getter must not wait for a running denoise.
+    adapter: Option<String>,
     note: Option<String>,
 }
 
@@ -287,13 +303,19 @@ impl Denoiser {
                 Error::NoAdapter(_) | Error::Gpu(_) => PyRuntimeError::new_err(e.to_string()),
                 e => py_err(e),
             })?;
-        Ok(Self { model, gpu, note })
+        let adapter = gpu.as_ref().and_then(|g| g.adapter());
+        Ok(Self {
+            model,
+            gpu: gpu.map(Mutex::new),
+            adapter,
+            note,
+        })
     }
 
     /// The GPU adapter in use, or None on the CPU.
     #[getter]
     fn adapter(&self) -> Option<String> {
-        self.gpu.as_ref().and_then(|g| g.adapter())
+        self.adapter.clone()
     }
 
     /// Whether FCL runs on a GPU.
@@ -317,7 +339,7 @@ impl Denoiser {
     #[pyo3(signature = (vertices, faces, method="fcl", passes="auto", relax="auto", vertex_iters=None, normal_iters=None, progress=None, tangential=None))]
     #[allow(clippy::too_many_arguments)]
     fn denoise(
-        &mut self,
+        &self,
         py: Python<'_>,
         vertices: &Bound<'_, PyAny>,
         faces: &Bound<'_, PyAny>,
@@ -363,7 +385,7 @@ impl Denoiser {
     /// `progress`) stops it between chunks of patches on the CPU and before or after the
     /// GPU's run.
     fn fcl(
-        &mut self,
+        &self,
         py: Python<'_>,
         mesh: &Mesh,
         opts: &DenoiseOptions,
@@ -371,7 +393,7 @@ impl Denoiser {
     ) -> PyResult<Mesh> {
         let stop = Interrupt::new();
         let model = &self.model;
-        let gpu = self.gpu.as_mut();
+        let gpu = self.gpu.as_ref();
         let out = py.detach(|| -> Option<fcl_gpu::Result<Mesh>> {
             match gpu {
                 Some(g) => {
@@ -379,6 +401,8 @@ impl Denoiser {
                     if !stop.keep_going() {
                         return None;
                     }
+                    // Another thread's run may hold the device: wait for it (GIL released).
+                    let mut g = g.lock().unwrap_or_else(|e| e.into_inner());
                     let r = g.denoise(mesh, opts);
                     stop.report(progress, "denoise", 1, 1);
                     Some(r)

@@ -328,3 +328,68 @@ def test_the_folder_example_denoises_each_file_as_denoise_does(tmp_path):
     again = subprocess.run([sys.executable, str(example), str(scans)], capture_output=True, text=True)
     assert again.returncode == 0 and "exists, skipped" in again.stdout
     assert (scans / "denoised" / "a.ply").read_bytes() == before
+
+
+# Hostile topology (issue 44): each case runs in a child Python under a memory cap
+# (setrlimit), so a regression fails the test instead of taking the interpreter down.
+HOSTILE = {
+    "repeated": "v = np.array([[0,0,0],[1,0,0],[0,1,0]], np.float32); f = np.tile([[0,1,2]], (20000,1))",
+    "fan": (
+        "n = 20000; a = 2*np.pi*np.arange(n)/n; "
+        "v = np.concatenate([[[0,0,0]], np.stack([np.cos(a), np.sin(a), 0.01*np.sin(7*np.arange(n))], 1)]).astype(np.float32); "
+        "k = np.arange(n); f = np.stack([np.zeros(n, int), 1+k, 1+(k+1)%n], 1)"
+    ),
+    "one-vertex": (
+        "v = np.array([[0,0,0],[1,0,0],[0,1,0]], np.float32); "
+        "f = np.concatenate([np.zeros((200000,3), int), [[0,1,2]]])"
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(HOSTILE))
+def test_hostile_topologies_are_bounded_from_python(name):
+    code = (
+        "import resource, numpy as np, fcl_gpu\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (1_500_000_000, 1_500_000_000))\n"
+        "resource.setrlimit(resource.RLIMIT_CPU, (120, 120))\n"
+        f"{HOSTILE[name]}\n"
+        "out = fcl_gpu.denoise(v, f, passes=1, backend='cpu')\n"
+        "assert out.shape == v.shape and np.isfinite(out).all()\n"
+        "print('ok')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", f"{name}: {r.returncode} {r.stderr[-2000:]}"
+
+
+def test_only_degenerate_faces_are_refused_like_an_empty_mesh():
+    v = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], np.float32)
+    with pytest.raises(ValueError, match="no triangles"):
+        fcl_gpu.denoise(v, np.zeros((5_000_000, 3), np.int64))
+    with pytest.raises(ValueError, match="no triangles"):
+        fcl_gpu.denoise(v, np.array([[0, 1, 2]]))
+
+
+def test_one_denoiser_and_one_model_serve_many_threads():
+    from concurrent.futures import ThreadPoolExecutor
+
+    meshes = [grid(14 + i, seed=i) for i in range(4)]
+    model = fcl_gpu.Model.builtin()
+    for backend in ["cpu", "gpu"]:
+        try:
+            d = fcl_gpu.Denoiser(model, backend=backend)
+        except RuntimeError as e:
+            if os.environ.get("FCL_REQUIRE_GPU") == "1":
+                raise
+            skip_loudly(f"no GPU for the threaded GPU case: {e}")
+        alone = [d.denoise(v, f, passes=1) for v, f in meshes]
+        with ThreadPoolExecutor(4) as pool:
+            together = list(pool.map(lambda m: d.denoise(m[0], m[1], passes=1), meshes * 2))
+        for i, got in enumerate(together):
+            assert np.array_equal(got, alone[i % 4]), f"{backend}: mesh {i % 4} differs under threads"
+    # One Model shared by Denoisers in several threads.
+    with ThreadPoolExecutor(4) as pool:
+        shared = list(
+            pool.map(lambda m: fcl_gpu.Denoiser(model, backend="cpu").denoise(m[0], m[1], passes=1), meshes)
+        )
+    for got, (v, f) in zip(shared, meshes):
+        assert np.array_equal(got, fcl_gpu.denoise(v, f, passes=1, backend="cpu"))

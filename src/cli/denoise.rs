@@ -72,6 +72,8 @@ pub fn run(a: DenoiseArgs, quiet: bool, verbose: bool) -> Result<()> {
                 return Ok(());
             }
         }
+        // An input that cannot be looked at is the error, not the output it would have had.
+        Error::check_input(&input[0])?;
         let out = output.unwrap_or_else(|| crate::batch::default_output(&input[0], "denoised"));
         // The GPU is opened only once the input has loaded: a bad file fails first, alone.
         let mut gpu = GpuSlot::pending();

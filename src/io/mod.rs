@@ -199,6 +199,7 @@ pub fn read_bytes(bytes: &[u8], format: Format, base: Option<&Path>) -> Result<L
     };
     check_raw(&raw)?;
     let (mesh, file_to_mesh) = weld(&raw);
+    check_welded(&mesh, "the file holds")?;
     Ok(LoadedMesh {
         mesh,
         file_to_mesh,
@@ -222,7 +223,25 @@ pub fn from_arrays(positions: Vec<Vec3>, faces: Vec<[u32; 3]>) -> Result<(Mesh, 
         Error::Invalid(m) => Error::Invalid(m.replace("the file holds", "the mesh has")),
         e => e,
     })?;
-    Ok(weld(&raw))
+    let (mesh, map) = weld(&raw);
+    check_welded(&mesh, "the mesh has")?;
+    Ok((mesh, map))
+}
+
+/// Refuses a welded mesh whose every face is degenerate (a repeated vertex, or no area):
+/// nothing in it has a normal to filter, so it gets the error an empty mesh gets.
+fn check_welded(mesh: &Mesh, holds: &str) -> Result<()> {
+    let has_area = |&[a, b, c]: &[u32; 3]| {
+        let [pa, pb, pc] = [a, b, c].map(|i| mesh.positions[i as usize].as_dvec3());
+        a != b && b != c && c != a && (pb - pa).cross(pc - pa) != glam::DVec3::ZERO
+    };
+    if !mesh.faces.iter().any(has_area) {
+        return Err(Error::Invalid(format!(
+            "{holds} no triangles: all {} faces are degenerate (a repeated vertex or no area)",
+            mesh.faces.len()
+        )));
+    }
+    Ok(())
 }
 
 fn prefix(path: &Path, e: Error) -> Error {

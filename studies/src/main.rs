@@ -17,6 +17,7 @@ mod procedural_facade;
 mod procedural_mesh;
 mod relax_probe_study;
 mod tangential_study;
+mod topology_bound;
 mod validation;
 mod vertex_update_study;
 
@@ -64,6 +65,11 @@ const STUDIES: &[(&str, &str, Run)] = &[
         "noise_calibration",
         "fits a new model's noise estimate onto the built-in model's scale",
         noise_calibration::run,
+    ),
+    (
+        "topology_bound",
+        "time and peak memory of a fan, a repeated triangle and an ordinary mesh",
+        topology_bound::run,
     ),
     (
         "procedural_mesh",
