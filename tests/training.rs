@@ -238,3 +238,111 @@ fn gpu_training_keeps_frozen_sub_networks_and_follows_the_cpu() {
     // Same steps; f32 summation order differs (bound as in a_cpu_checkpoint_resumes_on_the_gpu).
     assert!(diff < 1e-3, "{diff}");
 }
+
+/// Copies drawn per epoch (`--per-epoch`): with every cell of the (mesh, level) grid drawn,
+/// the run is the kept run exactly; with fewer, each epoch draws its own cells, the same
+/// on a resume, and a resumed streamed run ends where an uninterrupted one does.
+#[test]
+fn streamed_copies_equal_kept_ones_and_resume_exactly() {
+    use fcl_gpu::train::data::Streamed;
+    let cfg = Config::tiny();
+    let levels = [
+        "normal:0.3".parse::<NoiseSpec>().unwrap(),
+        "iso:0.2".parse::<NoiseSpec>().unwrap(),
+    ];
+    let meshes = || {
+        vec![
+            ("cube".to_string(), 0, procedural::cube(4)),
+            ("sphere".to_string(), 1, procedural::sphere(2)),
+        ]
+    };
+    let mut kept = instances("cube", 0, &procedural::cube(4), &levels, 7, &cfg);
+    kept.extend(instances(
+        "sphere",
+        1,
+        &procedural::sphere(2),
+        &levels,
+        7,
+        &cfg,
+    ));
+    let tc = TrainConfig {
+        epochs: [2, 1, 2],
+        batch: 16,
+        lr: 0.005,
+        halve_at: vec![],
+        samples_per_mesh: 16,
+        seed: 7,
+        warmup: 0,
+        ..Default::default()
+    };
+    let all = Streamed::new(meshes(), &levels, 4, 7, &cfg);
+    let a = run(
+        &mut Engine::Cpu,
+        &kept,
+        trainer::start(cfg.clone(), tc.clone()).unwrap(),
+        None,
+        None,
+    );
+    let b = trainer::train(
+        &mut Engine::Cpu,
+        trainer::start(cfg.clone(), tc.clone()).unwrap(),
+        &all,
+        &[],
+        None,
+        trainer::Stop::NEVER,
+        &|_, _, _, _| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(
+        a.model.tensors(),
+        b.model.tensors(),
+        "all cells drawn = kept"
+    );
+
+    let some = Streamed::new(meshes(), &levels, 2, 7, &cfg);
+    let draws: Vec<_> = (0..4).map(|e| some.draw(2, e)).collect();
+    assert!(draws.iter().all(|d| d.len() == 2));
+    assert!(
+        draws.windows(2).any(|w| w[0] != w[1]),
+        "epochs draw different cells"
+    );
+    assert_eq!(
+        some.draw(2, 3),
+        draws[3],
+        "a draw is a pure function of stage and epoch"
+    );
+    let go = |s: TrainState, ckpt: Option<&std::path::Path>, stop: Option<usize>| {
+        trainer::train(
+            &mut Engine::Cpu,
+            s,
+            &some,
+            &[],
+            ckpt,
+            trainer::Stop::after(stop),
+            &|_, _, _, _| {},
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let whole = go(trainer::start(cfg.clone(), tc.clone()).unwrap(), None, None);
+    let dir = common::tempdir();
+    let ckpt = dir.path().join("s.ckpt.safetensors");
+    let half = go(
+        trainer::start(cfg.clone(), tc).unwrap(),
+        Some(&ckpt),
+        Some(3),
+    );
+    assert!(!half.finished());
+    let resumed = go(checkpoint::load_checkpoint(&ckpt).unwrap(), None, None);
+    assert_eq!(
+        whole.model.tensors(),
+        resumed.model.tensors(),
+        "streamed resume"
+    );
+    assert_ne!(
+        whole.model.tensors(),
+        a.model.tensors(),
+        "half the copies train otherwise"
+    );
+}

@@ -209,9 +209,10 @@ impl SubNetwork {
 /// `fcl-gpu train` options.
 #[derive(clap::Args, Debug)]
 pub struct TrainArgs {
-    /// Folder of clean meshes.
-    #[arg(long, default_value = "../shared/data/train")]
-    pub data: PathBuf,
+    /// Folders of clean meshes, comma separated or repeated (e.g.
+    /// `../shared/data/train,../shared/data/train-extra`); a mesh name found in two is an error.
+    #[arg(long, default_value = "../shared/data/train", value_delimiter = ',')]
+    pub data: Vec<PathBuf>,
     /// Preset (paper, medium, small, tiny) or a JSON config file.
     #[arg(long, default_value = "small")]
     pub config: String,
@@ -236,6 +237,12 @@ pub struct TrainArgs {
     /// Centre faces sampled per noisy mesh per epoch (category-balanced).
     #[arg(long, default_value_t = 256, value_parser = parse::samples)]
     pub samples: usize,
+    /// Noisy copies built per epoch, drawn anew each epoch from every (mesh, noise kind)
+    /// pair, instead of keeping one copy of each pair for the whole run: for data whose
+    /// copies do not fit in memory (169 meshes × 23 kinds). Each epoch then costs building
+    /// its copies too. Default: every pair, kept.
+    #[arg(long)]
+    pub per_epoch: Option<usize>,
     /// Noise kinds, one noisy copy of each mesh per entry: spec strings (normal:0.2, iso:0.3,
     /// imp:0.5, normal:0.2+imp:0.2, ...; a bare number is normal:σ).
     #[arg(long, value_delimiter = ',', default_values = ["0.1", "0.2", "0.3"])]

@@ -17,9 +17,19 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     let mut state = start_or_resume(&a, &ckpt, &csv, quiet)?;
     let levels = noise_levels(&a, &mut state, quiet)?;
     let cfg = state.model.config.clone();
-    let (inst, val) = training_data(&a, &levels, &state, quiet)?;
+    let (inst, val, what) = training_data(&a, &levels, &state, quiet)?;
     let mut engine = engine(&a, &state, quiet)?;
-    say(quiet, &format!("training '{}' on {} noisy meshes ({} levels), validating on {} meshes; checkpoint {}, log {}", cfg.name, inst.len(), levels.len(), val.len(), ckpt.display(), csv.display()));
+    say(
+        quiet,
+        &format!(
+            "training '{}' on {what} ({} levels), validating on {} meshes; checkpoint {}, log {}",
+            cfg.name,
+            levels.len(),
+            val.len(),
+            ckpt.display(),
+            csv.display()
+        ),
+    );
     if a.resume.is_none() || !csv.exists() {
         io::write_atomic(&csv, format!("{}\n", checkpoint::CSV_HEADER).as_bytes())?;
     }
@@ -62,7 +72,7 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
     state = trainer::train(
         &mut engine,
         state,
-        &inst,
+        &*inst,
         &val,
         Some(&ckpt),
         trainer::Stop {
@@ -96,7 +106,7 @@ pub fn run(a: TrainArgs, quiet: bool) -> Result<()> {
                 state.train.epochs[state.stage],
                 a.out.display(),
                 ckpt.display(),
-                a.data.display(),
+                data_arg(&a.data),
                 a.out.display()
             ),
         );
@@ -135,8 +145,8 @@ fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
         )));
     }
     let mut reads: Vec<std::path::PathBuf> = Vec::new();
-    if a.data.is_dir() {
-        reads.extend(list_meshes(&a.data)?);
+    for d in a.data.iter().filter(|d| d.is_dir()) {
+        reads.extend(list_meshes(d)?);
     }
     let config = Path::new(&a.config);
     if config.is_file() {
@@ -220,6 +230,7 @@ fn start_or_resume(
                 seed: a.seed,
                 levels: Vec::new(),
                 freeze,
+                per_epoch: a.per_epoch,
             };
             match a.init.as_deref() {
                 None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,
@@ -268,18 +279,48 @@ fn noise_levels(
     Ok(levels)
 }
 
-/// Training instances of every mesh not held out, and the held-out validation pairs.
+/// `--data`'s folders as the flag takes them.
+fn data_arg(dirs: &[std::path::PathBuf]) -> String {
+    dirs.iter()
+        .map(|d| d.display().to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The training data of every mesh not held out (every noisy copy kept, or drawn per epoch
+/// with `--per-epoch`), the held-out validation pairs, and a phrase saying which.
 #[allow(clippy::type_complexity)]
 fn training_data(
     a: &TrainArgs,
     levels: &[NoiseSpec],
     state: &trainer::TrainState,
     quiet: bool,
-) -> Result<(Vec<data::Instance>, Vec<(crate::Mesh, crate::Mesh)>)> {
+) -> Result<(
+    Box<dyn data::EpochData>,
+    Vec<(crate::Mesh, crate::Mesh)>,
+    String,
+)> {
     let cfg = state.model.config.clone();
-    let mut files = list_meshes(&a.data)?;
+    let mut files = Vec::new();
+    for d in &a.data {
+        files.extend(list_meshes(d)?);
+    }
     if files.is_empty() {
-        return Err(Error::Invalid(format!("no meshes in {}", a.data.display())));
+        return Err(Error::Invalid(format!(
+            "no meshes in {}",
+            data_arg(&a.data)
+        )));
+    }
+    let mut seen = std::collections::BTreeMap::new();
+    for f in &files {
+        if let Some(other) = seen.insert(stem(f), f.clone()) {
+            return Err(Error::Usage(format!(
+                "two training meshes named '{}': {} and {}",
+                stem(f),
+                other.display(),
+                f.display()
+            )));
+        }
     }
     files.retain(|f| a.only.is_empty() || a.only.contains(&stem(f)));
     if levels.is_empty() {
@@ -288,8 +329,10 @@ fn training_data(
         ));
     }
     let seed = state.train.seed;
+    let per_epoch = state.train.per_epoch;
     let pb = bar(quiet, files.len());
     let mut inst = Vec::new();
+    let mut clean_kept = Vec::new();
     let mut val = Vec::new();
     for (i, f) in files.iter().enumerate() {
         let name = stem(f);
@@ -309,18 +352,34 @@ fn training_data(
             } else {
                 val.push(data::validation_pair(clean, seed));
             }
+        } else if per_epoch.is_some() {
+            clean_kept.push((name, i, clean));
         } else {
             inst.extend(data::instances(&name, i, &clean, levels, seed, &cfg));
         }
         pb.inc(1);
     }
     pb.finish_and_clear();
-    if inst.is_empty() {
+    if inst.is_empty() && clean_kept.is_empty() {
         return Err(Error::Invalid(
             "no training meshes left after --holdout/--only".into(),
         ));
     }
-    Ok((inst, val))
+    Ok(match per_epoch {
+        Some(k) => {
+            let meshes = clean_kept.len();
+            let s = data::Streamed::new(clean_kept, levels, k, seed, &cfg);
+            (
+                Box::new(s),
+                val,
+                format!("{k} noisy copies per epoch drawn from {meshes} meshes"),
+            )
+        }
+        None => {
+            let what = format!("{} noisy meshes", inst.len());
+            (Box::new(inst), val, what)
+        }
+    })
 }
 
 /// The engine `--backend` asks for.

@@ -12,6 +12,7 @@ use crate::patch::{self, PatchBatch};
 use crate::rng::Rng;
 use crate::{Mesh, Topology};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// One noisy training instance of a clean mesh.
 pub struct Instance {
@@ -122,13 +123,169 @@ pub fn instances(
         .iter()
         .enumerate()
         .map(|(li, l)| {
-            let spec = NoiseSpec {
-                seed: seed ^ ((index as u64) << 32) ^ (li as u64 * 0x9E37_79B9),
-                ..l.clone()
-            };
+            let spec = l.clone().with_seed(instance_seed(seed, index, li));
             Instance::new(name, clean, &topo, &labels, spec, cfg)
         })
         .collect()
+}
+
+/// The noise seed of mesh `index`'s copy under level `level`: the same whether the copy is
+/// kept for the whole run ([`instances`]) or built when an epoch draws it ([`Streamed`]).
+fn instance_seed(seed: u64, index: usize, level: usize) -> u64 {
+    seed ^ ((index as u64) << 32) ^ (level as u64 * 0x9E37_79B9)
+}
+
+/// One epoch's instances: borrowed from data kept for the run, or built for this epoch.
+pub enum EpochSet<'a> {
+    /// Kept for the whole run.
+    Kept(&'a [Instance]),
+    /// Built for this epoch alone.
+    Built(Vec<Instance>),
+}
+
+impl std::ops::Deref for EpochSet<'_> {
+    type Target = [Instance];
+    fn deref(&self) -> &[Instance] {
+        match self {
+            EpochSet::Kept(d) => d,
+            EpochSet::Built(d) => d,
+        }
+    }
+}
+
+/// Where each epoch's noisy instances come from: kept for the whole run (a slice of
+/// [`Instance`]s) or built per epoch ([`Streamed`]).
+pub trait EpochData: Sync {
+    /// The instances epoch `epoch` of stage `stage` samples from (a pure function of both).
+    fn epoch(&self, stage: usize, epoch: usize) -> EpochSet<'_>;
+}
+
+impl EpochData for [Instance] {
+    fn epoch(&self, _: usize, _: usize) -> EpochSet<'_> {
+        EpochSet::Kept(self)
+    }
+}
+
+impl EpochData for Vec<Instance> {
+    fn epoch(&self, _: usize, _: usize) -> EpochSet<'_> {
+        EpochSet::Kept(self)
+    }
+}
+
+/// One clean training mesh with what every noisy copy of it shares.
+struct CleanMesh {
+    name: String,
+    index: usize,
+    mesh: Mesh,
+    topo: Topology,
+    labels: Vec<u8>,
+}
+
+/// Training data too large to keep every noisy copy: the clean meshes are kept, and each
+/// epoch builds `per_epoch` noisy copies drawn without repeats from the mesh × level grid
+/// (a pure function of the seed, the stage and the epoch, so a resume draws the same), then
+/// drops them. A copy drawn twice is the same copy ([`instance_seed`]). Memory: the clean
+/// meshes and one epoch's copies; time: building those copies every epoch.
+pub struct Streamed {
+    meshes: Vec<CleanMesh>,
+    levels: Vec<NoiseSpec>,
+    per_epoch: usize,
+    seed: u64,
+    cfg: Config,
+    /// Every copy, once an epoch draws the whole grid: built once and kept (what the kept
+    /// data would be, the same copies in the same order).
+    all: std::sync::OnceLock<Vec<Instance>>,
+}
+
+impl Streamed {
+    /// `meshes`: (name, index in the run's mesh list, clean mesh).
+    pub fn new(
+        meshes: Vec<(String, usize, Mesh)>,
+        levels: &[NoiseSpec],
+        per_epoch: usize,
+        seed: u64,
+        cfg: &Config,
+    ) -> Self {
+        let meshes = meshes
+            .into_par_iter()
+            .map(|(name, index, mesh)| {
+                let topo = Topology::new(&mesh);
+                let labels = category_labels(&mesh, &topo);
+                CleanMesh {
+                    name,
+                    index,
+                    mesh,
+                    topo,
+                    labels,
+                }
+            })
+            .collect();
+        Self {
+            meshes,
+            levels: levels.to_vec(),
+            per_epoch: per_epoch.max(1),
+            seed,
+            cfg: cfg.clone(),
+            all: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// Cells of the grid: (mesh, level).
+    fn cells(&self) -> usize {
+        self.meshes.len() * self.levels.len()
+    }
+
+    /// The (mesh, level) cells epoch `epoch` of stage `stage` draws, ascending.
+    pub fn draw(&self, stage: usize, epoch: usize) -> Vec<(usize, usize)> {
+        let n = self.cells();
+        let k = self.per_epoch.min(n);
+        let mut rng =
+            Rng::new(self.seed ^ 0x57EA_0000_0000 ^ ((stage as u64) << 40) ^ (epoch as u64));
+        // Partial Fisher–Yates over the cell indices.
+        let mut idx: Vec<u32> = (0..n as u32).collect();
+        for i in 0..k {
+            let j = i + rng.below(n - i);
+            idx.swap(i, j);
+        }
+        let mut cells: Vec<u32> = idx[..k].to_vec();
+        cells.sort_unstable();
+        let l = self.levels.len();
+        cells
+            .into_iter()
+            .map(|c| (c as usize / l, c as usize % l))
+            .collect()
+    }
+
+    /// Number of clean meshes.
+    pub fn meshes(&self) -> usize {
+        self.meshes.len()
+    }
+}
+
+impl Streamed {
+    /// The copies of `cells`, built in parallel.
+    fn build(&self, cells: Vec<(usize, usize)>) -> Vec<Instance> {
+        cells
+            .into_par_iter()
+            .map(|(m, l)| {
+                let c = &self.meshes[m];
+                let spec = self.levels[l]
+                    .clone()
+                    .with_seed(instance_seed(self.seed, c.index, l));
+                Instance::new(&c.name, &c.mesh, &c.topo, &c.labels, spec, &self.cfg)
+            })
+            .collect()
+    }
+}
+
+impl EpochData for Streamed {
+    fn epoch(&self, stage: usize, epoch: usize) -> EpochSet<'_> {
+        if self.per_epoch >= self.cells() {
+            // Every epoch draws every cell: build them once.
+            return EpochSet::Kept(self.all.get_or_init(|| self.build(self.draw(0, 0))));
+        }
+        EpochSet::Built(self.build(self.draw(stage, epoch)))
+    }
 }
 
 /// The epoch's samples: (instance, centre face), `per_mesh` from each instance, shuffled.

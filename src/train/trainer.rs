@@ -3,7 +3,7 @@
 //! atomically), validation E_a on held-out meshes, one CSV row per epoch, and exact resumption.
 
 use super::adam::{step_decay, warmup, AdamConfig, AdamState};
-use super::data::{epoch_samples, make_batch, Instance};
+use super::data::{epoch_samples, make_batch, EpochData};
 use crate::cpu;
 use crate::cpu::grad_ops::Grads;
 use crate::cpu::training::{losses_and_grads, zero_grads};
@@ -45,6 +45,10 @@ pub struct TrainConfig {
     /// noise estimator and classifier); empty in checkpoints written before it existed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub freeze: Vec<Module>,
+    /// Noisy copies built per epoch from the (mesh, level) grid ([`super::data::Streamed`]);
+    /// `None`: every copy, kept for the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub per_epoch: Option<usize>,
 }
 
 impl Default for TrainConfig {
@@ -59,6 +63,7 @@ impl Default for TrainConfig {
             warmup: DEFAULT_WARMUP,
             levels: Vec::new(),
             freeze: Vec::new(),
+            per_epoch: None,
         }
     }
 }
@@ -389,10 +394,10 @@ pub fn next_epoch_estimate(
 /// each epoch it calls `on_epoch` (logging) and writes `checkpoint` atomically; it returns
 /// early where `stop` says so ([`TrainState::finished`] tells the two apart).
 #[allow(clippy::too_many_arguments)]
-pub fn train(
+pub fn train<D: EpochData + ?Sized>(
     engine: &mut Engine,
     mut state: TrainState,
-    data: &[Instance],
+    data: &D,
     val: &[(Mesh, Mesh)],
     checkpoint: Option<&Path>,
     stop: Stop,
@@ -420,6 +425,9 @@ pub fn train(
         }
         let stage = STAGES[s];
         let lr = step_decay(state.train.lr, state.epoch, &state.train.halve_at);
+        let t0 = std::time::Instant::now();
+        let epoch_data = data.epoch(s, state.epoch);
+        let data: &[super::data::Instance] = &epoch_data;
         let samples = epoch_samples(
             data,
             state.train.samples_per_mesh,
@@ -427,7 +435,6 @@ pub fn train(
             s,
             state.epoch,
         );
-        let t0 = std::time::Instant::now();
         let mut sum = Losses::default();
         let nb = samples.len().div_ceil(state.train.batch.max(1));
         // Batches are built on a second thread while this one trains (prefetch).
@@ -536,6 +543,7 @@ mod tests {
             seed: 1,
             levels: vec![],
             freeze: vec![],
+            per_epoch: None,
         };
         let s = start_from(m.clone(), train.clone()).unwrap();
         assert_eq!(s.model.config.noise_calibration, None);
