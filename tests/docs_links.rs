@@ -119,5 +119,10 @@ fn every_relative_link_and_anchor_resolves() {
         }
     }
     assert!(checked > 50, "only {checked} links found: the parser broke");
-    assert!(bad.is_empty(), "{} broken links:\n{}", bad.len(), bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "{} broken links:\n{}",
+        bad.len(),
+        bad.join("\n")
+    );
 }

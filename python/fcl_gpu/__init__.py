@@ -45,6 +45,7 @@ from ._native import MeshFile, Model, __version__  # noqa: E402
 
 __all__ = [
     "Denoiser",
+    "options",
     "Model",
     "MeshFile",
     "add_noise",
@@ -131,8 +132,14 @@ class Denoiser:
         normal_iters: Optional[int] = None,
         progress: Optional[Progress] = None,
         tangential: Optional[float] = None,
-    ) -> np.ndarray:
-        """Denoised vertices, a new array of the input's dtype; see `fcl_gpu.denoise`."""
+        details: bool = False,
+    ) -> Any:
+        """Denoised vertices, a new array of the input's dtype; see `fcl_gpu.denoise`.
+
+        With details=True, `(vertices, info)`: info says what ran, as the command line's
+        summary line does ("method", "backend", "faces", "passes" (None for BNF and
+        Taubin), "relaxed" (None unless relax="auto" decided), "seconds").
+        """
         return self._d.denoise(
             _vertices(vertices),
             _faces(faces),
@@ -143,10 +150,18 @@ class Denoiser:
             normal_iters,
             progress,
             tangential,
+            details,
         )
 
     def __repr__(self) -> str:
         return repr(self._d)
+
+
+def options() -> Dict[str, Dict[str, Any]]:
+    """What each denoise option takes, for a user interface: "method" and "backend" with
+    their (name, description) choices, "passes" and "relax" with their ranges besides
+    "auto", and every default. The same lists and ranges `denoise` checks against."""
+    return _native.options()
 
 
 def denoise(

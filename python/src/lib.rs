@@ -262,6 +262,60 @@ impl Interrupt {
     }
 }
 
+/// Passes a run made: `auto` ran as many as it measured, a fixed count ran that count.
+fn ran_passes(opts: &DenoiseOptions, measured: usize) -> usize {
+    if opts.auto_passes {
+        measured.max(1)
+    } else {
+        opts.passes
+    }
+}
+
+/// What one FCL run decided: its passes, and whether `relax auto` relaxed it.
+struct RunInfo {
+    passes: usize,
+    relaxed: Option<bool>,
+}
+
+/// The denoise methods: name and what it is, in a user's words (one list for the checks,
+/// the error messages and [`options`]).
+const METHODS: &[(&str, &str)] = &[
+    (
+        "fcl",
+        "FCL filtering coefficients: the built-in model or a model file",
+    ),
+    (
+        "bnf",
+        "Bilateral normal filtering (Zheng et al. 2011), the classic baseline",
+    ),
+    (
+        "taubin",
+        "Taubin λ|μ smoothing (uniform weights), what MeshLab users reach for",
+    ),
+];
+
+/// Where FCL runs: name and what it means.
+const BACKENDS: &[(&str, &str)] = &[
+    (
+        "auto",
+        "The GPU when a hardware one is usable, else the CPU",
+    ),
+    (
+        "gpu",
+        "The GPU (WGSL kernels through wgpu); an error when none is usable",
+    ),
+    ("cpu", "The CPU reference (rayon + gemm)"),
+];
+
+/// `'a', 'b' or 'c'`.
+fn choice_list(list: &[(&str, &str)]) -> String {
+    let names: Vec<String> = list.iter().map(|(n, _)| format!("'{n}'")).collect();
+    match names.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => names.join(""),
+    }
+}
+
 /// A model, the device it runs on and its compiled kernels, kept for many meshes.
 ///
 /// Safe to share between threads: on the CPU concurrent calls run in parallel (each has its
@@ -288,7 +342,8 @@ impl Denoiser {
             "cpu" => Backend::Cpu,
             b => {
                 return Err(PyValueError::new_err(format!(
-                    "backend '{b}': 'auto', 'gpu' or 'cpu'"
+                    "backend '{b}': {}",
+                    choice_list(BACKENDS)
                 )))
             }
         };
@@ -336,7 +391,9 @@ impl Denoiser {
         self.model.config.name.clone()
     }
 
-    #[pyo3(signature = (vertices, faces, method="fcl", passes="auto", relax="auto", vertex_iters=None, normal_iters=None, progress=None, tangential=None))]
+    /// The denoised vertices; with `details`, `(vertices, {"method", "backend", "faces",
+    /// "passes", "relaxed", "seconds"})`, what the command line's summary line says.
+    #[pyo3(signature = (vertices, faces, method="fcl", passes="auto", relax="auto", vertex_iters=None, normal_iters=None, progress=None, tangential=None, details=false))]
     #[allow(clippy::too_many_arguments)]
     fn denoise(
         &self,
@@ -350,22 +407,41 @@ impl Denoiser {
         normal_iters: Option<usize>,
         progress: Option<Py<PyAny>>,
         tangential: Option<f64>,
+        details: bool,
     ) -> PyResult<Py<PyAny>> {
         let (mesh, map, dtype) = mesh_of(vertices, faces)?;
-        let out = match method {
+        let t0 = std::time::Instant::now();
+        let (out, run) = match method {
             "fcl" => {
                 let opts = fcl_options(passes, relax, vertex_iters, tangential)?;
-                self.fcl(py, &mesh, &opts, progress.as_ref())?
+                let (m, run) = self.fcl(py, &mesh, &opts, progress.as_ref())?;
+                (m, Some(run))
             }
-            "bnf" => bnf_mesh(py, &mesh, normal_iters, vertex_iters)?,
-            "taubin" => taubin_mesh(py, &mesh, None, None, None)?,
+            "bnf" => (bnf_mesh(py, &mesh, normal_iters, vertex_iters)?, None),
+            "taubin" => (taubin_mesh(py, &mesh, None, None, None)?, None),
             m => {
                 return Err(PyValueError::new_err(format!(
-                    "method '{m}': 'fcl', 'bnf' or 'taubin'"
+                    "method '{m}': {}",
+                    choice_list(METHODS)
                 )))
             }
         };
-        Ok(array_of(py, &out.positions, &map, dtype))
+        let array = array_of(py, &out.positions, &map, dtype);
+        if !details {
+            return Ok(array);
+        }
+        let d = PyDict::new(py);
+        d.set_item("method", method)?;
+        let backend = match (&run, &self.adapter) {
+            (None, _) | (_, None) => "CPU".to_string(),
+            (Some(_), Some(a)) => format!("GPU: {a}"),
+        };
+        d.set_item("backend", backend)?;
+        d.set_item("faces", mesh.num_faces())?;
+        d.set_item("passes", run.as_ref().map(|r| r.passes))?;
+        d.set_item("relaxed", run.as_ref().and_then(|r| r.relaxed))?;
+        d.set_item("seconds", t0.elapsed().as_secs_f64())?;
+        Ok((array, d).into_pyobject(py)?.into_any().unbind())
     }
 
     fn __repr__(&self) -> String {
@@ -390,11 +466,11 @@ impl Denoiser {
         mesh: &Mesh,
         opts: &DenoiseOptions,
         progress: Option<&Py<PyAny>>,
-    ) -> PyResult<Mesh> {
+    ) -> PyResult<(Mesh, RunInfo)> {
         let stop = Interrupt::new();
         let model = &self.model;
         let gpu = self.gpu.as_ref();
-        let out = py.detach(|| -> Option<fcl_gpu::Result<Mesh>> {
+        let out = py.detach(|| -> Option<fcl_gpu::Result<(Mesh, RunInfo)>> {
             match gpu {
                 Some(g) => {
                     stop.report(progress, "denoise", 0, 1);
@@ -403,7 +479,14 @@ impl Denoiser {
                     }
                     // Another thread's run may hold the device: wait for it (GIL released).
                     let mut g = g.lock().unwrap_or_else(|e| e.into_inner());
-                    let r = g.denoise(mesh, opts);
+                    let r = g.denoise(mesh, opts).map(|m| {
+                        let info = RunInfo {
+                            passes: ran_passes(opts, g.last_pass_signals().len()),
+                            relaxed: g.last_tangential().map(|t| t.relaxed),
+                        };
+                        (m, info)
+                    });
+                    drop(g);
                     stop.report(progress, "denoise", 1, 1);
                     Some(r)
                 }
@@ -412,8 +495,15 @@ impl Denoiser {
                     let report =
                         |done: usize, total: usize| stop.report(progress, "denoise", done, total);
                     let keep = || stop.keep_going();
-                    fcl_gpu::cpu::denoise_until(mesh, &topo, model, opts, &report, &keep)
-                        .map(|(m, _)| Ok(m))
+                    fcl_gpu::cpu::denoise_until(mesh, &topo, model, opts, &report, &keep).map(
+                        |(m, stats)| {
+                            let info = RunInfo {
+                                passes: ran_passes(opts, stats.pass_signals.len()),
+                                relaxed: stats.tangential.map(|t| t.relaxed),
+                            };
+                            Ok((m, info))
+                        },
+                    )
                 }
             }
         });
@@ -633,6 +723,46 @@ impl MeshFile {
 }
 
 /// Reads a mesh file (.glb .gltf .obj .ply .off .stl).
+/// What each denoise option takes, for a user interface (the Blender add-on's panel): the
+/// methods and backends with their descriptions, the pass and relaxation counts' ranges
+/// (besides `auto`), the defaults. The same lists and ranges the calls check against.
+#[pyfunction]
+fn options(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    let choices = |list: &[(&str, &str)], default: &str| -> PyResult<Bound<'_, PyDict>> {
+        let o = PyDict::new(py);
+        o.set_item("choices", list.to_vec())?;
+        o.set_item("default", default)?;
+        Ok(o)
+    };
+    let count = |c: limits::Count, help: &str| -> PyResult<Bound<'_, PyDict>> {
+        let o = PyDict::new(py);
+        o.set_item("auto", true)?;
+        o.set_item("min", c.min)?;
+        o.set_item("max", c.max)?;
+        o.set_item("default", "auto")?;
+        o.set_item("help", help)?;
+        Ok(o)
+    };
+    d.set_item("method", choices(METHODS, "fcl")?)?;
+    d.set_item("backend", choices(BACKENDS, "auto")?)?;
+    d.set_item(
+        "passes",
+        count(
+            limits::PASSES,
+            "FCL passes: auto (another pass after heavy predicted noise or on a piecewise-flat surface, up to 4) or a count",
+        )?,
+    )?;
+    d.set_item(
+        "relax",
+        count(
+            limits::RELAX,
+            "FCL relaxation rounds per pass: auto (one round when the input shows noise along the surface) or a count, 0 for off",
+        )?,
+    )?;
+    Ok(d)
+}
+
 #[pyfunction]
 fn read(py: Python<'_>, path: PathBuf) -> PyResult<MeshFile> {
     let loaded = py.detach(|| fcl_gpu::io::read(&path)).map_err(py_err)?;
@@ -650,6 +780,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(add_noise, m)?)?;
     m.add_function(wrap_pyfunction!(metrics, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(options, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -393,3 +393,34 @@ def test_one_denoiser_and_one_model_serve_many_threads():
         )
     for got, (v, f) in zip(shared, meshes):
         assert np.array_equal(got, fcl_gpu.denoise(v, f, passes=1, backend="cpu"))
+
+
+def test_options_describe_what_denoise_checks():
+    o = fcl_gpu.options()
+    assert [n for n, _ in o["method"]["choices"]] == ["fcl", "bnf", "taubin"]
+    assert [n for n, _ in o["backend"]["choices"]] == ["auto", "gpu", "cpu"]
+    v, f = grid(10)
+    for key in ["passes", "relax"]:
+        lo, hi = o[key]["min"], o[key]["max"]
+        assert o[key]["default"] == "auto" and lo <= 1 <= hi
+        fcl_gpu.denoise(v, f, backend="cpu", **{key: lo})
+        with pytest.raises(ValueError, match=key):
+            fcl_gpu.denoise(v, f, backend="cpu", **{key: hi + 1})
+    with pytest.raises(ValueError, match="'fcl', 'bnf' or 'taubin'"):
+        fcl_gpu.denoise(v, f, method="x")
+
+
+def test_details_say_what_the_summary_line_says(tmp_path):
+    v, f = grid(24, seed=3)
+    d = fcl_gpu.Denoiser(backend="cpu")
+    out, info = d.denoise(v, f, details=True)
+    assert np.array_equal(out, d.denoise(v, f))
+    src = tmp_path / "in.ply"
+    write_ply(src, v, f)
+    r = cli("denoise", str(src), "-o", str(tmp_path / "out.ply"), "--backend", "cpu")
+    assert f"{info['passes']} pass" in r.stderr + r.stdout
+    assert info["faces"] == len(f) and info["backend"] == "CPU" and info["method"] == "fcl"
+    _, fixed = d.denoise(v, f, passes=2, details=True)
+    assert fixed["passes"] == 2
+    _, b = d.denoise(v, f, method="bnf", details=True)
+    assert b["passes"] is None and b["method"] == "bnf"
