@@ -83,6 +83,10 @@ def step(state):
     elif stage == 6:
         shoot("blender-after.png", window, area)
     elif stage == 7:
+        # The redo panel as a popup (the corner panel is folded after a menu run).
+        with bpy.context.temp_override(**ctx):
+            bpy.ops.screen.redo_last("INVOKE_DEFAULT")
+    elif stage == 8:
         shoot("blender-panel.png", window)
     else:
         os._exit(0)
