@@ -934,3 +934,87 @@ fn model_graft_takes_the_noise_estimator_from_the_other_model() {
     );
     assert!(!p("h.safetensors").exists());
 }
+
+/// The statistics row of `eval --noise-stats`: (RMS, normal, tangential, axis share,
+/// correlations) from its markdown line.
+fn stats_row(stdout: &str, name: &str) -> (Vec<f64>, Vec<f64>) {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with(&format!("| {name}")))
+        .unwrap_or_else(|| panic!("no row for {name} in\n{stdout}"));
+    let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+    let nums = cells[1..5].iter().map(|c| c.parse().unwrap()).collect();
+    let corr = cells[5]
+        .split('/')
+        .map(|c| c.trim().parse().unwrap())
+        .collect();
+    (nums, corr)
+}
+
+#[test]
+fn noise_stats_tell_per_vertex_noise_from_a_wide_field_along_the_view() {
+    let dir = common::tempdir();
+    let clean = dir.path().join("ball.obj");
+    io::write_mesh(&procedural::sphere(5), &clean).unwrap();
+    // Pairs mode: a noisy file written by `noise`, measured against its clean mesh.
+    let noisy = dir.path().join("ball-noisy.obj");
+    let r = common::bin()
+        .args([
+            "noise",
+            clean.to_str().unwrap(),
+            "-o",
+            noisy.to_str().unwrap(),
+        ])
+        .args(["--noise", "normal:0.3", "-q"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = common::bin()
+        .args([
+            "eval",
+            "--noise-stats",
+            "--denoised",
+            noisy.to_str().unwrap(),
+        ])
+        .args(["--clean", clean.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = String::from_utf8_lossy(&r.stdout).to_string();
+    let (n, c) = stats_row(&out, "ball-noisy vs ball");
+    assert!((n[0] - 0.3).abs() < 0.04 && n[2] < 0.01, "{out}");
+    assert!(c.iter().all(|x| x.abs() < 0.1), "{out}");
+    // Synthesis mode: the scan-like mix lies along one axis and stays correlated further.
+    let r = common::bin()
+        .args([
+            "eval",
+            "--noise-stats",
+            "--clean",
+            dir.path().to_str().unwrap(),
+        ])
+        .args(["--only", "ball", "--noise", "view:0.5@10+axis:0.4,view:0.6"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = String::from_utf8_lossy(&r.stdout).to_string();
+    let (mix, mix_c) = stats_row(&out, "ball view:0.5@10+axis:0.4");
+    let (_, near_c) = stats_row(&out, "ball view:0.6 ");
+    assert!(mix[3] > 0.99, "{out}");
+    assert!(mix_c[0] < near_c[0] && mix_c[3] > near_c[3], "{out}");
+    // A pair that does not share its vertices is refused in one line.
+    let r = common::bin()
+        .args([
+            "eval",
+            "--noise-stats",
+            "--denoised",
+            noisy.to_str().unwrap(),
+        ])
+        .args([
+            "--clean",
+            write_sample(dir.path(), "box.obj").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("must share its vertices"));
+}

@@ -29,7 +29,20 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
         vertex_iters,
         pictures,
         force,
+        noise_stats: stats_only,
     } = a;
+    if stats_only {
+        let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();
+        if let Some(p) = impulsive {
+            specs.push(NoiseSpec {
+                gaussian: 0.0,
+                impulsive: p,
+                seed,
+                ..Default::default()
+            });
+        }
+        return noise_stats(denoised.as_deref(), &clean, &specs, &only);
+    }
     if let Some(d) = denoised {
         let [clean] = clean.as_slice() else {
             return Err(Error::Usage(
@@ -163,20 +176,9 @@ fn pair_by_name(den: &[PathBuf], cleans: &[PathBuf]) -> Vec<(PathBuf, PathBuf)> 
     pairs
 }
 
-fn eval_synth(
-    clean: &[PathBuf],
-    specs: &[NoiseSpec],
-    methods: &[EvalMethod],
-    only: &[String],
-    fcl: Option<&(Model, DenoiseOptions)>,
-    pictures: Option<(&Path, bool)>,
-    quiet: bool,
-) -> Result<()> {
-    // The contact sheets' folder, and whether existing sheets may be replaced.
-    let (pictures, force) = match pictures {
-        Some((d, f)) => (Some(d), f),
-        None => (None, false),
-    };
+/// The clean meshes synthesis mode reads: the files and folders `clean` names, `only` those
+/// named in `only` (each must exist), no two of one name.
+fn clean_files(clean: &[PathBuf], only: &[String]) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     for c in clean {
         let found = if c.is_dir() {
@@ -218,6 +220,71 @@ fn eval_synth(
             )));
         }
     }
+    Ok(files)
+}
+
+/// `--noise-stats`: the statistics of each pair (pairs mode: `--denoised` as the noisy
+/// mesh), or of each synthetic kind on each clean mesh, as one table on stdout.
+fn noise_stats(
+    noisy: Option<&Path>,
+    clean: &[PathBuf],
+    specs: &[NoiseSpec],
+    only: &[String],
+) -> Result<()> {
+    use crate::noise::stats::{markdown_header, markdown_row, noise_stats as stats, RINGS};
+    let mut rows = Vec::new();
+    match noisy {
+        Some(n) => {
+            let [c] = clean else {
+                return Err(Error::Usage(
+                    "--noise-stats with --denoised takes one --clean mesh".into(),
+                ));
+            };
+            let (nm, cm) = (io::read(n)?.mesh, io::read(c)?.mesh);
+            let st = stats(&cm, &nm, &RINGS)
+                .map_err(|e| Error::Invalid(format!("{} vs {}: {e}", n.display(), c.display())))?;
+            rows.push(markdown_row(&format!("{} vs {}", stem(n), stem(c)), &st));
+        }
+        None => {
+            if specs.is_empty() {
+                return Err(Error::Usage(
+                    "--noise-stats needs --denoised NOISY (a pair) or --noise SPECS".into(),
+                ));
+            }
+            for f in clean_files(clean, only)? {
+                let cm = io::read(&f)?.mesh;
+                for spec in specs {
+                    let nm = crate::noise::add_noise(&cm, spec);
+                    rows.push(markdown_row(
+                        &format!("{} {spec}", stem(&f)),
+                        &stats(&cm, &nm, &RINGS)?,
+                    ));
+                }
+            }
+        }
+    }
+    println!("{}", markdown_header(&RINGS));
+    for r in rows {
+        println!("{r}");
+    }
+    Ok(())
+}
+
+fn eval_synth(
+    clean: &[PathBuf],
+    specs: &[NoiseSpec],
+    methods: &[EvalMethod],
+    only: &[String],
+    fcl: Option<&(Model, DenoiseOptions)>,
+    pictures: Option<(&Path, bool)>,
+    quiet: bool,
+) -> Result<()> {
+    // The contact sheets' folder, and whether existing sheets may be replaced.
+    let (pictures, force) = match pictures {
+        Some((d, f)) => (Some(d), f),
+        None => (None, false),
+    };
+    let files = clean_files(clean, only)?;
     if specs.is_empty() {
         return Err(Error::Usage("synthesis mode needs --noise SPECS or --impulsive P (or give --denoised for pairs mode)".into()));
     }

@@ -486,6 +486,14 @@ pub struct EvalArgs {
     /// Replace contact sheets that exist (with --pictures).
     #[arg(long)]
     pub force: bool,
+    /// Print what the noise is instead of denoising: displacement RMS (× mean edge), its
+    /// parts along the normals and in the tangent planes, its share along one direction,
+    /// and the correlation of the normal displacement 1 / 2 / 4 / 8 rings apart. With
+    /// --denoised NOISY --clean CLEAN for a scan and its ground truth (the same vertices), or
+    /// with --noise for synthetic kinds on each clean mesh; to pick the noise spec that
+    /// matches a scanner.
+    #[arg(long)]
+    pub noise_stats: bool,
 }
 
 /// Arguments of `fcl-gpu plot`.

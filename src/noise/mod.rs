@@ -11,15 +11,17 @@
 //! | `imp:0.5` | 50% of the vertices moved along their normal by N(0, (0.5 ē)²) |
 //! | `imp:0.5@0.7` | the same with σ = 0.7 ē |
 //! | `iso-imp:0.5` | impulses in random directions |
+//! | `axis:0.3` | Gaussian σ = 0.3 ē per vertex along one viewing direction: the axis of the mix's `view` or `depth` term, else a seeded one |
 //! | `normal:0.2+imp:0.2` | mixed: Gaussian on every vertex plus impulses on 20% |
 //! | `corr:0.3` | spatially correlated: a smooth random field of σ = 0.3 ē, correlation length 3 ē, along the vertex normals |
 //! | `corr:0.3@5` | the same with a correlation length of 5 ē |
 //! | `view:0.3` | the correlated field along one viewing direction (seeded) instead of the normals |
 //! | `depth:0.3` | a depth sensor: σ = 0.3 ē at the mean depth, growing with the squared depth, along the camera rays; half correlated, half per vertex, depth quantised, with stripes |
 //! | `depth:0.3+normal:0.1` | sensor-like kinds mix with the per-vertex ones |
+//! | `view:0.5@10+axis:0.4` | a depth scan's mix: a wide part and a per-vertex part, both along the viewing axis |
 //!
 //! In a mix the impulses follow the Gaussian term's direction (`iso:0.2+imp:0.2` moves both
-//! in random directions). A mix holds at most one sensor-like term (`corr`, `view`, `depth`);
+//! in random directions, `axis:0.2+imp:0.2` along the viewing axis). A mix holds at most one sensor-like term (`corr`, `view`, `depth`);
 //! it draws from a random stream of its own, so `corr:0.3+normal:0.1` holds exactly the
 //! displacement of `normal:0.1` (same seed) plus the field.
 //!
@@ -30,6 +32,7 @@
 mod per_vertex;
 mod sensor;
 mod spec;
+pub mod stats;
 
 use crate::{mesh::Mesh, rng::Rng};
 use glam::Vec3;
@@ -45,6 +48,9 @@ pub struct NoiseSpec {
     pub impulsive_sigma: f32,
     /// Move along a random direction instead of the vertex normal.
     pub isotropic: bool,
+    /// Move along the viewing axis instead of the vertex normal (`axis:`): the axis of the
+    /// mix's `view` or `depth` term, or a seeded one. Wins over `isotropic`.
+    pub along_view: bool,
     /// Seed of the random stream.
     pub seed: u64,
     /// A sensor-like term (spatially correlated or a depth-sensor model), if any.
@@ -80,6 +86,7 @@ impl Default for NoiseSpec {
             impulsive: 0.0,
             impulsive_sigma: IMPULSIVE_SIGMA,
             isotropic: false,
+            along_view: false,
             seed: 0,
             sensor: None,
         }
@@ -125,13 +132,31 @@ pub fn add_noise(clean: &Mesh, spec: &NoiseSpec) -> Mesh {
     let e = clean.mean_edge_length();
     let normals = clean.vertex_normals();
     let mut out = clean.clone();
-    per_vertex::add(spec, &normals, e, &mut out.positions);
+    let axis = spec.along_view.then(|| view_axis(spec));
+    per_vertex::add(spec, &normals, axis, e, &mut out.positions);
     if let Some(t) = &spec.sensor {
-        // Its own stream, so that the per-vertex terms are the same with or without it.
-        let mut rng = Rng::new(spec.seed ^ 0x5E25_0A11_D00D_F00D);
+        let mut rng = Rng::new(spec.seed ^ SENSOR_STREAM);
         sensor::add(clean, &normals, e, t, &mut rng, &mut out.positions);
     }
     out
+}
+
+/// The sensor term's random stream is its own, so that the per-vertex terms are the same
+/// with or without it.
+const SENSOR_STREAM: u64 = 0x5E25_0A11_D00D_F00D;
+
+/// The stream of an `axis:` term's own axis (no `view` or `depth` term in the mix).
+const AXIS_STREAM: u64 = 0xA815_0F0F_A815_0F0F;
+
+/// The viewing axis an `axis:` term moves along: the one the mix's `view` or `depth` term
+/// draws (its stream replayed up to that draw), else one from a stream of its own.
+fn view_axis(spec: &NoiseSpec) -> Vec3 {
+    match &spec.sensor {
+        Some(t) if t.kind != SensorKind::Normal => {
+            sensor::axis(t, &mut Rng::new(spec.seed ^ SENSOR_STREAM))
+        }
+        _ => random_unit(&mut Rng::new(spec.seed ^ AXIS_STREAM)),
+    }
 }
 
 /// A uniformly random unit direction.

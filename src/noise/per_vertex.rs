@@ -1,16 +1,25 @@
 //! The per-vertex noise kinds: Gaussian and impulsive displacement along the clean vertex
-//! normals or in random directions, every vertex drawn on its own.
+//! normals, in random directions or along one viewing axis, every vertex drawn on its own.
 
 use super::{random_unit, NoiseSpec};
 use crate::rng::Rng;
 use glam::Vec3;
 
 /// Adds `spec`'s Gaussian and impulsive terms to `pos` (the clean positions), drawn from the
-/// stream seeded by `spec.seed`; `normals` are the clean vertex normals, `e` the mean edge.
-pub(super) fn add(spec: &NoiseSpec, normals: &[Vec3], e: f32, pos: &mut [Vec3]) {
+/// stream seeded by `spec.seed`; `normals` are the clean vertex normals, `axis` the viewing
+/// axis of an `axis:` spec, `e` the mean edge.
+pub(super) fn add(
+    spec: &NoiseSpec,
+    normals: &[Vec3],
+    axis: Option<Vec3>,
+    e: f32,
+    pos: &mut [Vec3],
+) {
     let mut rng = Rng::new(spec.seed);
     let direction = |rng: &mut Rng, v: usize| {
-        if spec.isotropic && normals[v] != Vec3::ZERO {
+        if let Some(a) = axis {
+            a
+        } else if spec.isotropic && normals[v] != Vec3::ZERO {
             random_unit(rng)
         } else {
             normals[v]
@@ -119,5 +128,29 @@ mod tests {
         assert!((iso - 2.0 / 3.0).abs() < 0.05, "{iso}");
         assert!(tangential("normal:0.3") < 1e-8);
         assert!(tangential("iso-imp:0.5") > 0.5);
+    }
+
+    #[test]
+    fn axis_noise_moves_every_vertex_along_one_direction_by_its_sigma() {
+        let clean = procedural::sphere(4);
+        let e = clean.mean_edge_length() as f64;
+        let noisy = add_noise(
+            &clean,
+            &"axis:0.3".parse::<NoiseSpec>().unwrap().with_seed(6),
+        );
+        let ds: Vec<_> = clean
+            .positions
+            .iter()
+            .zip(&noisy.positions)
+            .map(|(a, b)| *b - *a)
+            .collect();
+        let axis = ds[0].normalize();
+        let mut sq = 0.0f64;
+        for d in &ds {
+            assert!(d.cross(axis).length() < 1e-4 * (1.0 + d.length()));
+            sq += d.length_squared() as f64;
+        }
+        let rms = (sq / ds.len() as f64).sqrt() / e;
+        assert!((rms - 0.3).abs() < 0.03, "rms {rms} ē");
     }
 }

@@ -45,6 +45,14 @@ impl Field {
     }
 }
 
+/// The viewing axis a `view` or `depth` term draws from `rng` (its stream from the start):
+/// the same draws as [`add`] makes before it.
+pub(super) fn axis(t: &Sensor, rng: &mut Rng) -> Vec3 {
+    // The field's draws do not depend on its length.
+    let _ = Field::new(rng, t.length);
+    random_unit(rng)
+}
+
 /// Adds a sensor-like term to `pos` (the clean positions plus any per-vertex noise so far);
 /// the field and the camera are evaluated at the clean positions.
 pub(super) fn add(
@@ -57,6 +65,7 @@ pub(super) fn add(
 ) {
     let field = Field::new(rng, t.length * e);
     let s = t.sigma * e;
+    // `axis` replays the draws up to here: keep the two in step.
     match t.kind {
         SensorKind::Normal => {
             for (v, p) in pos.iter_mut().enumerate() {
@@ -198,6 +207,41 @@ mod tests {
                 "{d} not along {axis}"
             );
         }
+    }
+
+    #[test]
+    fn a_scan_mix_moves_every_vertex_along_the_view_axis() {
+        let clean = procedural::sphere(4);
+        let spec = "view:0.5@10+axis:0.4"
+            .parse::<NoiseSpec>()
+            .unwrap()
+            .with_seed(2);
+        let ds = moves(&clean, &add_noise(&clean, &spec));
+        // The field alone gives the axis; the per-vertex part follows it.
+        let field = moves(
+            &clean,
+            &add_noise(
+                &clean,
+                &"view:0.5@10".parse::<NoiseSpec>().unwrap().with_seed(2),
+            ),
+        );
+        let axis = field
+            .iter()
+            .max_by(|a, b| a.length().total_cmp(&b.length()))
+            .unwrap()
+            .normalize();
+        let mut off_field = 0usize;
+        for (d, f) in ds.iter().zip(&field) {
+            assert!(
+                d.cross(axis).length() < 1e-4 * (1.0 + d.length()),
+                "{d} not along {axis}"
+            );
+            off_field += usize::from((*d - *f).length() > 1e-6);
+        }
+        assert!(
+            off_field > clean.num_vertices() * 9 / 10,
+            "the per-vertex part is missing"
+        );
     }
 
     #[test]

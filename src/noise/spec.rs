@@ -25,7 +25,8 @@ impl std::str::FromStr for NoiseSpec {
             gaussian: 0.0,
             ..Default::default()
         };
-        let mut direction: Option<bool> = None;
+        // The per-vertex terms' direction, once a term states it: (isotropic, along the view).
+        let mut direction: Option<(bool, bool)> = None;
         let bad = |why: &str| {
             Err(format!(
                 "noise '{s}': {why} (e.g. normal:0.3, iso:0.3, imp:0.5, imp:0.5@0.7, normal:0.2+imp:0.2)"
@@ -72,11 +73,12 @@ impl std::str::FromStr for NoiseSpec {
                 });
                 continue;
             }
-            let iso = match kind.trim() {
-                "normal" | "gauss" | "gaussian" => false,
-                "iso" | "isotropic" => true,
-                "imp" | "impulsive" => direction.unwrap_or(false),
-                "iso-imp" => true,
+            let dir = match kind.trim() {
+                "normal" | "gauss" | "gaussian" => (false, false),
+                "iso" | "isotropic" => (true, false),
+                "axis" => (false, true),
+                "imp" | "impulsive" => direction.unwrap_or((false, false)),
+                "iso-imp" => (true, false),
                 k => return bad(&format!("unknown kind '{k}'")),
             };
             let is_gaussian = !kind.contains("imp");
@@ -108,14 +110,14 @@ impl std::str::FromStr for NoiseSpec {
             // "imp" alone takes the direction of an earlier Gaussian term; other kinds state it.
             let states = kind.trim() != "imp" && kind.trim() != "impulsive";
             match direction {
-                Some(d) if states && d != iso => {
+                Some(d) if states && d != dir => {
                     return bad("the Gaussian and impulsive terms must share one direction")
                 }
-                _ if states => direction = Some(iso),
+                _ if states => direction = Some(dir),
                 _ => {}
             }
         }
-        spec.isotropic = direction.unwrap_or(false);
+        (spec.isotropic, spec.along_view) = direction.unwrap_or((false, false));
         Ok(spec)
     }
 }
@@ -123,7 +125,13 @@ impl std::str::FromStr for NoiseSpec {
 impl fmt::Display for NoiseSpec {
     /// The canonical spec string (without the seed).
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        let dir = if self.isotropic { "iso" } else { "normal" };
+        let dir = if self.along_view {
+            "axis"
+        } else if self.isotropic {
+            "iso"
+        } else {
+            "normal"
+        };
         let mut terms = Vec::new();
         if let Some(t) = &self.sensor {
             let mut term = format!("{}:{}", t.kind.name(), t.sigma);
@@ -178,6 +186,9 @@ mod tests {
             ("normal:0.1+depth:0.3", "depth:0.3+normal:0.1"),
             ("depth:0.2+imp:0.1", "depth:0.2+imp:0.1"),
             ("corr:0.2+iso:0.1+imp:0.1", "corr:0.2+iso:0.1+imp:0.1"),
+            ("axis:0.3", "axis:0.3"),
+            ("axis:0.2+imp:0.1", "axis:0.2+imp:0.1"),
+            ("axis:0.4+view:0.5@10", "view:0.5@10+axis:0.4"),
         ];
         for (s, canonical) in cases {
             let spec: NoiseSpec = s.parse().unwrap();
@@ -203,6 +214,9 @@ mod tests {
             "corr:0.3@NaN",
             "depth:inf",
             "corr:0.2+view:0.2",
+            "axis:0.2+iso-imp:0.1",
+            "axis:0.2+normal:0.1",
+            "axis:0.2@3",
         ] {
             assert!(bad.parse::<NoiseSpec>().is_err(), "{bad}");
         }
