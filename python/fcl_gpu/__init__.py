@@ -54,6 +54,7 @@ __all__ = [
     "denoise_open3d",
     "denoise_trimesh",
     "metrics",
+    "noise_stats",
     "read",
     "taubin",
     "__version__",
@@ -239,7 +240,9 @@ def add_noise(vertices: Any, faces: Any, spec: str, seed: int = 0) -> np.ndarray
     spec: a noise spec string, magnitudes × the mean edge length: "normal:0.3" (Gaussian
     along the normals), "iso:0.3" (in random directions), "imp:0.5" (50% of the vertices
     moved), "normal:0.2+imp:0.2" (mixed), "corr:0.3" (spatially correlated), "view:0.3",
-    "depth:0.3" (a depth sensor).
+    "view:0.6@10" (bumps 10 edges wide, along one viewing axis), "depth:0.3" (a depth
+    sensor), "view:0.5@10+axis:0.4" (a depth scan's mix: a wide and a per-vertex part, both
+    along the viewing axis). `noise_stats` says which matches a scan.
     """
     return _native.add_noise(_vertices(vertices), _faces(faces), spec, seed)
 
@@ -248,6 +251,19 @@ def metrics(vertices: Any, clean_vertices: Any, faces: Any) -> Dict[str, float]:
     """E_a (mean face-normal angle, degrees), E_v and E_s of a result against the clean
     mesh with the same faces, as `fcl-gpu eval` computes them (also skipped_faces)."""
     return _native.metrics(
+        _vertices(vertices), _vertices(clean_vertices, "clean_vertices"), _faces(faces)
+    )
+
+
+def noise_stats(vertices: Any, clean_vertices: Any, faces: Any) -> Dict[str, Any]:
+    """What noise a scan holds against its ground truth (the same vertices and faces), as
+    `fcl-gpu eval --noise-stats`: "rms", "rms_normal", "rms_tangential" (× the clean mesh's
+    mean edge), "axis_share" (of the squared displacement along "axis"; 1 for a depth
+    sensor's view axis, about 1/3 for no preferred direction) and "ring_correlation"
+    ({1: c, 2: c, 4: c, 8: c}, the normal displacement's correlation k rings apart: near 0
+    for per-vertex noise, high for noise many edges wide). To pick the noise spec that
+    matches a scanner: compare with `noise_stats(add_noise(clean, F, spec), clean, F)`."""
+    return _native.noise_stats(
         _vertices(vertices), _vertices(clean_vertices, "clean_vertices"), _faces(faces)
     )
 

@@ -628,6 +628,35 @@ fn metrics<'py>(
     Ok(d)
 }
 
+/// What noise `vertices` holds against `clean_vertices` (same faces), as
+/// `fcl-gpu eval --noise-stats`.
+#[pyfunction]
+fn noise_stats<'py>(
+    py: Python<'py>,
+    vertices: &Bound<'py, PyAny>,
+    clean_vertices: &Bound<'py, PyAny>,
+    faces: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (noisy, _, _) = mesh_of(vertices, faces)?;
+    let (clean, _, _) = mesh_of(clean_vertices, faces)?;
+    let rings = fcl_gpu::noise::stats::RINGS;
+    let s = py
+        .detach(|| fcl_gpu::noise::stats::noise_stats(&clean, &noisy, &rings))
+        .map_err(py_err)?;
+    let d = PyDict::new(py);
+    d.set_item("rms", s.rms)?;
+    d.set_item("rms_normal", s.rms_normal)?;
+    d.set_item("rms_tangential", s.rms_tangential)?;
+    d.set_item("axis_share", s.axis_share)?;
+    d.set_item("axis", s.axis.to_array())?;
+    let corr = PyDict::new(py);
+    for (k, c) in s.ring_correlation {
+        corr.set_item(k, c)?;
+    }
+    d.set_item("ring_correlation", corr)?;
+    Ok(d)
+}
+
 /// A mesh file, kept whole so that writing it back keeps everything but the positions.
 #[pyclass(name = "MeshFile", module = "fcl_gpu._native", frozen)]
 struct MeshFile {
@@ -779,6 +808,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(taubin, m)?)?;
     m.add_function(wrap_pyfunction!(add_noise, m)?)?;
     m.add_function(wrap_pyfunction!(metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(noise_stats, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(options, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

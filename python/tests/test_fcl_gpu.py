@@ -136,6 +136,20 @@ def test_metrics_match_the_errors_and_noise_raises_them():
     assert after["E_a"] < before["E_a"]
 
 
+def test_noise_stats_tell_per_vertex_noise_from_wide_noise_along_the_view():
+    v, f = grid(40, noise=0.0)
+    iid = fcl_gpu.noise_stats(fcl_gpu.add_noise(v, f, "normal:0.3", seed=1), v, f)
+    wide = fcl_gpu.noise_stats(fcl_gpu.add_noise(v, f, "view:0.5@10+axis:0.4", seed=1), v, f)
+    assert abs(iid["rms"] - 0.3) < 0.05 and iid["rms_tangential"] < 0.01
+    assert abs(iid["ring_correlation"][1]) < 0.15
+    assert wide["axis_share"] > 0.99
+    assert wide["ring_correlation"][8] > iid["ring_correlation"][8] + 0.05
+    assert set(wide["ring_correlation"]) == {1, 2, 4, 8}
+    assert len(wide["axis"]) == 3
+    with pytest.raises(ValueError, match="share its vertices|vertices"):
+        fcl_gpu.noise_stats(v[:-1], v, f[:1])
+
+
 def test_bad_input_raises_the_documented_exceptions(tmp_path):
     v, f = grid(6)
     bad_v = v.copy()
