@@ -184,7 +184,7 @@ struct CleanMesh {
 /// Training data too large to keep every noisy copy: the clean meshes are kept, and each
 /// epoch builds `per_epoch` noisy copies drawn without repeats from the mesh × level grid
 /// (a pure function of the seed, the stage and the epoch, so a resume draws the same), then
-/// drops them. A copy drawn twice is the same copy ([`instance_seed`]). Memory: the clean
+/// drops them. A copy drawn twice is the same copy (`instance_seed`). Memory: the clean
 /// meshes and one epoch's copies; time: building those copies every epoch.
 pub struct Streamed {
     meshes: Vec<CleanMesh>,
