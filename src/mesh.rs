@@ -83,6 +83,34 @@ impl Mesh {
         (sum / (3.0 * self.faces.len() as f64)) as f32
     }
 
+    /// Share of the faces with area that are slivers: longest edge over the height on it above
+    /// [`SLIVER_ASPECT`] (degenerate faces count neither way). CAD exports made mostly of such
+    /// faces are where FCL is weakest (docs/evaluation.md, "The 38 validation meshes").
+    pub fn sliver_share(&self) -> f32 {
+        let (mut slivers, mut counted) = (0usize, 0usize);
+        for &f in &self.faces {
+            let [a, b, c] = f.map(|i| self.positions[i as usize].as_dvec3());
+            let twice_area = (b - a).cross(c - a).length();
+            if twice_area <= 0.0 {
+                continue;
+            }
+            let longest = (a - b)
+                .length_squared()
+                .max((b - c).length_squared())
+                .max((c - a).length_squared());
+            counted += 1;
+            // longest / height = longest² / (2 × area)
+            if longest / twice_area > SLIVER_ASPECT as f64 {
+                slivers += 1;
+            }
+        }
+        if counted == 0 {
+            0.0
+        } else {
+            slivers as f32 / counted as f32
+        }
+    }
+
     /// Length of the diagonal of the axis-aligned bounding box of the referenced vertices.
     pub fn bbox_diagonal(&self) -> f32 {
         let (lo, hi) = self.bbox();
@@ -102,6 +130,15 @@ impl Mesh {
         vertex_normals(&self.positions, &self.faces)
     }
 }
+
+/// A face whose longest edge is more than this many times its height on that edge is a
+/// sliver ([`Mesh::sliver_share`]).
+pub const SLIVER_ASPECT: f32 = 10.0;
+
+/// Above this share of slivers `fcl-gpu denoise` warns that FCL may distort the mesh: on the
+/// validation meshes every CAD part past a tenth of slivers came out of FCL 10–78° from its
+/// clean normals when it went in at 2–5° (`view:0.6@10`; the organic meshes at 3–12°).
+pub const SLIVER_WARN_SHARE: f32 = 0.10;
 
 /// Area-weighted vertex normals of `positions` under `faces` (see [`Mesh::vertex_normals`]).
 pub fn vertex_normals(positions: &[Vec3], faces: &[[u32; 3]]) -> Vec<Vec3> {
@@ -144,4 +181,28 @@ pub fn face_centroids(positions: &[Vec3], faces: &[[u32; 3]]) -> Vec<Vec3> {
             (positions[a as usize] + positions[b as usize] + positions[c as usize]) / 3.0
         })
         .collect()
+}
+
+#[cfg(test)]
+mod sliver_tests {
+    use super::*;
+
+    #[test]
+    fn sliver_share_counts_long_thin_faces_and_skips_degenerate_ones() {
+        let positions = vec![
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(0.5, 0.8, 0.0), // a well-shaped face with the first two
+            Vec3::new(0.5, 0.05, 0.0), // a sliver with them: height 0.05 on an edge of 1
+            Vec3::new(2.0, 0.0, 0.0), // on the line through the first two: no area
+        ];
+        let mesh = Mesh::new(positions, vec![[0, 1, 2], [0, 1, 3], [0, 1, 4]]).unwrap();
+        assert!((mesh.sliver_share() - 0.5).abs() < 1e-6);
+        let square = Mesh::new(
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap();
+        assert_eq!(square.sliver_share(), 0.0);
+    }
 }

@@ -1018,3 +1018,41 @@ fn noise_stats_tell_per_vertex_noise_from_a_wide_field_along_the_view() {
     assert_eq!(r.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&r.stderr).contains("must share its vertices"));
 }
+
+#[test]
+fn a_mesh_of_long_thin_triangles_gets_a_warning_before_fcl_only() {
+    let dir = common::tempdir();
+    // A box stretched 60 times along x: its four long sides are slivers (aspect ~60).
+    let mut m = procedural::cube(6);
+    for p in &mut m.positions {
+        p.x *= 60.0;
+    }
+    let input = dir.path().join("bar.obj");
+    io::write_mesh(&m, &input).unwrap();
+    let plain = write_sample(dir.path(), "box.obj");
+    let run = |input: &Path, out: &str, method: &str| {
+        let r = common::bin()
+            .args([
+                "denoise",
+                input.to_str().unwrap(),
+                "--method",
+                method,
+                "--backend",
+                "cpu",
+                "-o",
+            ])
+            .arg(dir.path().join(out))
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        String::from_utf8_lossy(&r.stderr).into_owned()
+    };
+    let err = run(&input, "bar-fcl.obj", "fcl");
+    assert!(
+        err.contains("% of the faces are long thin triangles"),
+        "{err}"
+    );
+    assert!(err.contains("--method bnf"), "{err}");
+    assert!(!run(&input, "bar-bnf.obj", "bnf").contains("long thin"));
+    assert!(!run(&plain, "box-fcl.obj", "fcl").contains("long thin"));
+}
