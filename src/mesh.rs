@@ -111,6 +111,20 @@ impl Mesh {
         }
     }
 
+    /// The warning given before FCL (command line, Python, Blender) when more than
+    /// [`SLIVER_WARN_SHARE`] of the faces are slivers; `None` otherwise.
+    pub fn sliver_warning(&self) -> Option<String> {
+        let share = self.sliver_share();
+        (share > SLIVER_WARN_SHARE).then(|| {
+            format!(
+                "{:.0}% of the faces are long thin triangles (longest edge over {}× their \
+                 height); FCL can distort such meshes, so compare with the BNF method",
+                100.0 * share,
+                SLIVER_ASPECT
+            )
+        })
+    }
+
     /// Length of the diagonal of the axis-aligned bounding box of the referenced vertices.
     pub fn bbox_diagonal(&self) -> f32 {
         let (lo, hi) = self.bbox();

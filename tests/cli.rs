@@ -1052,7 +1052,7 @@ fn a_mesh_of_long_thin_triangles_gets_a_warning_before_fcl_only() {
         err.contains("% of the faces are long thin triangles"),
         "{err}"
     );
-    assert!(err.contains("--method bnf"), "{err}");
+    assert!(err.contains("BNF method (--method bnf)"), "{err}");
     assert!(!run(&input, "bar-bnf.obj", "bnf").contains("long thin"));
     assert!(!run(&plain, "box-fcl.obj", "fcl").contains("long thin"));
 }

@@ -94,8 +94,11 @@ class OBJECT_OT_fcl_denoise(bpy.types.Operator):
         return fcl_gpu, fcl_gpu.Denoiser(backend=self.backend)
 
     def _finish(self, jobs, results, seconds):
-        for job, (vertices, _) in zip(jobs, results):
+        for job, (vertices, info) in zip(jobs, results):
             core.write(job, vertices)
+            # The command line's warnings, e.g. a CAD export of long thin triangles.
+            for w in info.get("warnings", []):
+                self.report({"WARNING"}, f"Denoise (FCL): {job.obj.name}: {w}")
         self.report({"INFO"}, core.summary([info for _, info in results], seconds))
         return {"FINISHED"}
 

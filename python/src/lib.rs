@@ -441,6 +441,12 @@ impl Denoiser {
         d.set_item("passes", run.as_ref().map(|r| r.passes))?;
         d.set_item("relaxed", run.as_ref().and_then(|r| r.relaxed))?;
         d.set_item("seconds", t0.elapsed().as_secs_f64())?;
+        // What the command line warns about before the work, in the same words.
+        let mut warnings: Vec<String> = Topology::new(&mesh).warning().into_iter().collect();
+        if method == "fcl" {
+            warnings.extend(mesh.sliver_warning());
+        }
+        d.set_item("warnings", warnings)?;
         Ok((array, d).into_pyobject(py)?.into_any().unbind())
     }
 

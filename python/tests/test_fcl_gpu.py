@@ -438,3 +438,14 @@ def test_details_say_what_the_summary_line_says(tmp_path):
     assert fixed["passes"] == 2
     _, b = d.denoise(v, f, method="bnf", details=True)
     assert b["passes"] is None and b["method"] == "bnf"
+
+
+def test_details_carry_the_command_lines_warnings():
+    # A box stretched 60 times along x: its long sides are slivers, which FCL can distort.
+    box = fcl_gpu.read(REPO / "assets" / "cube.obj")
+    V, F = box.vertices.astype(np.float64) * np.array([60.0, 1.0, 1.0]), box.faces
+    den = fcl_gpu.Denoiser(backend="cpu")
+    _, info = den.denoise(V, F, details=True)
+    assert any("long thin triangles" in w for w in info["warnings"]), info
+    _, info = den.denoise(V, F, method="bnf", details=True)
+    assert not any("long thin" in w for w in info["warnings"]), info

@@ -199,19 +199,8 @@ pub(super) fn make(
     if let Some(w) = topo.warning() {
         say(quiet, &format!("warning: {w}"));
     }
-    if matches!(job, Job::Fcl { .. }) {
-        let share = loaded.mesh.sliver_share();
-        if share > crate::mesh::SLIVER_WARN_SHARE {
-            say(
-                quiet,
-                &format!(
-                    "warning: {:.0}% of the faces are long thin triangles (longest edge over {}× \
-                     their height); FCL can distort such meshes, so compare with --method bnf",
-                    100.0 * share,
-                    crate::mesh::SLIVER_ASPECT
-                ),
-            );
-        }
+    if let (Job::Fcl { .. }, Some(w)) = (job, loaded.mesh.sliver_warning()) {
+        say(quiet, &format!("warning: {w} (--method bnf)"));
     }
     let t = Instant::now();
     let nf = loaded.mesh.num_faces();
