@@ -346,3 +346,41 @@ fn streamed_copies_equal_kept_ones_and_resume_exactly() {
         "half the copies train otherwise"
     );
 }
+
+#[test]
+fn a_cascade_learns_from_what_one_pass_of_the_first_model_leaves() {
+    use fcl_gpu::net::{DenoiseOptions, Model};
+    use fcl_gpu::train::data::{instances_after, validation_pair, validation_pair_after};
+    let cfg = Config::tiny();
+    let first = Model::builtin();
+    let clean = procedural::cube(4);
+    let levels = ["normal:0.3".parse::<NoiseSpec>().unwrap()];
+    let plain = instances("cube", 0, &clean, &levels, 7, &cfg);
+    let cascade = instances_after("cube", 0, &clean, &levels, 7, &cfg, Some(&first));
+    let topo = fcl_gpu::Topology::new(&clean);
+    let pass = |m: &fcl_gpu::Mesh| {
+        fcl_gpu::cpu::denoise(m, &topo, &first, &DenoiseOptions::plain(), &|_, _| {}).0
+    };
+    // The same noisy copy (same seed), then one plain pass of the first model.
+    assert_eq!(
+        cascade[0].noisy().positions,
+        pass(plain[0].noisy()).positions
+    );
+    assert_ne!(cascade[0].noisy().positions, plain[0].noisy().positions);
+    assert_eq!(cascade[0].noisy().faces, clean.faces);
+    let (_, noisy) = validation_pair(clean.clone(), 7);
+    let (_, after) = validation_pair_after(clean.clone(), 7, Some(&first));
+    assert_eq!(after.positions, pass(&noisy).positions);
+
+    // The run records its first model, so a resume builds the same copies.
+    let tc = TrainConfig {
+        cascade: Some("builtin".into()),
+        ..Default::default()
+    };
+    let state = trainer::start(cfg, tc).unwrap();
+    let dir = common::tempdir();
+    let ckpt = dir.path().join("c.ckpt.safetensors");
+    checkpoint::save_checkpoint(&state, &ckpt).unwrap();
+    let back = checkpoint::load_checkpoint(&ckpt).unwrap();
+    assert_eq!(back.train.cascade.as_deref(), Some("builtin"));
+}

@@ -273,6 +273,11 @@ pub struct TrainArgs {
     /// --epochs 0,0,N and a lower --lr.
     #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
     pub init: Option<String>,
+    /// Train the second model of a cascade: every training and validation copy is first
+    /// denoised by one pass of this model (a file, or `builtin`), so the new model learns what
+    /// the later passes see. Kept in the checkpoint: a resume uses it again.
+    #[arg(long, value_name = "MODEL", conflicts_with = "resume")]
+    pub cascade: Option<String>,
     /// Sub-networks to keep as they are, e.g. `--freeze noise,classifier` with --init
     /// builtin: only the part that filters the normals learns, beside the noise estimator
     /// that `--passes auto` and `--relax auto` were tuned on (its noise calibration kept).

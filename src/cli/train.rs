@@ -152,7 +152,10 @@ fn check_train_outputs(a: &TrainArgs, ckpt: &Path, csv: &Path) -> Result<()> {
     if config.is_file() {
         reads.push(config.to_path_buf());
     }
-    if let Some(i) = init_file(a) {
+    for i in [init_file(a), a.cascade.as_deref().and_then(model_file)]
+        .into_iter()
+        .flatten()
+    {
         reads.push(i.to_path_buf());
     }
     if let Some(r) = &a.resume {
@@ -231,6 +234,7 @@ fn start_or_resume(
                 levels: Vec::new(),
                 freeze,
                 per_epoch: a.per_epoch,
+                cascade: a.cascade.clone(),
             };
             match a.init.as_deref() {
                 None => trainer::start(Config::from_name_or_file(&a.config)?, tc)?,
@@ -330,6 +334,21 @@ fn training_data(
     }
     let seed = state.train.seed;
     let per_epoch = state.train.per_epoch;
+    // A cascade's first model (recorded in the run, so a resume loads it again).
+    let first = match state.train.cascade.as_deref() {
+        Some(m) => {
+            let model = load_model(model_file(m))?;
+            say(
+                quiet,
+                &format!(
+                    "cascade: every copy first denoised by one pass of {m} ('{}')",
+                    model.config.name
+                ),
+            );
+            Some(std::sync::Arc::new(model))
+        }
+        None => None,
+    };
     let pb = bar(quiet, files.len());
     let mut inst = Vec::new();
     let mut clean_kept = Vec::new();
@@ -350,12 +369,20 @@ fn training_data(
                     ),
                 );
             } else {
-                val.push(data::validation_pair(clean, seed));
+                val.push(data::validation_pair_after(clean, seed, first.as_deref()));
             }
         } else if per_epoch.is_some() {
             clean_kept.push((name, i, clean));
         } else {
-            inst.extend(data::instances(&name, i, &clean, levels, seed, &cfg));
+            inst.extend(data::instances_after(
+                &name,
+                i,
+                &clean,
+                levels,
+                seed,
+                &cfg,
+                first.as_deref(),
+            ));
         }
         pb.inc(1);
     }
@@ -368,7 +395,7 @@ fn training_data(
     Ok(match per_epoch {
         Some(k) => {
             let meshes = clean_kept.len();
-            let s = data::Streamed::new(clean_kept, levels, k, seed, &cfg);
+            let s = data::Streamed::new(clean_kept, levels, k, seed, &cfg).after(first);
             (
                 Box::new(s),
                 val,

@@ -6,7 +6,7 @@
 use crate::cpu::PassFeatures;
 use crate::features::{category_labels, coefficient_targets};
 use crate::net::Targets;
-use crate::net::{Config, CATEGORIES};
+use crate::net::{Config, DenoiseOptions, Model, CATEGORIES};
 use crate::noise::{add_noise, NoiseSpec};
 use crate::patch::{self, PatchBatch};
 use crate::rng::Rng;
@@ -41,7 +41,21 @@ impl Instance {
         spec: NoiseSpec,
         cfg: &Config,
     ) -> Self {
-        let noisy = add_noise(clean, &spec);
+        Self::after(name, clean, clean_topo, labels, spec, cfg, None)
+    }
+
+    /// [`Instance::new`], the noisy copy first denoised by one plain pass of `first` when
+    /// given (a cascade's second model learns from what the first leaves).
+    pub fn after(
+        name: &str,
+        clean: &Mesh,
+        clean_topo: &Topology,
+        labels: &[u8],
+        spec: NoiseSpec,
+        cfg: &Config,
+        first: Option<&Model>,
+    ) -> Self {
+        let noisy = first_pass(add_noise(clean, &spec), clean_topo, first);
         let topo = clean_topo.clone();
         let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
         let clean_normals = clean.face_normals();
@@ -107,6 +121,15 @@ impl Instance {
     }
 }
 
+/// One plain pass of `first` over `noisy` (same faces as the clean mesh, so its topology),
+/// or `noisy` itself without a first model.
+fn first_pass(noisy: Mesh, topo: &Topology, first: Option<&Model>) -> Mesh {
+    match first {
+        Some(m) => crate::cpu::denoise(&noisy, topo, m, &DenoiseOptions::plain(), &|_, _| {}).0,
+        None => noisy,
+    }
+}
+
 /// Builds the noisy instances of one clean mesh: one per noise level, seeds derived from
 /// `seed`, the mesh's index and the level's index.
 pub fn instances(
@@ -117,6 +140,19 @@ pub fn instances(
     seed: u64,
     cfg: &Config,
 ) -> Vec<Instance> {
+    instances_after(name, index, clean, levels, seed, cfg, None)
+}
+
+/// [`instances`], each copy first denoised by one plain pass of `first` when given.
+pub fn instances_after(
+    name: &str,
+    index: usize,
+    clean: &Mesh,
+    levels: &[NoiseSpec],
+    seed: u64,
+    cfg: &Config,
+    first: Option<&Model>,
+) -> Vec<Instance> {
     let topo = Topology::new(clean);
     let labels = category_labels(clean, &topo);
     levels
@@ -124,7 +160,7 @@ pub fn instances(
         .enumerate()
         .map(|(li, l)| {
             let spec = l.clone().with_seed(instance_seed(seed, index, li));
-            Instance::new(name, clean, &topo, &labels, spec, cfg)
+            Instance::after(name, clean, &topo, &labels, spec, cfg, first)
         })
         .collect()
 }
@@ -195,6 +231,8 @@ pub struct Streamed {
     /// Every copy, once an epoch draws the whole grid: built once and kept (what the kept
     /// data would be, the same copies in the same order).
     all: std::sync::OnceLock<Vec<Instance>>,
+    /// A cascade's first model ([`Streamed::after`]).
+    first: Option<std::sync::Arc<Model>>,
 }
 
 impl Streamed {
@@ -227,7 +265,14 @@ impl Streamed {
             seed,
             cfg: cfg.clone(),
             all: std::sync::OnceLock::new(),
+            first: None,
         }
+    }
+
+    /// Every copy first denoised by one plain pass of `first` (a cascade's second model).
+    pub fn after(mut self, first: Option<std::sync::Arc<Model>>) -> Self {
+        self.first = first;
+        self
     }
 
     /// Cells of the grid: (mesh, level).
@@ -272,7 +317,15 @@ impl Streamed {
                 let spec = self.levels[l]
                     .clone()
                     .with_seed(instance_seed(self.seed, c.index, l));
-                Instance::new(&c.name, &c.mesh, &c.topo, &c.labels, spec, &self.cfg)
+                Instance::after(
+                    &c.name,
+                    &c.mesh,
+                    &c.topo,
+                    &c.labels,
+                    spec,
+                    &self.cfg,
+                    self.first.as_deref(),
+                )
             })
             .collect()
     }
@@ -356,11 +409,24 @@ pub const VALIDATION_SIGMA: f32 = 0.2;
 /// A validation mesh and its noisy copy (σ [`VALIDATION_SIGMA`], seeded from the run's seed
 /// so every epoch and every resume scores the same input).
 pub fn validation_pair(clean: crate::Mesh, seed: u64) -> (crate::Mesh, crate::Mesh) {
+    validation_pair_after(clean, seed, None)
+}
+
+/// [`validation_pair`], the noisy copy first denoised by one plain pass of `first` when given.
+pub fn validation_pair_after(
+    clean: crate::Mesh,
+    seed: u64,
+    first: Option<&Model>,
+) -> (crate::Mesh, crate::Mesh) {
     let spec = crate::noise::NoiseSpec {
         gaussian: VALIDATION_SIGMA,
         seed: seed ^ 0x5EED,
         ..Default::default()
     };
     let noisy = crate::noise::add_noise(&clean, &spec);
+    let noisy = match first {
+        Some(_) => first_pass(noisy, &Topology::new(&clean), first),
+        None => noisy,
+    };
     (clean, noisy)
 }

@@ -49,6 +49,11 @@ pub struct TrainConfig {
     /// `None`: every copy, kept for the run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub per_epoch: Option<usize>,
+    /// A cascade's first model (`builtin` or a model file): every training and validation
+    /// copy is first denoised by one plain pass of it, so this run learns what the later
+    /// passes see (issue 42's item 4); `None`: the noisy copies themselves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cascade: Option<String>,
 }
 
 impl Default for TrainConfig {
@@ -64,6 +69,7 @@ impl Default for TrainConfig {
             levels: Vec::new(),
             freeze: Vec::new(),
             per_epoch: None,
+            cascade: None,
         }
     }
 }
@@ -544,6 +550,7 @@ mod tests {
             levels: vec![],
             freeze: vec![],
             per_epoch: None,
+            cascade: None,
         };
         let s = start_from(m.clone(), train.clone()).unwrap();
         assert_eq!(s.model.config.noise_calibration, None);
