@@ -32,21 +32,10 @@ pub struct Instance {
 }
 
 impl Instance {
-    /// Synthesises `spec` noise on `clean` and precomputes everything a batch needs.
+    /// Synthesises `spec` noise on `clean` and precomputes everything a batch needs; with
+    /// `first`, the noisy copy is first denoised by one plain pass of that model (a
+    /// cascade's second model learns from what the first leaves).
     pub fn new(
-        name: &str,
-        clean: &Mesh,
-        clean_topo: &Topology,
-        labels: &[u8],
-        spec: NoiseSpec,
-        cfg: &Config,
-    ) -> Self {
-        Self::after(name, clean, clean_topo, labels, spec, cfg, None)
-    }
-
-    /// [`Instance::new`], the noisy copy first denoised by one plain pass of `first` when
-    /// given (a cascade's second model learns from what the first leaves).
-    pub fn after(
         name: &str,
         clean: &Mesh,
         clean_topo: &Topology,
@@ -55,7 +44,10 @@ impl Instance {
         cfg: &Config,
         first: Option<&Model>,
     ) -> Self {
-        let noisy = first_pass(add_noise(clean, &spec), clean_topo, first);
+        let mut noisy = add_noise(clean, &spec);
+        if let Some(m) = first {
+            noisy = first_pass(&noisy, clean_topo, m);
+        }
         let topo = clean_topo.clone();
         let pf = PassFeatures::new(&noisy, &topo, cfg.mean_iters);
         let clean_normals = clean.face_normals();
@@ -121,13 +113,9 @@ impl Instance {
     }
 }
 
-/// One plain pass of `first` over `noisy` (same faces as the clean mesh, so its topology),
-/// or `noisy` itself without a first model.
-fn first_pass(noisy: Mesh, topo: &Topology, first: Option<&Model>) -> Mesh {
-    match first {
-        Some(m) => crate::cpu::denoise(&noisy, topo, m, &DenoiseOptions::plain(), &|_, _| {}).0,
-        None => noisy,
-    }
+/// One plain pass of `first` over `noisy` (same faces as the clean mesh, so its topology).
+fn first_pass(noisy: &Mesh, topo: &Topology, first: &Model) -> Mesh {
+    crate::cpu::denoise(noisy, topo, first, &DenoiseOptions::plain(), &|_, _| {}).0
 }
 
 /// Builds the noisy instances of one clean mesh: one per noise level, seeds derived from
@@ -160,7 +148,7 @@ pub fn instances_after(
         .enumerate()
         .map(|(li, l)| {
             let spec = l.clone().with_seed(instance_seed(seed, index, li));
-            Instance::after(name, clean, &topo, &labels, spec, cfg, first)
+            Instance::new(name, clean, &topo, &labels, spec, cfg, first)
         })
         .collect()
 }
@@ -231,7 +219,7 @@ pub struct Streamed {
     /// Every copy, once an epoch draws the whole grid: built once and kept (what the kept
     /// data would be, the same copies in the same order).
     all: std::sync::OnceLock<Vec<Instance>>,
-    /// A cascade's first model ([`Streamed::after`]).
+    /// A cascade's first model ([`Streamed::after`], [`Instance::new`]).
     first: Option<std::sync::Arc<Model>>,
 }
 
@@ -317,7 +305,7 @@ impl Streamed {
                 let spec = self.levels[l]
                     .clone()
                     .with_seed(instance_seed(self.seed, c.index, l));
-                Instance::after(
+                Instance::new(
                     &c.name,
                     &c.mesh,
                     &c.topo,
@@ -423,10 +411,9 @@ pub fn validation_pair_after(
         seed: seed ^ 0x5EED,
         ..Default::default()
     };
-    let noisy = crate::noise::add_noise(&clean, &spec);
-    let noisy = match first {
-        Some(_) => first_pass(noisy, &Topology::new(&clean), first),
-        None => noisy,
-    };
+    let mut noisy = crate::noise::add_noise(&clean, &spec);
+    if let Some(m) = first {
+        noisy = first_pass(&noisy, &Topology::new(&clean), m);
+    }
     (clean, noisy)
 }
