@@ -6,22 +6,13 @@ mesh and noise, seed 0, CPU backend, no relaxation (both arms see the same input
     python studies/python/cascade_probe.py training/gen4/cascade.safetensors cow,joint,star normal:0.1,iso:0.4 [3]
 """
 
-import os
 import sys
 
 import numpy as np
 
 import fcl_gpu
 
-DATA = os.environ.get("FCL_SHARED", os.path.join(os.path.dirname(__file__), "../../../shared")) + "/data"
-
-
-def find(mesh):
-    for folder in ("train", "validation-extra", "validation-extra-2"):
-        path = f"{DATA}/{folder}/{mesh}.obj"
-        if os.path.exists(path):
-            return path
-    raise SystemExit(f"cascade_probe: no {mesh}.obj under {DATA}")
+from validation_mesh import find
 
 
 def main():

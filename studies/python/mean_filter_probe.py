@@ -5,9 +5,9 @@ why the noise estimator reads a clean sliver-made CAD part as heavy noise
 
     python studies/python/mean_filter_probe.py star,prusa-mk3-psu-cover-delta,octagonal-pocket,wingnut
 """
-import numpy as np, fcl_gpu, sys, os
+import numpy as np, fcl_gpu, sys
 from collections import defaultdict
-D = os.environ.get("FCL_SHARED", os.path.join(os.path.dirname(__file__), "../../../shared")) + "/data"
+from validation_mesh import find
 def fn(V, F):
     n = np.cross(V[F[:,1]]-V[F[:,0]], V[F[:,2]]-V[F[:,0]]); return n, n/np.maximum(np.linalg.norm(n,axis=1,keepdims=True),1e-30)
 def mean_filter(V, F, weight=None, iters=20):
@@ -37,8 +37,7 @@ def mean_filter(V, F, weight=None, iters=20):
         X = X + d / np.maximum(vf[:, None], 1)
     return X
 for m in sys.argv[1].split(","):
-    p = next(f"{D}/{d}/{m}.obj" for d in ("train", "validation-extra", "validation-extra-2") if os.path.exists(f"{D}/{d}/{m}.obj"))
-    f = fcl_gpu.read(p); C = f.vertices.astype(np.float64); F = f.faces
+    f = fcl_gpu.read(find(m)); C = f.vertices.astype(np.float64); F = f.faces
     for nz in ["clean", "normal:0.2"]:
         V0 = C if nz == "clean" else fcl_gpu.add_noise(C, F, nz, seed=0)
         _, n0 = fn(V0, F)

@@ -14,15 +14,7 @@ import numpy as np
 
 import fcl_gpu
 
-DATA = os.environ.get("FCL_SHARED", os.path.join(os.path.dirname(__file__), "../../../shared")) + "/data"
-
-
-def find(mesh):
-    for folder in ("train", "validation-extra", "validation-extra-2"):
-        path = f"{DATA}/{folder}/{mesh}.obj"
-        if os.path.exists(path):
-            return path
-    raise SystemExit(f"one_pass_models: no {mesh}.obj under {DATA}")
+from validation_mesh import find
 
 
 def main():

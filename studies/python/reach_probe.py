@@ -14,22 +14,13 @@ defaults and Taubin. Results and the decision: docs/method.md, "Reach".
     python studies/python/reach_probe.py passes star,girl corr:0.9@10,view:0.6@10
 """
 
-import os
 import sys
 
 import numpy as np
 
 import fcl_gpu
 
-DATA = os.environ.get("FCL_SHARED", os.path.join(os.path.dirname(__file__), "../../../shared")) + "/data"
-
-
-def find(mesh):
-    for folder in ("train", "validation-extra", "validation-extra-2"):
-        path = f"{DATA}/{folder}/{mesh}.obj"
-        if os.path.exists(path):
-            return path
-    raise SystemExit(f"reach_probe: no {mesh}.obj under {DATA}")
+from validation_mesh import find
 
 
 def carry(fine, proxy, delta, k=8):
