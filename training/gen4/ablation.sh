@@ -7,6 +7,8 @@
 # verdict: `fcl-gpu eval` over the 38 validation meshes (docs/training.md).
 #   training/gen4/ablation.sh new 20|169      start an arm
 #   training/gen4/ablation.sh resume 20|169   continue it from its checkpoint (bit-exact)
+# CONFIG=medium trains that size instead (item 5's question: does `medium` pull away from
+# `small` on the 169 meshes?), written as ablation-169-medium.*.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BIN=${FCL_BIN:-target/release/fcl-gpu}
@@ -19,11 +21,14 @@ case "$ARM" in
   169) DATA=../shared/data/train,../shared/data/train-extra ;;
   *) echo "arm: 20 or 169" >&2; exit 2 ;;
 esac
-OUT=training/gen4/ablation-$ARM.safetensors
-CKPT=training/gen4/ablation-$ARM.ckpt.safetensors
+CONFIG=${CONFIG:-small}
+NAME=ablation-$ARM
+[ "$CONFIG" = small ] || NAME=$NAME-$CONFIG
+OUT=training/gen4/$NAME.safetensors
+CKPT=training/gen4/$NAME.ckpt.safetensors
 case "${1:-resume}" in
   new)
-    exec nice -n 15 "$BIN" train --data "$DATA" --config small \
+    exec nice -n 15 "$BIN" train --data "$DATA" --config "$CONFIG" \
       --epochs "$GEN3_EPOCHS" --samples "$GEN3_SAMPLES" --batch "$GEN3_BATCH" --lr "$GEN3_LR" \
       --halve-at "$GEN3_HALVE_AT" --val-max-faces "$GEN3_VAL_MAX_FACES" --seed "$GEN3_SEED" \
       --per-epoch "$PER_EPOCH" --out "$OUT" --levels "$NEXT_LEVELS" ${TIME_LIMIT:+--time-limit "$TIME_LIMIT"}
