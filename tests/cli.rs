@@ -1055,4 +1055,24 @@ fn a_mesh_of_long_thin_triangles_gets_a_warning_before_fcl_only() {
     assert!(err.contains("BNF method (--method bnf)"), "{err}");
     assert!(!run(&input, "bar-bnf.obj", "bnf").contains("long thin"));
     assert!(!run(&plain, "box-fcl.obj", "fcl").contains("long thin"));
+    // Nearly clean as it is, the auto rules give way to one plain pass, and -v says why.
+    let r = common::bin()
+        .args([
+            "-v",
+            "denoise",
+            input.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "-o",
+        ])
+        .arg(dir.path().join("bar-v.obj"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("1 pass(es) (auto: "), "{err}");
+    assert!(
+        err.contains("already flat: nearly clean, one plain pass"),
+        "{err}"
+    );
 }

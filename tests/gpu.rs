@@ -338,6 +338,27 @@ fn tangential_relaxation_matches_the_cpu() {
 /// A model's noise calibration moves both backends' noise estimates alike (the probe's and
 /// every pass's), and with them the auto decisions: the built-in model relaxes a sphere under
 /// 3-D noise; the same model told that it reads twice too high does not, on either backend.
+/// A nearly clean part made of long thin triangles (a cube stretched forty-fold: four of
+/// its six sides slivers): the sliver guard turns both backends' auto rules into one plain
+/// pass, and the two runs agree as any denoise does.
+#[test]
+fn the_sliver_guard_decides_alike_on_both_backends() {
+    let model = Model::builtin();
+    let Some(mut g) = gpu(&model) else { return };
+    let mut m = procedural::cube(6);
+    for p in m.positions.iter_mut() {
+        p.x *= 40.0;
+    }
+    let auto = DenoiseOptions::default();
+    let (_, stats) = cpu::denoise(&m, &Topology::new(&m), &model, &auto, &|_, _| {});
+    check_denoise_on(&mut g, &model, &m, &auto);
+    let c = stats.slivers.expect("the auto rules record the guard");
+    assert!(c.fired, "{c:?}");
+    assert_eq!(g.last_slivers(), Some(c));
+    assert_eq!(stats.pass_signals.len(), 1);
+    assert_eq!((stats.tangential, g.last_tangential()), (None, None));
+}
+
 #[test]
 fn a_noise_calibration_moves_both_backends_alike() {
     let base = Model::builtin();

@@ -248,7 +248,15 @@ fn auto_note(
     opts: &DenoiseOptions,
     signals: &[PassSignals],
     tangential: Option<crate::net::TangentialDecision>,
+    slivers: Option<crate::net::SliverGuard>,
 ) -> String {
+    if let Some(g) = slivers.filter(|g| g.fired) {
+        return format!(
+            " (auto: {:.0}% long thin triangles, {:.0}% of face pairs already flat: nearly clean, one plain pass)",
+            100.0 * g.sliver_share,
+            100.0 * g.flat_share
+        );
+    }
     let mut note = String::new();
     if opts.auto_passes {
         let est: Vec<String> = signals
@@ -347,7 +355,10 @@ fn fcl(
             pb.finish_and_clear();
             let r = r?;
             let gpu_s = t1.elapsed().as_secs_f64();
-            let ran = if opts.auto_passes {
+            let guarded = g.last_slivers().is_some_and(|s| s.fired);
+            let ran = if guarded {
+                1
+            } else if opts.auto_passes {
                 g.last_pass_signals().len()
             } else {
                 opts.passes
@@ -362,7 +373,12 @@ fn fcl(
                 model.config.name,
                 prepared.patches * ran,
                 ran,
-                auto_note(opts, g.last_pass_signals(), g.last_tangential()),
+                auto_note(
+                    opts,
+                    g.last_pass_signals(),
+                    g.last_tangential(),
+                    g.last_slivers()
+                ),
                 prepared.chunks(),
                 t.elapsed().as_secs_f64(),
                 gpu_s,
@@ -388,7 +404,7 @@ fn fcl(
                 st.faces,
                 st.patches,
                 st.pass_signals.len(),
-                auto_note(opts, &st.pass_signals, st.tangential),
+                auto_note(opts, &st.pass_signals, st.tangential, st.slivers),
                 st.seconds,
                 st.network_seconds,
                 st.gflops(),

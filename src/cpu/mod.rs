@@ -125,6 +125,11 @@ fn denoise_run(
         faces: mesh.num_faces(),
         ..Default::default()
     };
+    // A nearly clean sliver-made part: the auto rules give way to one plain pass (as on
+    // the GPU).
+    let (guarded, slivers) = crate::net::guard_slivers(mesh, || topo, opts);
+    let opts = &guarded;
+    stats.slivers = slivers;
     // `--relax auto`: the probe (the network on a sample of the input's patches) decides
     // before the one run (as on the GPU).
     let (plan, decision) = plan_tangential(

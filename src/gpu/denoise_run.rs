@@ -40,6 +40,10 @@ impl GpuDenoiser {
         // patches) decides the plan before the one run.
         // Built (once per layout) only when the rule asks for it.
         let topo = || prepared.host_topology.get_or_init(|| Topology::new(mesh));
+        // A nearly clean sliver-made part: one plain pass (as on the CPU).
+        let (guarded, slivers) = crate::net::guard_slivers(mesh, topo, opts);
+        let opts = &guarded;
+        self.last_slivers = slivers;
         let (plan, decision) = crate::net::plan_tangential(
             opts,
             || crate::net::tangential_ratio(mesh, topo()),

@@ -10,7 +10,9 @@ use super::network::{self, FaceInputs, NetScratch};
 pub use super::vertex_layout::VertexLayout;
 use super::weights::GpuWeights;
 use super::GpuContext;
-use crate::net::{Architecture, Config, DenoiseOptions, Model, PassSignals, TangentialDecision};
+use crate::net::{
+    Architecture, Config, DenoiseOptions, Model, PassSignals, SliverGuard, TangentialDecision,
+};
 use crate::{Error, Mesh, Result, Topology};
 use std::sync::Arc;
 
@@ -143,6 +145,7 @@ pub struct GpuDenoiser {
     pub(super) last_gpu_seconds: Option<f64>,
     pub(super) last_pass_signals: Vec<PassSignals>,
     pub(super) last_tangential: Option<TangentialDecision>,
+    pub(super) last_slivers: Option<SliverGuard>,
 }
 
 /// Timestamp queries around the denoise pass (when the device offers them and profiling is on).
@@ -186,6 +189,7 @@ impl GpuDenoiser {
             last_gpu_seconds: None,
             last_pass_signals: Vec::new(),
             last_tangential: None,
+            last_slivers: None,
         })
     }
 
@@ -529,6 +533,12 @@ impl GpuDenoiser {
     /// and decided.
     pub fn last_tangential(&self) -> Option<TangentialDecision> {
         self.last_tangential
+    }
+
+    /// With either auto rule, what the last [`Self::denoise`]'s sliver guard measured and
+    /// whether it made the run one plain pass.
+    pub fn last_slivers(&self) -> Option<SliverGuard> {
+        self.last_slivers
     }
 
     /// The model config.

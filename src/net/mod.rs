@@ -5,6 +5,7 @@
 pub mod arch;
 pub mod auto_passes;
 pub mod auto_relax;
+pub mod auto_slivers;
 pub mod config;
 pub mod options;
 pub mod stage;
@@ -15,6 +16,7 @@ pub use arch::{
 };
 pub use auto_passes::*;
 pub use auto_relax::*;
+pub use auto_slivers::*;
 pub use config::*;
 pub use options::*;
 pub use stage::*;

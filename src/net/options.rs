@@ -240,6 +240,9 @@ pub struct DenoiseStats {
     pub vertex_seconds: f64,
     /// Seconds overall.
     pub seconds: f64,
+    /// With either auto rule, what the sliver guard measured and whether it made the run
+    /// one plain pass ([`guard_slivers`](super::guard_slivers)).
+    pub slivers: Option<super::SliverGuard>,
     /// With [`DenoiseOptions::auto_relax`], what the rule measured and decided.
     pub tangential: Option<super::TangentialDecision>,
     /// What each pass run measured (the signals `--passes auto` decides by), one per pass.
