@@ -361,7 +361,9 @@ fn the_sliver_guard_decides_alike_on_both_backends() {
 
 #[test]
 fn a_noise_calibration_moves_both_backends_alike() {
-    let base = Model::builtin();
+    // The raw reading (the built-in model may carry a calibration of its own).
+    let mut base = Model::builtin();
+    base.config.noise_calibration = None;
     let mut model = base.clone();
     model.config.noise_calibration = Some(fcl_gpu::net::NoiseCalibration {
         scale: 0.5,
