@@ -139,7 +139,8 @@ class Denoiser:
 
         With details=True, `(vertices, info)`: info says what ran, as the command line's
         summary line does ("method", "backend", "faces", "passes" (None for BNF and
-        Taubin), "relaxed" (None unless relax="auto" decided), "seconds", "warnings": what
+        Taubin), "relaxed" (None unless relax="auto"; False also where a nearly clean part of long thin
+        triangles got one plain pass before the rule looked), "seconds", "warnings": what
         the command line warns about before the work, e.g. a mesh of long thin triangles that
         FCL can distort).
         """

@@ -271,6 +271,21 @@ fn ran_passes(opts: &DenoiseOptions, measured: usize) -> usize {
     }
 }
 
+/// Whether `relax auto` relaxed a run: its decision, or `false` where the sliver guard made
+/// the run one plain pass before the rule looked (`None`: relaxation was not `auto`).
+fn relaxed(
+    opts: &DenoiseOptions,
+    tangential: Option<fcl_gpu::net::TangentialDecision>,
+    slivers: Option<fcl_gpu::net::SliverGuard>,
+) -> Option<bool> {
+    if !opts.auto_relax {
+        return None;
+    }
+    tangential
+        .map(|t| t.relaxed)
+        .or_else(|| slivers.filter(|g| g.fired).map(|_| false))
+}
+
 /// What one FCL run decided: its passes, and whether `relax auto` relaxed it.
 struct RunInfo {
     passes: usize,
@@ -488,7 +503,7 @@ impl Denoiser {
                     let r = g.denoise(mesh, opts).map(|m| {
                         let info = RunInfo {
                             passes: ran_passes(opts, g.last_pass_signals().len()),
-                            relaxed: g.last_tangential().map(|t| t.relaxed),
+                            relaxed: relaxed(opts, g.last_tangential(), g.last_slivers()),
                         };
                         (m, info)
                     });
@@ -505,7 +520,7 @@ impl Denoiser {
                         |(m, stats)| {
                             let info = RunInfo {
                                 passes: ran_passes(opts, stats.pass_signals.len()),
-                                relaxed: stats.tangential.map(|t| t.relaxed),
+                                relaxed: relaxed(opts, stats.tangential, stats.slivers),
                             };
                             Ok((m, info))
                         },

@@ -447,5 +447,7 @@ def test_details_carry_the_command_lines_warnings():
     den = fcl_gpu.Denoiser(backend="cpu")
     _, info = den.denoise(V, F, details=True)
     assert any("long thin triangles" in w for w in info["warnings"]), info
+    # Nearly clean as it is, the auto rules give way to one plain pass.
+    assert info["passes"] == 1 and info["relaxed"] is False, info
     _, info = den.denoise(V, F, method="bnf", details=True)
     assert not any("long thin" in w for w in info["warnings"]), info
