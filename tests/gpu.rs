@@ -335,9 +335,6 @@ fn tangential_relaxation_matches_the_cpu() {
     assert!(matches!(err, fcl_gpu::Error::Unsupported(_)), "{err}");
 }
 
-/// A model's noise calibration moves both backends' noise estimates alike (the probe's and
-/// every pass's), and with them the auto decisions: the built-in model relaxes a sphere under
-/// 3-D noise; the same model told that it reads twice too high does not, on either backend.
 /// A nearly clean part made of long thin triangles (a cube stretched forty-fold: four of
 /// its six sides slivers): the sliver guard turns both backends' auto rules into one plain
 /// pass, and the two runs agree as any denoise does.
@@ -359,6 +356,9 @@ fn the_sliver_guard_decides_alike_on_both_backends() {
     assert_eq!((stats.tangential, g.last_tangential()), (None, None));
 }
 
+/// A model's noise calibration moves both backends' noise estimates alike (the probe's and
+/// every pass's), and with them the auto decisions: the built-in model relaxes a sphere under
+/// 3-D noise; the same model told that it reads twice too high does not, on either backend.
 #[test]
 fn a_noise_calibration_moves_both_backends_alike() {
     // The raw reading (the built-in model may carry a calibration of its own).

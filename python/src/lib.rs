@@ -262,15 +262,6 @@ impl Interrupt {
     }
 }
 
-/// Passes a run made: `auto` ran as many as it measured, a fixed count ran that count.
-fn ran_passes(opts: &DenoiseOptions, measured: usize) -> usize {
-    if opts.auto_passes {
-        measured.max(1)
-    } else {
-        opts.passes
-    }
-}
-
 /// Whether `relax auto` relaxed a run: its decision, or `false` where the sliver guard made
 /// the run one plain pass before the rule looked (`None`: relaxation was not `auto`).
 fn relaxed(
@@ -502,7 +493,7 @@ impl Denoiser {
                     let mut g = g.lock().unwrap_or_else(|e| e.into_inner());
                     let r = g.denoise(mesh, opts).map(|m| {
                         let info = RunInfo {
-                            passes: ran_passes(opts, g.last_pass_signals().len()),
+                            passes: opts.passes_ran(g.last_pass_signals().len()),
                             relaxed: relaxed(opts, g.last_tangential(), g.last_slivers()),
                         };
                         (m, info)
@@ -519,7 +510,7 @@ impl Denoiser {
                     fcl_gpu::cpu::denoise_until(mesh, &topo, model, opts, &report, &keep).map(
                         |(m, stats)| {
                             let info = RunInfo {
-                                passes: ran_passes(opts, stats.pass_signals.len()),
+                                passes: opts.passes_ran(stats.pass_signals.len()),
                                 relaxed: relaxed(opts, stats.tangential, stats.slivers),
                             };
                             Ok((m, info))

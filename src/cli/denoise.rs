@@ -355,14 +355,7 @@ fn fcl(
             pb.finish_and_clear();
             let r = r?;
             let gpu_s = t1.elapsed().as_secs_f64();
-            let guarded = g.last_slivers().is_some_and(|s| s.fired);
-            let ran = if guarded {
-                1
-            } else if opts.auto_passes {
-                g.last_pass_signals().len()
-            } else {
-                opts.passes
-            };
+            let ran = opts.passes_ran(g.last_pass_signals().len());
             let flops = prepared.flops_per_pass * ran as f64;
             let relaxed = g.last_tangential().is_some_and(|d| d.relaxed);
             if !verbose {

@@ -48,13 +48,14 @@ pub fn guard_slivers<'a>(
         return (opts.clone(), None);
     }
     let sliver_share = mesh.sliver_share();
-    let flat_share = if sliver_share > SLIVER_WARN_SHARE {
+    let made_of_slivers = sliver_share > SLIVER_WARN_SHARE;
+    let flat_share = if made_of_slivers {
         let (flat, pairs) = flat_pair_counts(&mesh.face_normals(), topo());
         flat_share(flat, pairs)
     } else {
         0.0
     };
-    let fired = sliver_share > SLIVER_WARN_SHARE && flat_share >= GUARD_FLAT_SHARE;
+    let fired = made_of_slivers && flat_share >= GUARD_FLAT_SHARE;
     let mut out = opts.clone();
     if fired {
         if out.auto_passes {

@@ -42,6 +42,20 @@ pub struct DenoiseOptions {
 }
 
 impl DenoiseOptions {
+    /// Passes a run with these options made, given how many passes it measured
+    /// ([`DenoiseStats::pass_signals`],
+    /// [`GpuDenoiser::last_pass_signals`](crate::gpu::GpuDenoiser::last_pass_signals)): an
+    /// auto run makes as many as it measured, at least one (the GPU measures none where the
+    /// sliver guard made the run one plain pass); a fixed count runs that count (the GPU
+    /// measures none).
+    pub fn passes_ran(&self, measured: usize) -> usize {
+        if self.auto_passes {
+            measured.max(1)
+        } else {
+            self.passes
+        }
+    }
+
     /// An error naming the first field outside its range ([`crate::limits`]): the same
     /// ranges the command line parses with.
     pub fn validate(&self) -> crate::Result<()> {

@@ -13,23 +13,28 @@ import sys
 GROUPS = ("all 38", "CAD", "organic", "scanned")
 
 
+def cells(line):
+    """The cells of one markdown table row, bold marks removed."""
+    return [c.strip().strip("*") for c in line.strip().strip("|").split("|")]
+
+
 def read(path):
     """{(noise, group): {column: value}} from one eval markdown file's group tables."""
     rows, header = {}, None
     for line in open(path, encoding="utf-8"):
-        cells = [c.strip().strip("*") for c in line.strip().strip("|").split("|")]
-        if len(cells) < 3:
+        c = cells(line)
+        if len(c) < 3:
             continue
-        if cells[0] == "noise" and cells[1] == "group":
-            header = cells
+        if c[0] == "noise" and c[1] == "group":
+            header = c
             continue
-        if header is None or cells[0].startswith("---"):
+        if header is None or c[0].startswith("---"):
             continue
-        group = cells[1].split(" (")[0]
+        group = c[1].split(" (")[0]
         if group not in GROUPS:
             continue
         try:
-            rows[(cells[0], group)] = {h: float(v) for h, v in zip(header[2:], cells[2:])}
+            rows[(c[0], group)] = {h: float(v) for h, v in zip(header[2:], c[2:])}
         except ValueError:
             continue
     return rows

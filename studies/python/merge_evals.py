@@ -10,9 +10,7 @@ merged per-mesh and group tables to stdout, in the form compare_evals.py reads.
 import sys
 from collections import OrderedDict
 
-
-def cells(line):
-    return [c.strip().strip("*") for c in line.strip().strip("|").split("|")]
+from compare_evals import cells
 
 
 def main(base, patch):

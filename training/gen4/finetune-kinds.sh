@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
-# Generation 4's first candidate (issue 42): the shipped model fine-tuned the way it was made
-# (its joint stage alone, FT_* of training/gen3/schedule.sh: 12 epochs at 0.0003 halved at
-# 8, seed 5), M_g alone (--freeze noise,classifier: the noise estimator that --passes auto
-# and --relax auto read stays as shipped), on the 169 training meshes (train + train-extra,
+# Generation 4's fine-tunes on the kinds real scans measure like (issue 42), both the way the
+# shipped model was made (its joint stage alone, FT_* of training/gen3/schedule.sh: 12
+# epochs at 0.0003 halved at 8, seed 5), on the 169 training meshes (train + train-extra,
 # 460 copies drawn per epoch from the grid, as the ablation) and generation 3's kinds plus
 # the noise real depth scans measure like (docs/evaluation.md, "Measuring a scanner's
 # noise"): wide correlated fields (5–20 ē, up to 0.9 ē) and the per-vertex + wide mix along
-# the viewing axis.
-#   training/gen4/finetune-kinds.sh new | resume
+# the viewing axis. Two starting points (FROM):
+#   builtin (ft-kinds.*): the shipped model, M_g alone (--freeze noise,classifier: the noise
+#     estimator that --passes auto and --relax auto read stays as shipped);
+#   169 (ft169-kinds.*): the data ablation's arm 169, every sub-network trained (its noise
+#     estimator is its own, read by the auto rules through a calibration fitted afterwards:
+#     studies/src/noise_calibration.rs).
+#   [FROM=builtin|169] training/gen4/finetune-kinds.sh new | resume
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BIN=${FCL_BIN:-target/release/fcl-gpu}
@@ -15,11 +19,16 @@ BIN=${FCL_BIN:-target/release/fcl-gpu}
 . training/gen3/schedule.sh
 SCAN_LEVELS=corr:0.9@10,corr:0.6@20,corr:0.5@5,view:0.6@10,view:0.3@5,view:0.5@10+axis:0.4,view:0.3@8+axis:0.3,axis:0.3,depth:0.6@8
 DATA=../shared/data/train,../shared/data/train-extra
-OUT=training/gen4/ft-kinds.safetensors
-CKPT=training/gen4/ft-kinds.ckpt.safetensors
+case "${FROM:-builtin}" in
+  builtin) NAME=ft-kinds START=(--init builtin --freeze noise,classifier) ;;
+  169) NAME=ft169-kinds START=(--init training/gen4/ablation-169.safetensors) ;;
+  *) echo "FROM: builtin or 169" >&2; exit 2 ;;
+esac
+OUT=training/gen4/$NAME.safetensors
+CKPT=training/gen4/$NAME.ckpt.safetensors
 case "${1:-resume}" in
   new)
-    exec nice -n 5 "$BIN" train --init builtin --freeze noise,classifier --data "$DATA" \
+    exec nice -n 5 "$BIN" train "${START[@]}" --data "$DATA" \
       --epochs "$FT_EPOCHS" --samples "$GEN3_SAMPLES" --batch "$GEN3_BATCH" --lr "$FT_LR" \
       --halve-at "$FT_HALVE_AT" --val-max-faces "$GEN3_VAL_MAX_FACES" --seed "$FT_SEED" \
       --per-epoch 460 --out "$OUT" --levels "$NEXT_LEVELS,$SCAN_LEVELS" ${TIME_LIMIT:+--time-limit "$TIME_LIMIT"}
@@ -28,5 +37,5 @@ case "${1:-resume}" in
     exec nice -n 5 "$BIN" train --resume "$CKPT" --data "$DATA" --out "$OUT" \
       --val-max-faces "$GEN3_VAL_MAX_FACES" --force ${TIME_LIMIT:+--time-limit "$TIME_LIMIT"}
     ;;
-  *) echo "usage: finetune-kinds.sh new|resume" >&2; exit 2 ;;
+  *) echo "usage: [FROM=builtin|169] finetune-kinds.sh new|resume" >&2; exit 2 ;;
 esac
