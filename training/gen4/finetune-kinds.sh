@@ -10,8 +10,13 @@
 #     estimator that --passes auto and --relax auto read stays as shipped);
 #   169 (ft169-kinds.*): the data ablation's arm 169, every sub-network trained (its noise
 #     estimator is its own, read by the auto rules through a calibration fitted afterwards:
-#     studies/src/noise_calibration.rs).
-#   [FROM=builtin|169] training/gen4/finetune-kinds.sh new | resume
+#     studies/src/noise_calibration.rs);
+#   graft169 (ft169g-kinds.*): ft169-kinds with the built-in noise estimator grafted back
+#     (`fcl-gpu model graft training/gen4/ft169-kinds.safetensors --from builtin --module
+#     noise -o training/gen4/ft169-kinds-mn.safetensors`) and kept (--freeze noise), so the
+#     auto rules read the scale they were fitted on, without a calibration; the rest learns
+#     to read that estimator.
+#   [FROM=builtin|169|graft169] training/gen4/finetune-kinds.sh new | resume
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BIN=${FCL_BIN:-target/release/fcl-gpu}
@@ -22,7 +27,8 @@ DATA=../shared/data/train,../shared/data/train-extra
 case "${FROM:-builtin}" in
   builtin) NAME=ft-kinds START=(--init builtin --freeze noise,classifier) ;;
   169) NAME=ft169-kinds START=(--init training/gen4/ablation-169.safetensors) ;;
-  *) echo "FROM: builtin or 169" >&2; exit 2 ;;
+  graft169) NAME=ft169g-kinds START=(--init training/gen4/ft169-kinds-mn.safetensors --freeze noise) ;;
+  *) echo "FROM: builtin, 169 or graft169" >&2; exit 2 ;;
 esac
 OUT=training/gen4/$NAME.safetensors
 CKPT=training/gen4/$NAME.ckpt.safetensors
@@ -37,5 +43,5 @@ case "${1:-resume}" in
     exec nice -n 5 "$BIN" train --resume "$CKPT" --data "$DATA" --out "$OUT" \
       --val-max-faces "$GEN3_VAL_MAX_FACES" --force ${TIME_LIMIT:+--time-limit "$TIME_LIMIT"}
     ;;
-  *) echo "usage: [FROM=builtin|169] finetune-kinds.sh new|resume" >&2; exit 2 ;;
+  *) echo "usage: [FROM=builtin|169|graft169] finetune-kinds.sh new|resume" >&2; exit 2 ;;
 esac
