@@ -824,15 +824,12 @@ fn auto_passes_decide_alike_on_both_backends() {
             // Past the heavy case's first pass the two backends' inputs already differ (its
             // few flipped frames, below: the first pass moved a few vertices apart), and the
             // mean of 1 − W^n with them: measured 0.06° of 65° with the shipped model.
-            let moved_apart = case == 1 && pass > 0;
-            let tol = if moved_apart { 0.2 } else { 0.01 };
+            let tol = if case == 1 && pass > 0 { 0.2 } else { 0.01 };
             assert!((a.noise_deg - b.noise_deg).abs() < tol, "{a:?} vs {b:?}");
             // Filtered normals agree to ~1e-6 rad: only pairs within that of the 2° bound
-            // may count differently. Past the heavy case's first pass the inputs differ too,
-            // and a few more pairs with them (measured 5 of 1 920 with the shipped model).
-            let flat_tol = if moved_apart { 0.01 } else { 0.002 };
+            // may count differently.
             assert!(
-                (a.flat_share - b.flat_share).abs() < flat_tol,
+                (a.flat_share - b.flat_share).abs() < 0.002,
                 "{a:?} vs {b:?}"
             );
             // The same normals, summed in f32 on the GPU; a face whose frame flips (the heavy
