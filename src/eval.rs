@@ -57,13 +57,36 @@ pub struct EvalRow {
     pub passes: Option<usize>,
 }
 
+/// What the FCL column runs.
+#[derive(Clone, Copy, Debug)]
+pub struct FclRun<'a> {
+    /// The model.
+    pub model: &'a Model,
+    /// With the built-in default model, the built-in model for long thin triangles: a noisy
+    /// mesh that [`wants_slivers_model`](crate::net::wants_slivers_model) runs on it instead,
+    /// as `fcl-gpu denoise` does.
+    pub slivers: Option<&'a Model>,
+    /// The options.
+    pub opts: &'a DenoiseOptions,
+}
+
+impl<'a> FclRun<'a> {
+    /// The model `noisy` runs on.
+    pub fn model_for(&self, noisy: &Mesh) -> &'a Model {
+        match self.slivers {
+            Some(m) if crate::net::wants_slivers_model(noisy) => m,
+            _ => self.model,
+        }
+    }
+}
+
 /// Noises each clean mesh with each spec (the spec's seed is used as given) and scores each
 /// method; `progress` is told (mesh, noise) before each pair.
 pub fn synthetic(
     meshes: &[(String, Mesh)],
     specs: &[NoiseSpec],
     methods: &[EvalMethod],
-    fcl: Option<(&Model, &DenoiseOptions)>,
+    fcl: Option<FclRun>,
     progress: &dyn Fn(&str, &str),
 ) -> Result<Vec<EvalRow>> {
     synthetic_with(meshes, specs, methods, fcl, progress, &mut |_| {}, None)
@@ -83,7 +106,7 @@ pub fn synthetic_with(
     meshes: &[(String, Mesh)],
     specs: &[NoiseSpec],
     methods: &[EvalMethod],
-    fcl: Option<(&Model, &DenoiseOptions)>,
+    fcl: Option<FclRun>,
     progress: &dyn Fn(&str, &str),
     on_rows: &mut dyn FnMut(&[EvalRow]),
     mut on_pair: Option<PairSink>,
@@ -104,8 +127,10 @@ pub fn synthetic_with(
                     EvalMethod::Bnf => filter::bnf_with(&noisy, &topo, &BnfParams::default()),
                     EvalMethod::Taubin => filter::taubin(&noisy, &TaubinParams::default()),
                     EvalMethod::Fcl => match fcl {
-                        Some((model, opts)) => {
-                            let (out, stats) = cpu::denoise(&noisy, &topo, model, opts, &|_, _| {});
+                        Some(run) => {
+                            let model = run.model_for(&noisy);
+                            let (out, stats) =
+                                cpu::denoise(&noisy, &topo, model, run.opts, &|_, _| {});
                             passes = Some(stats.pass_signals.len());
                             out
                         }

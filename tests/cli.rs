@@ -1053,8 +1053,28 @@ fn a_mesh_of_long_thin_triangles_gets_a_warning_before_fcl_only() {
         "{err}"
     );
     assert!(err.contains("BNF method (--method bnf)"), "{err}");
+    // The default model hands such a mesh to the built-in model trained on them.
+    assert!(
+        err.contains("'small' model for long thin triangles"),
+        "{err}"
+    );
     assert!(!run(&input, "bar-bnf.obj", "bnf").contains("long thin"));
     assert!(!run(&plain, "box-fcl.obj", "fcl").contains("long thin"));
+    // A model named as a file is what runs, whatever the mesh.
+    let mpath = dir.path().join("tiny.safetensors");
+    fcl_gpu::net::Model::init(fcl_gpu::net::Config::tiny(), 1)
+        .unwrap()
+        .save(&mpath, fcl_gpu::net::Precision::F32)
+        .unwrap();
+    let r = common::bin()
+        .args(["denoise", input.to_str().unwrap(), "--backend", "cpu"])
+        .args(["--model", mpath.to_str().unwrap(), "-o"])
+        .arg(dir.path().join("bar-tiny.obj"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("'tiny' model)"), "{err}");
     // Nearly clean as it is, the auto rules give way to one plain pass, and -v says why.
     let r = common::bin()
         .args([

@@ -773,6 +773,63 @@ fn shipped_model_gives_the_same_result_on_gpu_and_cpu() {
     );
 }
 
+#[test]
+fn the_slivers_model_gives_the_same_result_on_gpu_and_cpu() {
+    check_denoise_with(
+        &Model::builtin_slivers(),
+        &noisy_cube(6, 21),
+        &DenoiseOptions::plain(),
+    );
+}
+
+/// The command line's default hands a mesh made largely of long thin triangles to the
+/// built-in model for them, on the GPU (a second denoiser beside the first, sharing its
+/// kernels) as on the CPU: the same result as naming that model. (GPU = CPU for the model
+/// itself is the test above; on this bar of near-degenerate patches the two backends differ
+/// by ~2e-3 of the diagonal with either built-in model, as f32 and f64 frames flip apart.)
+#[test]
+fn the_default_model_hands_long_thin_triangles_to_their_model_on_both_backends() {
+    if gpu(&Model::builtin()).is_none() {
+        return;
+    }
+    let dir = common::tempdir();
+    // A noisy box stretched 60 times along x: its four long sides are slivers.
+    let mut m = noisy_cube(6, 21);
+    for p in &mut m.positions {
+        p.x *= 60.0;
+    }
+    let input = dir.path().join("bar.obj");
+    io::write_mesh(&m, &input).unwrap();
+    let slivers = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/models/fcl-small-slivers.safetensors"
+    );
+    let run = |backend: &str, model: Option<&str>| {
+        let out = dir
+            .path()
+            .join(format!("{backend}-{}.obj", model.is_some()));
+        let mut cmd = common::bin();
+        cmd.args(["denoise", input.to_str().unwrap(), "--backend", backend]);
+        if let Some(m) = model {
+            cmd.args(["--model", m]);
+        }
+        let r = cmd.arg("-o").arg(&out).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr).to_string();
+        assert!(r.status.success(), "{err}");
+        assert_eq!(
+            err.contains("'small' model for long thin triangles"),
+            model.is_none(),
+            "{err}"
+        );
+        io::read(&out).unwrap().mesh
+    };
+    for backend in ["gpu", "cpu"] {
+        let (routed, named) = (run(backend, None), run(backend, Some(slivers)));
+        let worst = common::max_distance(&routed.positions, &named.positions);
+        assert!(worst < 1e-6 * routed.bbox_diagonal(), "{backend}: {worst}");
+    }
+}
+
 /// `--passes auto`: the GPU reads the network's noise estimate and the flat-pair counts back
 /// after each pass and takes the same decision as the CPU, from signals that agree to within
 /// f32 rounding (light noise on a sphere: one pass; heavy noise: more; a cube: more, by

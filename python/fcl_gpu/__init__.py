@@ -93,7 +93,8 @@ def _faces(f: Any) -> np.ndarray:
 class Denoiser:
     """A model, the device it runs on and its compiled kernels, kept for many meshes.
 
-    model: a `Model` (default: the built-in one).
+    model: a `Model` (default: the built-in models, as the command line's: a mesh made
+        largely of long thin triangles gets the one trained on such CAD parts).
     backend: "auto" (a hardware GPU when there is one, else the CPU reference: a software
     GPU such as lavapipe is slower than the CPU), "gpu" (any GPU; RuntimeError without
     one) or "cpu".
@@ -140,7 +141,10 @@ class Denoiser:
         With details=True, `(vertices, info)`: info says what ran, as the command line's
         summary line does ("method", "backend", "faces", "passes" (None for BNF and
         Taubin), "relaxed" (None unless relax="auto"; False also where a nearly clean part of long thin
-        triangles got one plain pass before the rule looked), "seconds", "warnings": what
+        triangles got one plain pass before the rule looked), "slivers_model" (None for BNF
+        and Taubin; True where the default model handed a mesh made largely of long thin
+        triangles to the built-in model trained on such parts, as the command line does),
+        "seconds", "warnings": what
         the command line warns about before the work, e.g. a mesh of long thin triangles that
         FCL can distort).
         """
@@ -203,7 +207,8 @@ def denoise(
         noise a cleaner surface but moves vertices away from where they were).
     backend: where FCL runs: "auto" (a hardware GPU when there is one, else the CPU),
         "gpu" (RuntimeError without a usable GPU) or "cpu".
-    model: a `Model` (`Model.load(path)`); default `Model.builtin()`.
+    model: a `Model` (`Model.load(path)`); default: the built-in models (`Model.builtin()`,
+        and for a mesh made largely of long thin triangles the one trained on such parts).
     vertex_iters: vertex update iterations (0-10000; default 10 for BNF, 10 per FCL pass).
     normal_iters: BNF normal filtering iterations (1-10000, default 20).
     progress: called as progress(stage, done, total) while it works, e.g. to drive a tqdm

@@ -281,6 +281,8 @@ fn relaxed(
 struct RunInfo {
     passes: usize,
     relaxed: Option<bool>,
+    /// Whether the built-in model for long thin triangles ran instead of the default one.
+    slivers_model: bool,
 }
 
 /// The denoise methods: name and what it is, in a user's words (one list for the checks,
@@ -332,6 +334,9 @@ fn choice_list(list: &[(&str, &str)]) -> String {
 struct Denoiser {
     model: fcl_gpu::net::Model,
     gpu: Option<Mutex<GpuDenoiser>>,
+    /// With the built-in default model, the built-in model for long thin triangles and its
+    /// GPU denoiser on the same device: a mesh that `wants_slivers_model` runs on it.
+    slivers: Option<(fcl_gpu::net::Model, Option<Mutex<GpuDenoiser>>)>,
     /// The adapter's name, read once: a getter must not wait for a running denoise.
     adapter: Option<String>,
     note: Option<String>,
@@ -353,6 +358,7 @@ impl Denoiser {
                 )))
             }
         };
+        let builtin = model.is_none();
         let model = match model {
             Some(m) => m.0.clone(),
             None => fcl_gpu::net::Model::builtin(),
@@ -365,9 +371,23 @@ impl Denoiser {
                 e => py_err(e),
             })?;
         let adapter = gpu.as_ref().and_then(|g| g.adapter());
+        let slivers = if builtin {
+            let m = fcl_gpu::net::Model::builtin_slivers();
+            let g = match &gpu {
+                Some(g) => Some(Mutex::new(
+                    GpuDenoiser::with_kernels(g.device(), g.queue(), g.kernels().clone(), &m)
+                        .map_err(py_err)?,
+                )),
+                None => None,
+            };
+            Some((m, g))
+        } else {
+            None
+        };
         Ok(Self {
             model,
             gpu: gpu.map(Mutex::new),
+            slivers,
             adapter,
             note,
         })
@@ -446,6 +466,7 @@ impl Denoiser {
         d.set_item("faces", mesh.num_faces())?;
         d.set_item("passes", run.as_ref().map(|r| r.passes))?;
         d.set_item("relaxed", run.as_ref().and_then(|r| r.relaxed))?;
+        d.set_item("slivers_model", run.as_ref().map(|r| r.slivers_model))?;
         d.set_item("seconds", t0.elapsed().as_secs_f64())?;
         // What the command line warns about before the work, in the same words.
         let mut warnings: Vec<String> = Topology::new(&mesh).warning().into_iter().collect();
@@ -480,8 +501,17 @@ impl Denoiser {
         progress: Option<&Py<PyAny>>,
     ) -> PyResult<(Mesh, RunInfo)> {
         let stop = Interrupt::new();
-        let model = &self.model;
-        let gpu = self.gpu.as_ref();
+        // The default model's run on a mesh made largely of long thin triangles takes the
+        // built-in model trained on such parts, as the command line does.
+        let routed = self
+            .slivers
+            .as_ref()
+            .filter(|_| fcl_gpu::net::wants_slivers_model(mesh));
+        let (model, gpu) = match routed {
+            Some((m, g)) => (m, g.as_ref()),
+            None => (&self.model, self.gpu.as_ref()),
+        };
+        let slivers_model = routed.is_some();
         let out = py.detach(|| -> Option<fcl_gpu::Result<(Mesh, RunInfo)>> {
             match gpu {
                 Some(g) => {
@@ -495,6 +525,7 @@ impl Denoiser {
                         let info = RunInfo {
                             passes: opts.passes_ran(g.last_pass_signals().len()),
                             relaxed: relaxed(opts, g.last_tangential(), g.last_slivers()),
+                            slivers_model,
                         };
                         (m, info)
                     });
@@ -512,6 +543,7 @@ impl Denoiser {
                             let info = RunInfo {
                                 passes: opts.passes_ran(stats.pass_signals.len()),
                                 relaxed: relaxed(opts, stats.tangential, stats.slivers),
+                                slivers_model,
                             };
                             Ok((m, info))
                         },

@@ -449,5 +449,19 @@ def test_details_carry_the_command_lines_warnings():
     assert any("long thin triangles" in w for w in info["warnings"]), info
     # Nearly clean as it is, the auto rules give way to one plain pass.
     assert info["passes"] == 1 and info["relaxed"] is False, info
+    # The default model hands it to the built-in model for long thin triangles, as the
+    # command line does: the same vertices as naming that model's file.
+    assert info["slivers_model"] is True, info
+    out = den.denoise(V, F)
+    named = fcl_gpu.Denoiser(
+        fcl_gpu.Model.load(str(REPO / "assets" / "models" / "fcl-small-slivers.safetensors")),
+        backend="cpu",
+    )
+    _, named_info = named.denoise(V, F, details=True)
+    assert named_info["slivers_model"] is False, named_info
+    assert np.allclose(out, named.denoise(V, F), atol=1e-6 * np.ptp(V, axis=0).max())
+    _, plain = den.denoise(box.vertices, F, details=True)
+    assert plain["slivers_model"] is False, plain
     _, info = den.denoise(V, F, method="bnf", details=True)
+    assert info["slivers_model"] is None
     assert not any("long thin" in w for w in info["warnings"]), info

@@ -16,9 +16,14 @@ pub(super) fn model_file(name: &str) -> Option<&Path> {
     (name != BUILTIN).then(|| Path::new(name))
 }
 
+/// Whether a model argument names the built-in model (none given, or `builtin`).
+pub(super) fn names_builtin(file: Option<&Path>) -> bool {
+    file.is_none_or(|f| f == Path::new(BUILTIN))
+}
+
 /// The model in `file`, or the built-in model without one or for `builtin`.
 pub(super) fn load_model(file: Option<&Path>) -> Result<Model> {
-    match file.filter(|f| *f != Path::new(BUILTIN)) {
+    match file.filter(|_| !names_builtin(file)) {
         Some(f) => Model::load(f),
         None => Ok(Model::builtin()),
     }

@@ -50,6 +50,10 @@ pub fn run(a: DenoiseArgs, quiet: bool, verbose: bool) -> Result<()> {
             };
             Job::Fcl {
                 model: Box::new(load_model(model.as_deref())?),
+                // The default model: a mesh made largely of long thin triangles gets the
+                // built-in model trained on such parts instead.
+                slivers: names_builtin(model.as_deref())
+                    .then(|| Box::new(Model::builtin_slivers())),
                 opts,
                 backend,
                 verbose,
@@ -90,6 +94,9 @@ pub(super) enum Job {
     Taubin(TaubinParams),
     Fcl {
         model: Box<Model>,
+        /// With the built-in default model, the built-in model for long thin triangles,
+        /// which a mesh runs on instead when [`crate::net::wants_slivers_model`].
+        slivers: Option<Box<Model>>,
         opts: DenoiseOptions,
         backend: Backend,
         /// The summary with the auto rules' numbers and each stage's time.
@@ -104,12 +111,26 @@ impl Job {
         match self {
             Job::Bnf(p) => format!("bnf {p:?}"),
             Job::Taubin(p) => format!("taubin {p:?}"),
-            Job::Fcl { model, opts, .. } => {
+            Job::Fcl {
+                model,
+                slivers,
+                opts,
+                ..
+            } => {
                 // The weights themselves: two model files of one name differ.
-                let h = crate::batch::fnv1a(model.tensors().iter().flat_map(|(name, t)| {
-                    name.bytes().chain(t.iter().flat_map(|v| v.to_le_bytes()))
-                }));
-                format!("fcl model '{}' {h:016x} {opts:?}", model.config.name)
+                let hash = |m: &Model| {
+                    crate::batch::fnv1a(m.tensors().iter().flat_map(|(name, t)| {
+                        name.bytes().chain(t.iter().flat_map(|v| v.to_le_bytes()))
+                    }))
+                };
+                let routed = slivers
+                    .as_deref()
+                    .map_or(String::new(), |m| format!(" slivers {:016x}", hash(m)));
+                format!(
+                    "fcl model '{}' {:016x}{routed} {opts:?}",
+                    model.config.name,
+                    hash(model)
+                )
             }
         }
     }
@@ -123,25 +144,55 @@ impl Job {
     }
 }
 
-/// The GPU a job runs on: opened on first use, or given.
-pub(super) struct GpuSlot(Option<Option<GpuDenoiser>>);
+/// The GPU a job runs on: opened on first use, or given; and beside it, made when a mesh
+/// first needs it, a denoiser for the built-in model for long thin triangles on the same
+/// device, sharing its kernels.
+pub(super) struct GpuSlot {
+    main: Option<Option<GpuDenoiser>>,
+    slivers: Option<Option<GpuDenoiser>>,
+}
 
 impl GpuSlot {
     /// Opened (or found absent) when a mesh first needs it.
     pub(super) fn pending() -> Self {
-        Self(None)
+        Self {
+            main: None,
+            slivers: None,
+        }
     }
 
     /// Already decided.
     pub(super) fn ready(gpu: Option<GpuDenoiser>) -> Self {
-        Self(Some(gpu))
+        Self {
+            main: Some(gpu),
+            slivers: None,
+        }
     }
 
-    fn get(&mut self, job: &Job, quiet: bool) -> Result<Option<&mut GpuDenoiser>> {
-        if self.0.is_none() {
-            self.0 = Some(job.gpu(quiet)?);
+    /// The denoiser for the job's model, or with `slivers` for that model (`None` on the CPU).
+    fn get(
+        &mut self,
+        job: &Job,
+        slivers: Option<&Model>,
+        quiet: bool,
+    ) -> Result<Option<&mut GpuDenoiser>> {
+        if self.main.is_none() {
+            self.main = Some(job.gpu(quiet)?);
         }
-        Ok(self.0.as_mut().and_then(|g| g.as_mut()))
+        let main = self.main.as_mut().and_then(|g| g.as_mut());
+        let Some(m) = slivers else { return Ok(main) };
+        if self.slivers.is_none() {
+            self.slivers = Some(match main {
+                Some(g) => Some(GpuDenoiser::with_kernels(
+                    g.device(),
+                    g.queue(),
+                    g.kernels().clone(),
+                    m,
+                )?),
+                None => None,
+            });
+        }
+        Ok(self.slivers.as_mut().and_then(|g| g.as_mut()))
     }
 }
 
@@ -227,12 +278,21 @@ pub(super) fn make(
         }
         Job::Fcl {
             model,
+            slivers,
             opts,
             verbose,
             ..
         } => {
-            let g = gpu.get(job, quiet)?;
-            fcl(&loaded.mesh, &topo, model, opts, g, quiet, *verbose)?
+            let routed = slivers
+                .as_deref()
+                .filter(|_| crate::net::wants_slivers_model(&loaded.mesh));
+            let g = gpu.get(job, routed, quiet)?;
+            let label = match routed {
+                Some(m) => format!("'{}' model for long thin triangles", m.config.name),
+                None => format!("'{}' model", model.config.name),
+            };
+            let m = routed.unwrap_or(model);
+            fcl(&loaded.mesh, &topo, m, &label, opts, g, quiet, *verbose)?
         }
     };
     Ok(Made {
@@ -315,15 +375,14 @@ fn pick_gpu(model: &Model, backend: Backend, quiet: bool) -> Result<Option<GpuDe
 /// the auto rules decided by and the time of each stage).
 fn short_summary(
     on: &str,
-    model: &Model,
+    label: &str,
     faces: usize,
     passes: usize,
     relaxed: bool,
     t: Instant,
 ) -> String {
     format!(
-        "FCL ({on}, '{}' model): {faces} faces, {passes} pass{}{}, {:.2} s",
-        model.config.name,
+        "FCL ({on}, {label}): {faces} faces, {passes} pass{}{}, {:.2} s",
         if passes == 1 { "" } else { "es" },
         if relaxed {
             ", relaxed along the surface"
@@ -334,11 +393,14 @@ fn short_summary(
     )
 }
 
-/// FCL on `gpu`, or on the CPU without one: the result and its one-line summary.
+/// FCL on `gpu`, or on the CPU without one: the result and its one-line summary, which
+/// names the model as `label` says.
+#[allow(clippy::too_many_arguments)]
 fn fcl(
     mesh: &crate::Mesh,
     topo: &crate::Topology,
     model: &Model,
+    label: &str,
     opts: &DenoiseOptions,
     gpu: Option<&mut GpuDenoiser>,
     quiet: bool,
@@ -359,11 +421,10 @@ fn fcl(
             let flops = prepared.flops_per_pass * ran as f64;
             let relaxed = g.last_tangential().is_some_and(|d| d.relaxed);
             if !verbose {
-                return Ok((r, short_summary("GPU", model, nf, ran, relaxed, t)));
+                return Ok((r, short_summary("GPU", label, nf, ran, relaxed, t)));
             }
             let s = format!(
-                "FCL (GPU, '{}' model): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
-                model.config.name,
+                "FCL (GPU, {label}): {nf} faces, {} patches, {} pass(es){}, {} chunk(s), {:.2} s ({:.2} s on the GPU, {:.1} GFLOP/s nominal)",
                 prepared.patches * ran,
                 ran,
                 auto_note(
@@ -389,11 +450,10 @@ fn fcl(
             let relaxed = st.tangential.is_some_and(|d| d.relaxed);
             if !verbose {
                 let ran = st.pass_signals.len();
-                return Ok((r, short_summary("CPU", model, nf, ran, relaxed, t)));
+                return Ok((r, short_summary("CPU", label, nf, ran, relaxed, t)));
             }
             let s = format!(
-                "FCL (CPU, '{}' model): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal; features {:.2} s, patches {:.2} s, filtering {:.2} s, vertex update {:.2} s)",
-                model.config.name,
+                "FCL (CPU, {label}): {} faces, {} patches, {} pass(es){}, {:.2} s ({:.2} s in the network at {:.1} GFLOP/s nominal; features {:.2} s, patches {:.2} s, filtering {:.2} s, vertex update {:.2} s)",
                 st.faces,
                 st.patches,
                 st.pass_signals.len(),

@@ -63,13 +63,15 @@ pub fn run(a: EvalArgs, quiet: bool) -> Result<()> {
     let fcl = if no_fcl {
         None
     } else {
+        // What `denoise` runs with the same flags: with the built-in default, a mesh made
+        // largely of long thin triangles gets the built-in model trained on such parts.
+        let slivers = names_builtin(model.as_deref()).then(Model::builtin_slivers);
         let model = load_model(model.as_deref())?;
-        // What `denoise` runs with the same flags.
         let opts = DenoiseOptions {
             tangential,
             ..DenoiseOptions::from_counts(passes, relax, Some(vertex_iters))
         };
-        Some((model, opts))
+        Some((model, slivers, opts))
     };
     let mut specs: Vec<NoiseSpec> = noise.into_iter().map(|n| n.with_seed(seed)).collect();
     if let Some(p) = impulsive {
@@ -275,7 +277,7 @@ fn eval_synth(
     specs: &[NoiseSpec],
     methods: &[EvalMethod],
     only: &[String],
-    fcl: Option<&(Model, DenoiseOptions)>,
+    fcl: Option<&(Model, Option<Model>, DenoiseOptions)>,
     pictures: Option<(&Path, bool)>,
     quiet: bool,
 ) -> Result<()> {
@@ -325,7 +327,11 @@ fn eval_synth(
         &meshes,
         specs,
         methods,
-        fcl.map(|(m, o)| (m, o)),
+        fcl.map(|(model, slivers, opts)| eval::FclRun {
+            model,
+            slivers: slivers.as_ref(),
+            opts,
+        }),
         &|mesh, noise| {
             pb.set_message(format!("{mesh} {noise}"));
             pb.inc(1);

@@ -368,7 +368,8 @@ pub struct DenoiseArgs {
     /// Where FCL runs.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     pub backend: Backend,
-    /// FCL model: a .safetensors file, or `builtin` [default: the built-in model].
+    /// FCL model: a .safetensors file, or `builtin` [default: the built-in model; a mesh
+    /// made largely of long thin triangles gets the built-in one trained on such CAD parts].
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// FCL passes P: a count, or `auto` (another pass after heavy predicted noise or on a
@@ -464,7 +465,8 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// FCL model for the FCL rows (synthesis mode; CPU reference): a .safetensors file, or
-    /// `builtin` [default: the built-in model].
+    /// `builtin` [default: the built-in model; a noisy mesh made largely of long thin
+    /// triangles gets the built-in one trained on such CAD parts, as `denoise` does].
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Leave out the FCL column (the same as leaving fcl out of --methods).

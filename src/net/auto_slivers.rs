@@ -21,6 +21,16 @@ use crate::{Mesh, Topology};
 /// mixed kind from 0.1 ē and under `imp:0.5` (docs/method.md).
 pub const GUARD_FLAT_SHARE: f64 = 0.2;
 
+/// Whether `mesh` gets the built-in model for long thin triangles
+/// ([`Model::builtin_slivers`](super::Model::builtin_slivers)) when no model is named: more
+/// than [`SLIVER_WARN_SHARE`] of its faces are slivers, the warning's bound. On the 38
+/// validation meshes that model is closer to the clean mesh on each of the 14 such parts
+/// (0.57–0.97× the default model's E_a over the 19 noise kinds) and farther on the classic
+/// CAD meshes (1.31–1.34×), which have none (docs/evaluation.md).
+pub fn wants_slivers_model(mesh: &Mesh) -> bool {
+    mesh.sliver_share() > SLIVER_WARN_SHARE
+}
+
 /// What the guard measured and decided.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SliverGuard {

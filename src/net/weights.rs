@@ -234,10 +234,35 @@ impl Model {
 /// was trained is in docs/training.md).
 pub const BUILTIN: &[u8] = include_bytes!("../../assets/models/fcl-small.safetensors");
 
+/// The built-in model for meshes made largely of long thin triangles
+/// (`assets/models/fcl-small-slivers.safetensors`, f16): the same size as [`BUILTIN`],
+/// trained on 169 shapes among which such CAD exports, with [`BUILTIN`]'s noise estimator kept
+/// so the auto rules read it alike (docs/training.md). It wrecks those parts far less than
+/// [`BUILTIN`] and is worse on ordinary meshes, so a mesh gets it only when
+/// [`wants_slivers_model`](super::wants_slivers_model) says so.
+pub const BUILTIN_SLIVERS: &[u8] =
+    include_bytes!("../../assets/models/fcl-small-slivers.safetensors");
+
 impl Model {
     /// The built-in default model.
     pub fn builtin() -> Self {
         Self::from_safetensors(BUILTIN).expect("the built-in model is valid (tested)")
+    }
+
+    /// The built-in model for meshes made largely of long thin triangles
+    /// ([`BUILTIN_SLIVERS`]).
+    pub fn builtin_slivers() -> Self {
+        Self::from_safetensors(BUILTIN_SLIVERS).expect("the built-in model is valid (tested)")
+    }
+
+    /// The built-in model `mesh` gets when none is named: [`Model::builtin_slivers`] when
+    /// [`wants_slivers_model`](super::wants_slivers_model), else [`Model::builtin`].
+    pub fn builtin_for(mesh: &crate::Mesh) -> Self {
+        if super::wants_slivers_model(mesh) {
+            Self::builtin_slivers()
+        } else {
+            Self::builtin()
+        }
     }
 }
 
@@ -251,6 +276,52 @@ mod tests {
         let m = Model::builtin();
         assert_eq!(m.config.name, "small");
         assert!(BUILTIN.len() < 5 << 20, "shipped model under 5 MB");
+    }
+
+    #[test]
+    fn the_slivers_model_keeps_the_builtin_noise_estimator() {
+        // The auto rules read its noise as they read the default model's: the same M_n
+        // weights, no calibration; the rest differs.
+        let (a, b) = (Model::builtin(), Model::builtin_slivers());
+        assert_eq!(b.config, a.config);
+        assert_eq!(b.config.noise_calibration, None);
+        let (ta, tb) = (a.tensors(), b.tensors());
+        assert_eq!(ta.len(), tb.len());
+        let (mut same_mn, mut other_differ) = (0, false);
+        for ((na, xa), (nb, xb)) in ta.iter().zip(tb.iter()) {
+            assert_eq!(na, nb);
+            if na.starts_with("mn.") {
+                assert_eq!(xa, xb, "{na}");
+                same_mn += 1;
+            } else if xa != xb {
+                other_differ = true;
+            }
+        }
+        assert!(same_mn > 0 && other_differ);
+    }
+
+    #[test]
+    fn a_mesh_of_long_thin_triangles_gets_the_slivers_model() {
+        let fine = crate::procedural::sphere(2);
+        assert!(!crate::net::wants_slivers_model(&fine));
+        assert_eq!(
+            Model::builtin_for(&fine).tensors(),
+            Model::builtin().tensors()
+        );
+        // A box stretched 60 times along x: its four long sides are slivers.
+        let mut thin = crate::procedural::cube(6);
+        for p in &mut thin.positions {
+            p.x *= 60.0;
+        }
+        assert!(
+            crate::net::wants_slivers_model(&thin),
+            "{}",
+            thin.sliver_share()
+        );
+        assert_eq!(
+            Model::builtin_for(&thin).tensors(),
+            Model::builtin_slivers().tensors()
+        );
     }
 
     #[test]
