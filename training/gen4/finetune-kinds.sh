@@ -22,7 +22,8 @@ cd "$(dirname "$0")/../.."
 BIN=${FCL_BIN:-target/release/fcl-gpu}
 # shellcheck source=../gen3/schedule.sh
 . training/gen3/schedule.sh
-SCAN_LEVELS=corr:0.9@10,corr:0.6@20,corr:0.5@5,view:0.6@10,view:0.3@5,view:0.5@10+axis:0.4,view:0.3@8+axis:0.3,axis:0.3,depth:0.6@8
+# shellcheck source=kinds.sh
+. training/gen4/kinds.sh
 DATA=../shared/data/train,../shared/data/train-extra
 case "${FROM:-builtin}" in
   builtin) NAME=ft-kinds START=(--init builtin --freeze noise,classifier) ;;
