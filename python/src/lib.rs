@@ -374,10 +374,7 @@ impl Denoiser {
         let slivers = if builtin {
             let m = fcl_gpu::net::Model::builtin_slivers();
             let g = match &gpu {
-                Some(g) => Some(Mutex::new(
-                    GpuDenoiser::with_kernels(g.device(), g.queue(), g.kernels().clone(), &m)
-                        .map_err(py_err)?,
-                )),
+                Some(g) => Some(Mutex::new(g.sibling(&m).map_err(py_err)?)),
                 None => None,
             };
             Some((m, g))

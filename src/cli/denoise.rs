@@ -183,12 +183,7 @@ impl GpuSlot {
         let Some(m) = slivers else { return Ok(main) };
         if self.slivers.is_none() {
             self.slivers = Some(match main {
-                Some(g) => Some(GpuDenoiser::with_kernels(
-                    g.device(),
-                    g.queue(),
-                    g.kernels().clone(),
-                    m,
-                )?),
+                Some(g) => Some(g.sibling(m)?),
                 None => None,
             });
         }

@@ -193,6 +193,13 @@ impl GpuDenoiser {
         })
     }
 
+    /// Another denoiser, for `model`, on this one's device, sharing its compiled kernels
+    /// (the command line and the Python package keep one for the built-in model for long
+    /// thin triangles beside the default one).
+    pub fn sibling(&self, model: &Model) -> Result<Self> {
+        Self::with_kernels(&self.device, &self.queue, self.kernels.clone(), model)
+    }
+
     /// The compiled kernels, to share with another denoiser on the same device.
     pub fn kernels(&self) -> &Arc<Kernels> {
         &self.kernels
